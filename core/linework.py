@@ -1,0 +1,234 @@
+"""Linework to topology: node a set of lines into a planar graph of edges and vertices.
+
+Real line data rarely shares vertices exactly: a T-junction's end stops a
+centimetre short of the road it meets, two digitised roads cross without a
+vertex, a junction is three endpoints a few decimetres apart. This module
+turns any such set of LineStrings into a graph whose vertices are the
+junctions and the dead ends:
+
+1. GEOS noding splits every line at every proper crossing;
+2. an endpoint within ``snap_tolerance`` of another line's interior splits
+   that line there (the T that stops short, or overshoots by a little);
+3. endpoints within ``snap_tolerance`` of each other are merged into one
+   vertex (single-linkage clusters), and every edge's end coordinates are
+   moved onto its vertex so geometry and topology agree exactly.
+
+The result is used by the evaluation (APLS, junctions, topology counts) and
+by the road graph.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely import LineString, MultiLineString
+
+from core.errors import InvalidParameterError
+
+__all__ = ["Edge", "LineGraph", "build_line_graph", "split_line"]
+
+
+@dataclass(frozen=True)
+class Edge:
+    """One edge between two vertices.
+
+    Attributes
+    ----------
+    u, v : int
+        Vertex indexes (``u == v`` for a loop).
+    geometry : shapely.LineString
+        Runs from vertex `u` to vertex `v`, its end coordinates equal to theirs.
+    """
+
+    u: int
+    v: int
+    geometry: LineString
+
+    @property
+    def length(self) -> float:
+        """Planar length in CRS units."""
+        return float(self.geometry.length)
+
+
+@dataclass(frozen=True, eq=False)
+class LineGraph:
+    """A planar graph built from linework.
+
+    Attributes
+    ----------
+    nodes : (N, 2) ndarray of float
+        Vertex coordinates.
+    edges : tuple of Edge
+    """
+
+    nodes: np.ndarray
+    edges: tuple[Edge, ...]
+
+    @property
+    def degree(self) -> np.ndarray:
+        """(N,) ndarray of int: edge ends at each vertex (a loop counts twice)."""
+        deg = np.zeros(len(self.nodes), dtype=int)
+        for e in self.edges:
+            deg[e.u] += 1
+            deg[e.v] += 1
+        return deg
+
+    @property
+    def total_length(self) -> float:
+        """Sum of edge lengths."""
+        return float(sum(e.length for e in self.edges))
+
+    def to_networkx(self) -> nx.MultiGraph:
+        """A networkx MultiGraph: node attribute ``xy``, edge attributes ``geometry``, ``length``."""
+        g = nx.MultiGraph()
+        for i, (x, y) in enumerate(self.nodes):
+            g.add_node(i, xy=(float(x), float(y)))
+        for e in self.edges:
+            g.add_edge(e.u, e.v, geometry=e.geometry, length=e.length)
+        return g
+
+
+def split_line(line: LineString, distances: Sequence[float]) -> list[LineString]:
+    """Cut a line at distances along it.
+
+    Parameters
+    ----------
+    line : shapely.LineString
+    distances : sequence of float
+        Distances from the start; values at or beyond the ends, and
+        repeats, are ignored.
+
+    Returns
+    -------
+    list of shapely.LineString
+        The pieces in order; ``[line]`` when nothing is cut.
+    """
+    coords = np.asarray(line.coords)[:, :2]
+    seg = np.hypot(*np.diff(coords, axis=0).T)
+    cum = np.concatenate([[0.0], np.cumsum(seg)])
+    total = cum[-1]
+    eps = max(total * 1e-12, 1e-12)
+    cuts = sorted({float(d) for d in distances if eps < d < total - eps})
+    if not cuts:
+        return [line]
+    pieces: list[LineString] = []
+    start_pt = coords[0]
+    start_idx = 1
+    for d in cuts:
+        i = int(np.searchsorted(cum, d, side="right"))  # d lies on segment (i-1, i)
+        i = min(max(i, 1), len(coords) - 1)
+        t = (d - cum[i - 1]) / seg[i - 1] if seg[i - 1] > 0 else 0.0
+        cut_pt = coords[i - 1] + t * (coords[i] - coords[i - 1])
+        inner = coords[start_idx:i]
+        piece = np.vstack([start_pt, inner, cut_pt]) if len(inner) else np.vstack([start_pt, cut_pt])
+        if len(piece) >= 2:
+            pieces.append(LineString(piece))
+        start_pt, start_idx = cut_pt, i
+    rest = np.vstack([start_pt, coords[start_idx:]])
+    pieces.append(LineString(rest))
+    return [p for p in pieces if p.length > 0]
+
+
+def _snap_ends_onto_interiors(pieces: list[LineString], tol: float) -> list[LineString]:
+    """Split lines where another line's endpoint comes within `tol` of their interior."""
+    tree = shapely.STRtree(pieces)
+    ends = [shapely.Point(p.coords[k]) for p in pieces for k in (0, -1)]
+    owner = np.repeat(np.arange(len(pieces)), 2)
+    pairs = tree.query(ends, predicate="dwithin", distance=tol)
+    cuts: dict[int, list[float]] = {}
+    for end_i, line_i in zip(*pairs, strict=True):
+        if owner[end_i] == line_i:
+            continue
+        line = pieces[line_i]
+        d = line.project(ends[end_i])
+        if min(d, line.length - d) <= tol:  # that is near the other line's own end: merged later
+            continue
+        cuts.setdefault(int(line_i), []).append(float(d))
+    if not cuts:
+        return pieces
+    out: list[LineString] = []
+    for i, p in enumerate(pieces):
+        out.extend(split_line(p, cuts[i]) if i in cuts else [p])
+    return out
+
+
+def _cluster(points: np.ndarray, tol: float) -> np.ndarray:
+    """Single-linkage cluster labels of points closer than `tol`."""
+    n = len(points)
+    parent = np.arange(n)
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    if tol > 0 and n > 1:
+        for a, b in cKDTree(points).query_pairs(tol):
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    roots = np.array([find(i) for i in range(n)])
+    _, labels = np.unique(roots, return_inverse=True)
+    return labels
+
+
+def build_line_graph(lines: Sequence[LineString], *, snap_tolerance: float = 0.5) -> LineGraph:
+    """Node lines into a planar graph (see the module text for the steps).
+
+    Parameters
+    ----------
+    lines : sequence of shapely.LineString
+        In a metric CRS; z is dropped.
+    snap_tolerance : float
+        Endpoints closer than this to each other, or to another line's
+        interior, meet there (CRS units; metres for a metric CRS).
+
+    Returns
+    -------
+    LineGraph
+        Vertices at crossings, junctions and dead ends; degree-2 vertices
+        where a line simply continues into another are kept.
+
+    Raises
+    ------
+    InvalidParameterError
+        A negative `snap_tolerance`.
+    """
+    if snap_tolerance < 0:
+        raise InvalidParameterError(f"snap_tolerance must be >= 0, got {snap_tolerance}")
+    flat = [shapely.force_2d(g) for g in lines if g is not None and not g.is_empty and g.length > 0]
+    if not flat:
+        return LineGraph(np.zeros((0, 2)), ())
+    noded = shapely.node(MultiLineString(flat))
+    pieces = [p for p in noded.geoms if p.length > 0]
+    if snap_tolerance > 0:
+        pieces = _snap_ends_onto_interiors(pieces, snap_tolerance)
+    ends = np.array([[p.coords[0][:2], p.coords[-1][:2]] for p in pieces]).reshape(-1, 2)
+    labels = _cluster(ends, snap_tolerance)
+    n_nodes = int(labels.max()) + 1
+    nodes = np.zeros((n_nodes, 2))
+    np.add.at(nodes, labels, ends)
+    nodes /= np.bincount(labels, minlength=n_nodes)[:, None]
+    edges = []
+    for i, p in enumerate(pieces):
+        u, v = int(labels[2 * i]), int(labels[2 * i + 1])
+        coords = np.asarray(p.coords)[:, :2].copy()
+        coords[0], coords[-1] = nodes[u], nodes[v]
+        geom = LineString(coords)
+        if u == v and geom.length <= 2 * snap_tolerance:
+            continue  # a sliver collapsed into one vertex
+        edges.append(Edge(u, v, geom))
+    return _drop_unused(nodes, edges)
+
+
+def _drop_unused(nodes: np.ndarray, edges: list[Edge]) -> LineGraph:
+    used = sorted({e.u for e in edges} | {e.v for e in edges})
+    remap = {old: new for new, old in enumerate(used)}
+    return LineGraph(nodes[used] if used else np.zeros((0, 2)),
+                     tuple(Edge(remap[e.u], remap[e.v], e.geometry) for e in edges))

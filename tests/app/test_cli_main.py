@@ -1,0 +1,41 @@
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from core import __version__
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True,
+                          timeout=120)
+
+
+def test_version():
+    r = run("--version")
+    assert r.returncode == 0 and r.stdout.strip() == f"delineate {__version__}"
+
+
+def test_help_describes_every_command():
+    from app.cli.main import COMMANDS
+
+    r = run("--help")
+    assert r.returncode == 0
+    for name in COMMANDS:
+        line = next((ln for ln in r.stdout.splitlines() if ln.strip().startswith(name + " ")), None)
+        assert line is not None and len(line.split()) > 2, f"{name} has no description in --help"
+    for name in COMMANDS:
+        sub = run(name, "--help")
+        assert sub.returncode == 0 and "Usage:" in sub.stdout
+
+
+def test_unknown_command_is_one_line_exit_2():
+    r = run("no-such-command")
+    assert r.returncode == 2
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error:")
+    assert "Traceback" not in r.stderr
+
+
+def test_unknown_option_is_one_line_exit_2():
+    r = run("--no-such-option")
+    assert r.returncode == 2 and r.stderr.count("\n") == 1

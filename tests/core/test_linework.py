@@ -1,0 +1,76 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from shapely import LineString
+
+from core.errors import InvalidParameterError
+from core.linework import build_line_graph, split_line
+
+
+def _degrees(graph):
+    return sorted(graph.degree.tolist())
+
+
+def test_crossing_becomes_degree_four_vertex():
+    g = build_line_graph([LineString([(0, 0), (10, 0)]), LineString([(5, -5), (5, 5)])])
+    assert len(g.nodes) == 5 and len(g.edges) == 4
+    assert _degrees(g) == [1, 1, 1, 1, 4]
+    centre = g.nodes[np.argmax(g.degree)]
+    np.testing.assert_allclose(centre, [5, 0])
+
+
+def test_t_junction_that_stops_short_is_snapped():
+    main = LineString([(0, 0), (20, 0)])
+    branch = LineString([(8, 0.3), (8, 10)])
+    g = build_line_graph([main, branch], snap_tolerance=0.5)
+    assert _degrees(g) == [1, 1, 1, 3]
+    assert g.total_length == pytest.approx(20 + 10, abs=0.5)
+    for e in g.edges:  # geometry ends sit exactly on their vertices
+        np.testing.assert_array_equal(e.geometry.coords[0], g.nodes[e.u])
+        np.testing.assert_array_equal(e.geometry.coords[-1], g.nodes[e.v])
+    assert _degrees(build_line_graph([main, branch], snap_tolerance=0.1)) == [1, 1, 1, 1]
+
+
+def test_close_endpoints_merge():
+    a = LineString([(0, 0), (10, 0)])
+    b = LineString([(10.2, 0.1), (20, 0)])
+    g = build_line_graph([a, b], snap_tolerance=0.5)
+    assert _degrees(g) == [1, 1, 2]
+
+
+def test_loop_and_empty_input():
+    ring = LineString([(0, 0), (10, 0), (10, 10), (0, 0)])
+    g = build_line_graph([ring])
+    assert len(g.nodes) == 1 and len(g.edges) == 1 and g.degree.tolist() == [2]
+    assert len(build_line_graph([]).edges) == 0
+    with pytest.raises(InvalidParameterError):
+        build_line_graph([ring], snap_tolerance=-1)
+
+
+def test_networkx_export():
+    g = build_line_graph([LineString([(0, 0), (10, 0)]), LineString([(5, -5), (5, 5)])]).to_networkx()
+    assert g.number_of_nodes() == 5 and g.number_of_edges() == 4
+    assert sum(d["length"] for *_, d in g.edges(data=True)) == pytest.approx(20.0)
+
+
+def test_split_line_at_distances():
+    line = LineString([(0, 0), (10, 0), (10, 10)])
+    parts = split_line(line, [5, 10, 15, 0, 20, 99])
+    assert [p.length for p in parts] == pytest.approx([5, 5, 5, 5])
+    assert parts[1].coords[-1] == (10.0, 0.0)
+    assert split_line(line, []) == [line]
+
+
+@settings(max_examples=50, deadline=None)
+@given(cuts=st.lists(st.floats(0.01, 29.99), max_size=6))
+def test_split_then_node_preserves_length_and_topology(cuts):
+    line = LineString([(0, 0), (10, 0), (10, 10), (20, 10)])
+    parts = split_line(line, cuts)
+    assert sum(p.length for p in parts) == pytest.approx(line.length)
+    g = build_line_graph(parts, snap_tolerance=1e-6)
+    assert g.total_length == pytest.approx(line.length)
+    deg = g.degree
+    assert (deg == 1).sum() == 2 and (deg > 2).sum() == 0
