@@ -21,6 +21,7 @@ from core.errors import CoreError
 #: command name → "module:attribute"; modules are imported when first used,
 #: so ``delineate --version`` does not pay for GDAL and OpenCV.
 COMMANDS: dict[str, str] = {
+    "roads": "app.cli.roads:roads",
     "synth": "app.cli.synth:synth",
     "evaluate": "app.cli.evaluate:evaluate",
 }

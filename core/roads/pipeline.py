@@ -1,0 +1,431 @@
+"""LD → SF on an orthophoto of any size: tiled, parallel, seamless.
+
+The chain of the low-resolution linear delineation (report §4.1.3 steps 1–3;
+Appendix 1 §4.1–4.3):
+
+1. read the orthophoto at the LD resolution (default 4 m, 2–8 m allowed) on
+   a metric grid, RGB → panchromatic, robust stretch to [0, 1];
+2. MASK (:func:`core.roads.line_mask.line_mask`);
+3. bounded spanning forest (:func:`core.roads.mst.spanning_forest`);
+4. RPATHS (:func:`core.roads.paths.parse_paths`);
+5. SF (:func:`core.roads.semantic_filter.semantic_filter`) → road-segs.
+
+Large images run as tiles of ``tile_px`` pixels with a halo of ``halo_px`` on
+every side, each tile a task for a process pool. The brightness stretch and
+the detector's noise are measured once for the whole image first, so every
+tile thresholds alike; a tile keeps the parts of its road-segs that fall in
+its own core, and pieces that meet on a core boundary are joined again.
+The halo (384 m at 4 m) is wider than every interaction of the raster
+stages (filter reach 11 px, MST bound 3 px, salient-point window 4 px,
+profiles 8 px) and than the seg length (60 px) beyond which the filter no
+longer needs the whole seg to accept it, so a tiled run gives the segments of
+an untiled run.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from rasterio.windows import Window
+from scipy.spatial import cKDTree
+from shapely import LineString
+
+from core.errors import EmptyInputError, InvalidParameterError
+from core.parallel import run_tasks
+from core.raster import Grid, inspect_raster, read_raster, target_grid, to_panchromatic
+from core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
+from core.roads.mst import MSTParams, spanning_forest
+from core.roads.paths import PathParams, parse_paths
+from core.roads.semantic_filter import SegScores, SemanticFilterParams, semantic_filter
+
+__all__ = ["LDParams", "LDResult", "RoadSeg", "delineate_segments", "ld_grid", "measure_normalization"]
+
+#: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
+RESOLUTION_RANGE_M = (2.0, 8.0)
+
+
+@dataclass(frozen=True)
+class LDParams:
+    """Every parameter of LD → SF, each stage's in its own frozen dataclass.
+
+    Attributes
+    ----------
+    resolution_m : float
+        Ground resolution of the LD grid (2–8 m; roads should come out
+        2–5 px wide).
+    tile_px, halo_px : int
+        Tile core size and the context read around it.
+    mask, mst, paths, sf
+        Stage parameters.
+    """
+
+    resolution_m: float = 4.0
+    tile_px: int = 1024
+    halo_px: int = 96
+    mask: LineMaskParams = field(default_factory=LineMaskParams)
+    mst: MSTParams = field(default_factory=MSTParams)
+    paths: PathParams = field(default_factory=PathParams)
+    sf: SemanticFilterParams = field(default_factory=SemanticFilterParams)
+
+    def __post_init__(self) -> None:
+        lo, hi = RESOLUTION_RANGE_M
+        if not lo <= self.resolution_m <= hi:
+            raise InvalidParameterError(
+                f"LD resolution must be between {lo:g} and {hi:g} m, got {self.resolution_m:g}")
+        if self.tile_px < 128:
+            raise InvalidParameterError(f"tile_px must be >= 128, got {self.tile_px}")
+        if self.halo_px < self.mask.halo_px:
+            raise InvalidParameterError(f"halo_px must be >= {self.mask.halo_px} (the filters' reach)")
+
+
+@dataclass(frozen=True)
+class Normalization:
+    """Whole-image statistics every tile uses: brightness stretch and detector noise."""
+
+    low: float
+    high: float
+    noise: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class RoadSeg:
+    """One road-seg: geometry on the LD grid's CRS, pixel path, and the filter's scores."""
+
+    geometry: LineString
+    rc: np.ndarray
+    scores: SegScores
+    accepted: bool = True
+    reasons: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class LDResult:
+    """The outcome of LD → SF.
+
+    Attributes
+    ----------
+    grid : Grid
+        The LD grid.
+    segments : tuple of RoadSeg
+        The road-segs (accepted by SF), joined across tile borders.
+    rejected : tuple of RoadSeg
+        What SF turned down, with reasons (kept when asked for).
+    rpaths : tuple of ndarray
+        RPATHS in global pixel (row, col) (kept when asked for).
+    mask : ndarray of bool or None
+        The MASK on the LD grid (kept when asked for).
+    counts : dict
+        Points and segments per stage, as the paper reports them.
+    timings : dict
+        Seconds per stage (summed over tiles) and wall time.
+    """
+
+    grid: Grid
+    segments: tuple[RoadSeg, ...]
+    rejected: tuple[RoadSeg, ...]
+    rpaths: tuple[np.ndarray, ...]
+    mask: np.ndarray | None
+    counts: dict[str, int]
+    timings: dict[str, float]
+    params: LDParams
+
+
+@dataclass(frozen=True)
+class _TileTask:
+    path: str
+    grid: Grid
+    core: tuple[int, int, int, int]  # row0, col0, height, width in the LD grid
+    halo: int
+    params: LDParams
+    norm: Normalization
+    assume_crs: str | None
+    keep_debug: bool
+
+
+@dataclass(frozen=True)
+class _TileResult:
+    core: tuple[int, int, int, int]
+    accepted: list[tuple[np.ndarray, SegScores]]
+    rejected: list[tuple[np.ndarray, SegScores, tuple[str, ...]]]
+    rpaths: list[np.ndarray]
+    mask_core: np.ndarray | None
+    counts: dict[str, int]
+    timings: dict[str, float]
+
+
+def ld_grid(path: str | Path, *, resolution_m: float, assume_crs: Any = None) -> Grid:
+    """The LD grid of an image: its extent on a metric grid at `resolution_m`."""
+    return target_grid(inspect_raster(path, assume_crs=assume_crs), resolution_m)
+
+
+def _read_pan(path: str, grid: Grid, window: Window, assume_crs: Any) -> tuple[np.ndarray, np.ndarray]:
+    raster = to_panchromatic(read_raster(path, grid=grid, window=window, assume_crs=assume_crs))
+    return raster.data[0], raster.valid
+
+
+def measure_normalization(path: str | Path, grid: Grid, *, params: LDParams, assume_crs: Any = None,
+                          max_pixels: int = 4_000_000) -> Normalization:
+    """Brightness percentiles and detector noise of the whole image, from spread-out windows.
+
+    Raises
+    ------
+    EmptyInputError
+        The image has no valid pixel.
+    """
+    size = 512
+    if grid.width * grid.height <= max_pixels:
+        windows = [Window(0, 0, grid.width, grid.height)]
+    else:
+        n = max(2, int(np.sqrt(max_pixels / size**2)))
+        rows = np.linspace(0, grid.height - size, n).astype(int)
+        cols = np.linspace(0, grid.width - size, n).astype(int)
+        windows = [Window(int(c), int(r), size, size) for r in rows for c in cols]
+    pans = [_read_pan(str(path), grid, w, assume_crs) for w in windows]
+    values = np.concatenate([pan[ok] for pan, ok in pans])
+    if values.size == 0:
+        raise EmptyInputError(f"{path}: no valid pixels (everything is nodata)")
+    low, high = (float(v) for v in np.percentile(values, [0.5, 99.5]))
+    noises = []
+    for pan, ok in pans:
+        if ok.any():
+            noises.append(estimate_noise(_stretch(pan, low, high), ok, params=params.mask))
+    noise = tuple(float(np.median(col)) for col in zip(*noises, strict=True))
+    return Normalization(low, high, noise)
+
+
+def _stretch(pan: np.ndarray, low: float, high: float) -> np.ndarray:
+    scale = 1.0 / (high - low) if high > low else 0.0
+    return np.clip((pan - low) * scale, 0.0, 1.0).astype(np.float32)
+
+
+def _process_tile(task: _TileTask) -> _TileResult:
+    """LD → SF on one tile (core + halo); a module-level function for process pools."""
+    p = task.params
+    r0, c0, h, w = task.core
+    rr0, cc0 = r0 - task.halo, c0 - task.halo
+    win = Window(cc0, rr0, w + 2 * task.halo, h + 2 * task.halo)
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    pan, valid = _read_pan(task.path, task.grid, win, task.assume_crs)
+    img = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
+    timings["read"] = time.perf_counter() - t
+    t = time.perf_counter()
+    lm = line_mask(img, valid, params=p.mask, noise=task.norm.noise)
+    timings["mask"] = time.perf_counter() - t
+    t = time.perf_counter()
+    forest = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity, params=p.mst)
+    timings["mst"] = time.perf_counter() - t
+    t = time.perf_counter()
+    pts = forest.points
+    rc = pts + lm.offset[:, pts[:, 0], pts[:, 1]].T
+    paths = parse_paths(forest, rc=rc, intensity=img[pts[:, 0], pts[:, 1]], params=p.paths)
+    timings["paths"] = time.perf_counter() - t
+    t = time.perf_counter()
+    segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf)
+    timings["sf"] = time.perf_counter() - t
+    offset = np.array([rr0, cc0], float)
+    inner = (slice(task.halo, task.halo + h), slice(task.halo, task.halo + w))
+    in_core = _in_core(pts, task.halo, h, w)
+    counts = {
+        "pixels": h * w,
+        "valid_pixels": int(valid[inner].sum()),
+        "mask_points": int(in_core.sum()),
+        "trees": len(np.unique(forest.labels[in_core])) if in_core.any() else 0,
+        "rpaths": sum(1 for q in paths if _mid_in_core(q.rc, task.halo, h, w)),
+        "rpath_points": int(sum(_in_core(q.rc, task.halo, h, w).sum() for q in paths)),
+        "segs": sum(1 for s in segs if _mid_in_core(s.rc, task.halo, h, w)),
+    }
+    accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
+    rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs if not s.accepted] \
+        if task.keep_debug else []
+    rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
+    mask_core = np.packbits(lm.mask[inner]) if task.keep_debug else None
+    return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
+
+
+def _in_core(rc: np.ndarray, halo: int, h: int, w: int) -> np.ndarray:
+    r, c = rc[:, 0] - halo, rc[:, 1] - halo
+    return (r >= -0.5) & (r < h - 0.5) & (c >= -0.5) & (c < w - 0.5)
+
+
+def _mid_in_core(rc: np.ndarray, halo: int, h: int, w: int) -> bool:
+    return bool(_in_core(rc[len(rc) // 2: len(rc) // 2 + 1], halo, h, w).all())
+
+
+def _tiles(grid: Grid, tile_px: int) -> list[tuple[int, int, int, int]]:
+    return [(r, c, min(tile_px, grid.height - r), min(tile_px, grid.width - c))
+            for r in range(0, grid.height, tile_px) for c in range(0, grid.width, tile_px)]
+
+
+def _clip_to_core(rc: np.ndarray, core: tuple[int, int, int, int]) -> list[np.ndarray]:
+    """Pieces of a pixel path inside a tile core box (half-open at ±0.5 px)."""
+    r0, c0, h, w = core
+    box = shapely.box(c0 - 0.5, r0 - 0.5, c0 + w - 0.5, r0 + h - 0.5)
+    line = LineString(rc[:, ::-1])
+    if box.contains(line):
+        return [rc]
+    parts = shapely.get_parts(line.intersection(box))
+    return [np.asarray(g.coords)[:, ::-1] for g in parts if g.geom_type == "LineString" and g.length > 0]
+
+
+def _join_across_borders(pieces: list[tuple[np.ndarray, SegScores, int]],
+                         tol_px: float = 1.5) -> list[tuple[np.ndarray, SegScores]]:
+    """Join pieces from different tiles whose ends meet (within `tol_px`) on a core border."""
+    if len(pieces) < 2:
+        return [(rc, s) for rc, s, _ in pieces]
+    ends = np.array([rc[k] for rc, _, _ in pieces for k in (0, -1)])
+    owner = np.repeat(np.arange(len(pieces)), 2)
+    tile = np.array([pieces[i][2] for i in owner])
+    parent = list(range(len(pieces)))
+
+    def find(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    joined_ends: dict[int, int] = {}
+    for a, b in sorted(cKDTree(ends).query_pairs(tol_px)):
+        if tile[a] == tile[b] or a in joined_ends or b in joined_ends:
+            continue
+        joined_ends[a], joined_ends[b] = b, a
+        parent[find(owner[a])] = find(owner[b])
+    groups: dict[int, list[int]] = {}
+    for i in range(len(pieces)):
+        groups.setdefault(find(i), []).append(i)
+    out = []
+    for members in groups.values():
+        if len(members) == 1:
+            rc, scores, _ = pieces[members[0]]
+            out.append((rc, scores))
+            continue
+        merged = shapely.line_merge(shapely.MultiLineString(
+            [LineString(_snap_ends(pieces[i][0], i, ends, joined_ends)[:, ::-1]) for i in members]))
+        best = max(members, key=lambda i: _length(pieces[i][0]))
+        for g in shapely.get_parts(merged):
+            rc = np.asarray(g.coords)[:, ::-1]
+            out.append((rc, replace(pieces[best][1], length_px=_length(rc))))
+    return out
+
+
+def _snap_ends(rc: np.ndarray, i: int, ends: np.ndarray, joined: dict[int, int]) -> np.ndarray:
+    """Move each joined end to the midpoint with its partner so line_merge sees one point."""
+    out = rc.copy()
+    for k, e in ((0, 2 * i), (-1, 2 * i + 1)):
+        if e in joined:
+            out[k] = 0.5 * (ends[e] + ends[joined[e]])
+    return out
+
+
+def _length(rc: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(rc, axis=0).T).sum())
+
+
+def _to_map(rc: np.ndarray, grid: Grid) -> LineString:
+    x, y = grid.xy(rc[:, 0], rc[:, 1])
+    return LineString(np.column_stack([x, y]))
+
+
+def delineate_segments(
+    path: str | Path,
+    *,
+    params: LDParams | None = None,
+    assume_crs: Any = None,
+    workers: int = 1,
+    executor: Any = None,
+    keep_debug: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> LDResult:
+    """Road-segs from an orthophoto: LD → SF, tiled and parallel.
+
+    Parameters
+    ----------
+    path : path-like
+        The orthophoto (any GDAL raster with a CRS, 1–4 bands, any depth).
+    params : LDParams, optional
+    assume_crs : CRS-like, optional
+        CRS for an image that has none (refused otherwise).
+    workers : int
+        Local worker processes for the tiles (1: in this process).
+    executor : concurrent.futures.Executor, optional
+        Run the tiles there instead (e.g. a Dask client's executor).
+    keep_debug : bool
+        Also return the MASK, the RPATHS and the rejected segs.
+    progress : callable, optional
+        Called as ``progress(done, total)`` after each tile.
+
+    Returns
+    -------
+    LDResult
+
+    Raises
+    ------
+    RasterIOError, CRSError, InvalidInputError, InvalidParameterError
+        As the raster module raises them; EmptyInputError for an image with
+        no valid pixel.
+    """
+    p = params or LDParams()
+    t_wall = time.perf_counter()
+    crs_text = None if assume_crs is None else str(assume_crs)
+    grid = ld_grid(path, resolution_m=p.resolution_m, assume_crs=crs_text)
+    t = time.perf_counter()
+    norm = measure_normalization(path, grid, params=p, assume_crs=crs_text)
+    t_norm = time.perf_counter() - t
+    cores = _tiles(grid, p.tile_px)
+    tasks = [_TileTask(str(path), grid, core, p.halo_px, p, norm, crs_text, keep_debug) for core in cores]
+    results: list[_TileResult | None] = [None] * len(tasks)
+    for done, (i, res) in enumerate(run_tasks(_process_tile, tasks, workers=workers,
+                                              executor=executor), start=1):
+        results[i] = res
+        if progress is not None:
+            progress(done, len(tasks))
+    tile_results = [r for r in results if r is not None]
+    return _assemble(grid, tile_results, p, keep_debug, t_norm, time.perf_counter() - t_wall)
+
+
+def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: bool,
+              t_norm: float, t_wall: float) -> LDResult:
+    pieces: list[tuple[np.ndarray, SegScores, int]] = []
+    for k, res in enumerate(results):
+        for rc, scores in res.accepted:
+            pieces.extend((part, scores, k) for part in _clip_to_core(rc, res.core)
+                          if _length(part) > 0)
+    joined = _join_across_borders(pieces)
+    segments = tuple(RoadSeg(_to_map(rc, grid), rc, scores) for rc, scores in joined
+                     if _length(rc) >= 1.0)
+    counts: dict[str, int] = {}
+    timings: dict[str, float] = {"normalization": t_norm}
+    for res in results:
+        for key, val in res.counts.items():
+            counts[key] = counts.get(key, 0) + val
+        for key, sec in res.timings.items():
+            timings[key] = timings.get(key, 0.0) + sec
+    counts["road_segs"] = len(segments)
+    counts["road_seg_points"] = int(sum(len(s.rc) for s in segments))
+    counts["tiles"] = len(results)
+    timings["wall"] = t_wall
+    rejected: tuple[RoadSeg, ...] = ()
+    rpaths: tuple[np.ndarray, ...] = ()
+    mask = None
+    if keep_debug:
+        rejected = tuple(RoadSeg(_to_map(rc, grid), rc, s, False, why) for res in results
+                         for rc, s, why in res.rejected if _mid_in(rc, res.core))
+        rpaths = tuple(rc for res in results for rc in res.rpaths if _mid_in(rc, res.core))
+        mask = np.zeros(grid.shape, bool)
+        for res in results:
+            r0, c0, h, w = res.core
+            assert res.mask_core is not None
+            mask[r0:r0 + h, c0:c0 + w] = np.unpackbits(res.mask_core, count=h * w).reshape(h, w)
+    return LDResult(grid, segments, rejected, rpaths, mask, counts, timings, p)
+
+
+def _mid_in(rc: np.ndarray, core: tuple[int, int, int, int]) -> bool:
+    r0, c0, h, w = core
+    r, c = rc[len(rc) // 2]
+    return bool(r0 - 0.5 <= r < r0 + h - 0.5 and c0 - 0.5 <= c < c0 + w - 0.5)
