@@ -37,8 +37,6 @@ References
 
 from __future__ import annotations
 
-import itertools
-import math
 from dataclasses import dataclass, field
 
 import cv2
@@ -47,6 +45,7 @@ import numpy as np
 from core.errors import InvalidInputError, InvalidParameterError
 from core.roads.line_mask import LineMask
 from core.roads.paths import RPath
+from core.roads.ragged import Polylines, grouped_mean, grouped_median
 
 __all__ = ["Seg", "SegScores", "SemanticFilterParams", "semantic_filter", "split_at_salient_points"]
 
@@ -149,6 +148,37 @@ def _arc_positions(rc: np.ndarray) -> np.ndarray:
     return np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
 
 
+def _salient_cuts(lines: Polylines, turn_deg: float, window_px: float) -> np.ndarray:
+    """Global point indexes where lines turn most (local maxima of turning above the limit)."""
+    n = len(lines.points)
+    if n == 0:
+        return np.zeros(0, np.int64)
+    s, starts = lines.global_arc()
+    lid = lines.line_of_point
+    first, last = lines.offsets[:-1][lid], lines.offsets[1:][lid] - 1
+    back = np.clip(np.searchsorted(s, s - window_px, side="right") - 1, first, last)
+    ahead = np.clip(np.searchsorted(s, s + window_px, side="left"), first, last)
+    pts = lines.points
+    v1, v2 = pts - pts[back], pts[ahead] - pts
+    norm = np.hypot(v1[:, 0], v1[:, 1]) * np.hypot(v2[:, 0], v2[:, 1])
+    cos = np.where(norm > 0, (v1 * v2).sum(axis=1) / np.where(norm > 0, norm, 1), 1.0)
+    turn = np.degrees(np.arccos(np.clip(cos, -1, 1)))
+    local = s - starts[lid]
+    length = lines.lengths()[lid]
+    turn[(local < window_px) | (local > length - window_px)] = 0.0  # ends have no turn of their own
+    hot = turn > turn_deg
+    if not hot.any():
+        return np.zeros(0, np.int64)
+    # runs of consecutive hot points within one line; cut at each run's sharpest point
+    brk = np.r_[True, ~hot[:-1] | (lid[1:] != lid[:-1])] & hot
+    run_id = np.cumsum(brk) - 1
+    idx = np.flatnonzero(hot)
+    runs = run_id[idx]
+    order = np.lexsort((-turn[idx], runs))
+    firsts = np.r_[True, runs[order][1:] != runs[order][:-1]]
+    return idx[order][firsts]
+
+
 def split_at_salient_points(rc: np.ndarray, *, turn_deg: float = 40.0,
                             window_px: float = 4.0) -> list[np.ndarray]:
     """Cut a path at its high-curvature points.
@@ -166,124 +196,104 @@ def split_at_salient_points(rc: np.ndarray, *, turn_deg: float = 40.0,
     list of (m, 2) ndarray
         The pieces; neighbouring pieces share their cut point.
     """
-    n = len(rc)
-    if n < 5:
-        return [rc]
-    s = _arc_positions(rc)
-    back = np.searchsorted(s, s - window_px, side="right") - 1
-    ahead = np.searchsorted(s, s + window_px, side="left")
-    back = np.clip(back, 0, n - 1)
-    ahead = np.clip(ahead, 0, n - 1)
-    v1 = rc - rc[back]
-    v2 = rc[ahead] - rc
-    norm = np.hypot(*v1.T) * np.hypot(*v2.T)
-    cos = np.where(norm > 0, (v1 * v2).sum(axis=1) / np.where(norm > 0, norm, 1), 1.0)
-    turn = np.degrees(np.arccos(np.clip(cos, -1, 1)))
-    turn[(s < window_px) | (s > s[-1] - window_px)] = 0.0  # ends have no turn of their own
-    cuts = []
-    i = 1
-    while i < n - 1:
-        if turn[i] > turn_deg:
-            j = i
-            while j + 1 < n - 1 and turn[j + 1] > turn_deg:
-                j += 1
-            cuts.append(i + int(np.argmax(turn[i:j + 1])))
-            i = j + 1
-        else:
-            i += 1
-    if not cuts:
-        return [rc]
-    bounds = [0, *cuts, n - 1]
-    return [rc[a:b + 1] for a, b in itertools.pairwise(bounds) if b > a]
-
-
-def _direction_consistency(rc: np.ndarray) -> float:
-    """Share of chain-code steps (length-weighted) in the best 3 adjacent of 8 direction bins."""
-    d = np.diff(rc, axis=0)
-    length = np.hypot(*d.T)
-    if length.sum() == 0:
-        return 0.0
-    bins = np.mod(np.round(np.arctan2(d[:, 0], d[:, 1]) / (np.pi / 4)).astype(int), 8)
-    hist = np.bincount(bins, weights=length, minlength=8)
-    window = hist + np.roll(hist, 1) + np.roll(hist, -1)
-    return float(window.max() / hist.sum())
-
-
-def _arc_rms(rc: np.ndarray) -> float:
-    """RMS distance of the points from their best-fitting circle or line, whichever is closer."""
-    if len(rc) < 3:
-        return 0.0
-    centred = rc - rc.mean(axis=0)
-    _, sv, _vt = np.linalg.svd(centred, full_matrices=False)
-    line_rms = float(sv[-1] / math.sqrt(len(rc)))
-    # Kåsa's algebraic circle fit: x² + y² + D x + E y + F = 0
-    x, y = centred[:, 1], centred[:, 0]
-    a = np.column_stack([x, y, np.ones_like(x)])
-    b = -(x**2 + y**2)
-    try:
-        (dd, ee, ff), *_ = np.linalg.lstsq(a, b, rcond=None)
-    except np.linalg.LinAlgError:
-        return line_rms
-    cx, cy = -dd / 2, -ee / 2
-    r2 = cx**2 + cy**2 - ff
-    if r2 <= 0:
-        return line_rms
-    circle_rms = float(np.sqrt(np.mean((np.hypot(x - cx, y - cy) - math.sqrt(r2)) ** 2)))
-    return min(line_rms, circle_rms)
-
-
-def _samples(rc: np.ndarray, step_px: float) -> tuple[np.ndarray, np.ndarray]:
-    """Points every `step_px` along a seg and the unit normals there."""
-    s = _arc_positions(rc)
-    at = np.arange(0.0, s[-1] + 1e-9, step_px) if s[-1] > 0 else np.zeros(1)
-    pts = np.column_stack([np.interp(at, s, rc[:, 0]), np.interp(at, s, rc[:, 1])])
-    ahead = np.column_stack([np.interp(np.minimum(at + 2, s[-1]), s, rc[:, 0]),
-                             np.interp(np.minimum(at + 2, s[-1]), s, rc[:, 1])])
-    behind = np.column_stack([np.interp(np.maximum(at - 2, 0), s, rc[:, 0]),
-                              np.interp(np.maximum(at - 2, 0), s, rc[:, 1])])
-    t = ahead - behind
-    t /= np.maximum(np.hypot(*t.T), 1e-9)[:, None]
-    normal = np.column_stack([t[:, 1], -t[:, 0]])  # (row, col) rotated by 90°
-    return pts, normal
+    lines = Polylines.from_list([np.asarray(rc, float)])
+    return lines.split(_salient_cuts(lines, turn_deg, window_px)).to_list()
 
 
 @dataclass(frozen=True)
-class _Profiles:
-    offsets: np.ndarray  # (K,) px along the normal
-    values: np.ndarray  # (M, K) image values
+class _Batch:
+    """Per-seg measurements of a whole batch, as arrays."""
+
+    length: np.ndarray
+    direction: np.ndarray
+    arc_rms: np.ndarray
+    width_m: np.ndarray
+    asymmetry: np.ndarray
+    contrast: np.ndarray
+    consistency: np.ndarray
+    repetition: np.ndarray
+    polarity: np.ndarray
+    snr: np.ndarray
 
 
-def _profiles(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, half: float) -> _Profiles:
+def _direction_consistency(segs: Polylines) -> np.ndarray:
+    """Per seg: share of chain-code steps (length-weighted) in the best 3 adjacent of 8 bins."""
+    d, lid = segs.steps()
+    length = np.hypot(d[:, 0], d[:, 1])
+    bins = np.mod(np.round(np.arctan2(d[:, 0], d[:, 1]) / (np.pi / 4)).astype(np.int64), 8)
+    hist = np.bincount(lid * 8 + bins, weights=length, minlength=8 * len(segs)).reshape(-1, 8)
+    window = hist + np.roll(hist, 1, axis=1) + np.roll(hist, -1, axis=1)
+    total = hist.sum(axis=1)
+    return np.where(total > 0, window.max(axis=1) / np.maximum(total, 1e-12), 0.0)
+
+
+def _arc_rms(segs: Polylines) -> np.ndarray:
+    """Per seg: RMS distance from the best-fitting circle (Kåsa) or line, whichever is closer."""
+    k = len(segs)
+    lid = segs.line_of_point
+    n = np.maximum(segs.sizes, 1).astype(float)
+
+    def mean(v: np.ndarray) -> np.ndarray:
+        return np.bincount(lid, weights=v, minlength=k) / n
+
+    x = segs.points[:, 1] - mean(segs.points[:, 1])[lid]
+    y = segs.points[:, 0] - mean(segs.points[:, 0])[lid]
+    sxx, syy, sxy = mean(x * x), mean(y * y), mean(x * y)
+    lam_min = 0.5 * (sxx + syy) - np.sqrt(0.25 * (sxx - syy) ** 2 + sxy**2)
+    line_rms = np.sqrt(np.maximum(lam_min, 0.0))
+    z = x * x + y * y
+    a = np.stack([np.stack([sxx, sxy, np.zeros(k)], -1), np.stack([sxy, syy, np.zeros(k)], -1),
+                  np.stack([np.zeros(k), np.zeros(k), np.ones(k)], -1)], axis=1)
+    b = -np.stack([mean(x * z), mean(y * z), mean(z)], axis=-1)
+    det = np.linalg.det(a)
+    ok = np.abs(det) > 1e-9
+    sol = np.zeros((k, 3))
+    if ok.any():
+        sol[ok] = np.linalg.solve(a[ok], b[ok][..., None])[..., 0]
+    cx, cy = -sol[:, 0] / 2, -sol[:, 1] / 2
+    r2 = cx**2 + cy**2 - sol[:, 2]
+    ok &= r2 > 0
+    radius = np.sqrt(np.where(ok, r2, 1.0))
+    resid = (np.hypot(x - cx[lid], y - cy[lid]) - radius[lid]) ** 2
+    circle_rms = np.where(ok, np.sqrt(mean(resid)), np.inf)
+    out = np.minimum(line_rms, circle_rms)
+    return np.where(segs.sizes >= 3, out, 0.0)
+
+
+def _profiles(image: np.ndarray, pts: np.ndarray, normal: np.ndarray,
+              half: float) -> tuple[np.ndarray, np.ndarray]:
+    """Image values along the normals: offsets (K,) and values (M, K)."""
     offsets = np.arange(-half, half + 1e-9, 0.5, dtype=np.float32)
     rows = (pts[:, :1] + normal[:, :1] * offsets[None, :]).astype(np.float32)
     cols = (pts[:, 1:] + normal[:, 1:] * offsets[None, :]).astype(np.float32)
-    vals = cv2.remap(image, cols, rows, interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-    return _Profiles(offsets, vals)
+    vals = np.empty(rows.shape, np.float32)
+    for a in range(0, len(rows), 30000):  # OpenCV maps are limited to 32767 rows
+        vals[a:a + 30000] = cv2.remap(image, cols[a:a + 30000], rows[a:a + 30000],
+                                      interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    return offsets, vals
 
 
-def _cross_section(prof: _Profiles, polarity: int) -> dict[str, np.ndarray]:
+def _cross_section(offsets: np.ndarray, v: np.ndarray, polarity: np.ndarray) -> dict[str, np.ndarray]:
     """Per profile: contrast, side asymmetry and full width at half contrast (px)."""
-    off, v = prof.offsets, prof.values.astype(np.float64)
-    centre = v[:, np.abs(off) <= 0.5].mean(axis=1)
-    half = off.max()
-    left = np.median(v[:, off <= -(half - 2.5)], axis=1)
-    right = np.median(v[:, off >= half - 2.5], axis=1)
+    v = v.astype(np.float64)
+    centre = v[:, np.abs(offsets) <= 0.5].mean(axis=1)
+    half = offsets.max()
+    left = np.median(v[:, offsets <= -(half - 2.5)], axis=1)
+    right = np.median(v[:, offsets >= half - 2.5], axis=1)
     background = 0.5 * (left + right)
     contrast = polarity * (centre - background)
     asym = np.abs(left - right) / np.maximum(np.abs(contrast), 1e-6)
-    above = polarity * (v - background[:, None]) >= 0.5 * np.maximum(contrast, 1e-6)[:, None]
-    mid = len(off) // 2
-    # width: contiguous run of `above` around the centre
-    left_run = np.argmin(above[:, :mid + 1][:, ::-1], axis=1)
-    left_run = np.where(above[:, :mid + 1].all(axis=1), mid + 1, left_run)
-    right_run = np.argmin(above[:, mid:], axis=1)
-    right_run = np.where(above[:, mid:].all(axis=1), len(off) - mid, right_run)
+    above = polarity[:, None] * (v - background[:, None]) >= 0.5 * np.maximum(contrast, 1e-6)[:, None]
+    mid = len(offsets) // 2
+    left_run = np.where(above[:, :mid + 1].all(axis=1), mid + 1,
+                        np.argmin(above[:, :mid + 1][:, ::-1], axis=1))
+    right_run = np.where(above[:, mid:].all(axis=1), len(offsets) - mid, np.argmin(above[:, mid:], axis=1))
     width = 0.5 * (left_run + right_run - 1).clip(min=0) + 0.5
-    return {"contrast": contrast, "asym": asym, "width": width, "background": background}
+    return {"contrast": contrast, "asym": asym, "width": width}
 
 
-def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: int) -> float:
-    """Share of samples with parallel same-polarity MASK lines on both sides (2–8 px away)."""
+def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: np.ndarray) -> np.ndarray:
+    """Per sample: whether parallel same-polarity MASK lines lie on both sides (2–8 px away)."""
     h, w = lm.mask.shape
     theta0 = lm.tangent[np.clip(np.round(pts[:, 0]).astype(int), 0, h - 1),
                         np.clip(np.round(pts[:, 1]).astype(int), 0, w - 1)]
@@ -299,56 +309,54 @@ def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: int
             hit &= np.abs(np.cos(lm.tangent[rr, cc] - theta0)) > 0.9
             found |= hit
         sides.append(found)
-    return float(np.mean(sides[0] & sides[1])) if len(pts) else 0.0
+    return sides[0] & sides[1]
 
 
-def _score(rc: np.ndarray, image: np.ndarray, lm: LineMask, resolution_m: float,
-           p: SemanticFilterParams) -> SegScores:
+def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: float,
+             p: SemanticFilterParams) -> _Batch:
+    k = len(segs)
     h, w = lm.mask.shape
-    ri = np.clip(np.round(rc[:, 0]).astype(int), 0, h - 1)
-    ci = np.clip(np.round(rc[:, 1]).astype(int), 0, w - 1)
-    pol_votes = lm.polarity[ri, ci]
-    polarity = 1 if pol_votes.sum() >= 0 else -1
-    snr = float(np.mean(lm.snr[ri, ci]))
-    pts, normal = _samples(rc, 2.0)
+    lid = segs.line_of_point
+    ri = np.clip(np.round(segs.points[:, 0]).astype(int), 0, h - 1)
+    ci = np.clip(np.round(segs.points[:, 1]).astype(int), 0, w - 1)
+    polarity = np.where(np.bincount(lid, weights=lm.polarity[ri, ci], minlength=k) >= 0, 1, -1)
+    snr = grouped_mean(lm.snr[ri, ci].astype(float), lid, k)
+    pts, normal, sid = segs.sample(2.0)
     half = max(p.profile_half_px, p.max_width_m / resolution_m / 2 + 3)
-    xs = _cross_section(_profiles(image, pts, normal, half), polarity)
-    noise_floor = 1e-6
-    stands_out = xs["contrast"] > np.maximum(noise_floor, 0.25 * np.abs(np.median(xs["contrast"])))
-    return SegScores(
-        length_px=float(_arc_positions(rc)[-1]),
-        direction_consistency=_direction_consistency(rc),
-        arc_rms_px=_arc_rms(rc),
-        width_m=float(np.median(xs["width"]) * resolution_m),
-        asymmetry=float(np.median(xs["asym"])),
-        contrast=float(np.median(xs["contrast"])),
-        contrast_consistency=float(np.mean(stands_out & (xs["asym"] <= 2 * p.max_asymmetry))),
-        repetition=_repetition(lm, pts, normal, polarity),
+    offsets, values = _profiles(image, pts, normal, half)
+    xs = _cross_section(offsets, values, polarity[sid].astype(float))
+    contrast = grouped_median(xs["contrast"], sid, k)
+    stands_out = (xs["contrast"] > np.maximum(1e-6, 0.25 * np.abs(contrast[sid]))) \
+        & (xs["asym"] <= 2 * p.max_asymmetry)
+    return _Batch(
+        length=segs.lengths(),
+        direction=_direction_consistency(segs),
+        arc_rms=_arc_rms(segs),
+        width_m=grouped_median(xs["width"], sid, k) * resolution_m,
+        asymmetry=grouped_median(xs["asym"], sid, k),
+        contrast=contrast,
+        consistency=grouped_mean(stands_out.astype(float), sid, k),
+        repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
     )
 
 
-def _verdict(s: SegScores, p: SemanticFilterParams) -> tuple[str, ...]:
-    reasons = []
-    if s.length_px < p.min_length_px:
-        reasons.append("short")
-    if s.width_m > p.max_width_m:
-        reasons.append("too wide")
-    if s.width_m < p.min_width_m:
-        reasons.append("too narrow")
-    if s.asymmetry > p.max_asymmetry:
-        reasons.append("edge")
-    if s.contrast <= 0 or s.contrast_consistency < p.min_contrast_consistency:
-        reasons.append("inconsistent contrast")
-    if s.repetition > p.max_repetition:
-        reasons.append("repeated structure")
-    if s.length_px < p.sure_length_px:
-        if s.direction_consistency < p.min_direction_consistency:
-            reasons.append("no consistent direction")
-        if s.arc_rms_px > p.max_arc_rms_px:
-            reasons.append("not smooth")
-    return tuple(reasons)
+def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
+    short_ok = b.length >= p.sure_length_px
+    tests = [
+        ("short", b.length < p.min_length_px),
+        ("too wide", b.width_m > p.max_width_m),
+        ("too narrow", b.width_m < p.min_width_m),
+        ("edge", b.asymmetry > p.max_asymmetry),
+        ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
+        ("repeated structure", b.repetition > p.max_repetition),
+        ("no consistent direction", ~short_ok & (b.direction < p.min_direction_consistency)),
+        ("not smooth", ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
+    ]
+    failed = np.stack([t for _, t in tests], axis=1)
+    names = [n for n, _ in tests]
+    return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
 
 
 def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, resolution_m: float,
@@ -370,7 +378,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     Returns
     -------
     list of Seg
-        Every seg with its scores; ``accepted`` tells the road-segs.
+        Every seg with its scores; ``accepted`` tells the road-segs. All segs
+        of a call are measured together in whole-array operations.
 
     Raises
     ------
@@ -387,14 +396,23 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
         raise InvalidInputError(f"image {image.shape} and MASK {lm.mask.shape} differ in shape")
     if resolution_m <= 0:
         raise InvalidParameterError(f"resolution_m must be > 0, got {resolution_m}")
-    img = np.asarray(image, dtype=np.float32)
-    out: list[Seg] = []
-    for path in paths:
-        for piece in split_at_salient_points(path.rc, turn_deg=p.split_turn_deg,
-                                             window_px=p.split_window_px):
-            if len(piece) < 2:
-                continue
-            scores = _score(piece, img, lm, resolution_m, p)
-            reasons = _verdict(scores, p)
-            out.append(Seg(rc=piece, scores=scores, accepted=not reasons, reasons=reasons))
+    usable = [q.rc for q in paths if len(q.rc) >= 2]
+    if not usable:
+        return []
+    lines = Polylines.from_list(usable)
+    segs = lines.split(_salient_cuts(lines, p.split_turn_deg, p.split_window_px))
+    segs = Polylines.from_list([a for a in segs.to_list() if len(a) >= 2])
+    if not len(segs):
+        return []
+    b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
+    reasons = _verdicts(b, p)
+    out = []
+    for i, rc in enumerate(segs.to_list()):
+        scores = SegScores(
+            length_px=float(b.length[i]), direction_consistency=float(b.direction[i]),
+            arc_rms_px=float(b.arc_rms[i]), width_m=float(b.width_m[i]),
+            asymmetry=float(b.asymmetry[i]), contrast=float(b.contrast[i]),
+            contrast_consistency=float(b.consistency[i]), repetition=float(b.repetition[i]),
+            polarity=int(b.polarity[i]), snr=float(b.snr[i]))
+        out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out
