@@ -288,7 +288,7 @@ def _cross_section(offsets: np.ndarray, v: np.ndarray, polarity: np.ndarray) -> 
     left_run = np.where(above[:, :mid + 1].all(axis=1), mid + 1,
                         np.argmin(above[:, :mid + 1][:, ::-1], axis=1))
     right_run = np.where(above[:, mid:].all(axis=1), len(offsets) - mid, np.argmin(above[:, mid:], axis=1))
-    width = 0.5 * (left_run + right_run - 1).clip(min=0) + 0.5
+    width = 0.5 * (left_run + right_run - 1).clip(min=0)  # samples are 0.5 px apart
     return {"contrast": contrast, "asym": asym, "width": width}
 
 

@@ -1,0 +1,114 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from affine import Affine
+from scenes import UTM, write_drawn
+
+from core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
+from core.raster import Grid, write_raster
+from core.roads.pipeline import LDParams, delineate_segments
+
+
+def _union(result):
+    return shapely.union_all([s.geometry for s in result.segments])
+
+
+def _coverage(a, b, tol):
+    return a.intersection(b.buffer(tol)).length / a.length
+
+
+@pytest.fixture(scope="module")
+def drawn(tmp_path_factory):
+    return write_drawn(tmp_path_factory.mktemp("ld") / "drawn.tif")
+
+
+def test_segments_follow_the_drawn_roads(drawn):
+    path, roads = drawn
+    result = delineate_segments(path)
+    ref = shapely.union_all(roads)
+    der = _union(result)
+    assert _coverage(ref, der, 8.0) >= 0.85  # completeness at 2 LD pixels
+    assert _coverage(der, ref, 8.0) >= 0.95  # correctness
+    c = result.counts
+    assert c["pixels"] == 600 * 600
+    assert c["pixels"] > c["mask_points"] > c["rpath_points"] > c["road_seg_points"] > 0
+    assert set(result.timings) >= {"read", "mask", "mst", "paths", "sf", "wall"}
+
+
+def test_tiled_run_matches_untiled_without_seams_or_duplicates(drawn):
+    path, _ = drawn
+    whole = delineate_segments(path, params=LDParams(tile_px=1024))
+    tiled = delineate_segments(path, params=LDParams(tile_px=128))
+    assert tiled.counts["tiles"] == 25 and whole.counts["tiles"] == 1
+    a, b = _union(whole), _union(tiled)
+    assert _coverage(a, b, 1.0) >= 0.98 and _coverage(b, a, 1.0) >= 0.98
+    total = sum(s.geometry.length for s in tiled.segments)
+    assert total <= 1.01 * b.length  # no piece counted twice
+    assert abs(total - sum(s.geometry.length for s in whole.segments)) <= 0.02 * total
+    # no seams: ends of tiled segments do not gather on the 128 px tile borders
+    borders = [420000 + 4 * 128 * k for k in range(1, 5)]
+    ends = np.array([s.geometry.coords[i][:2] for s in tiled.segments for i in (0, -1)])
+    near = (np.min(np.abs(ends[:, 0:1] - np.array(borders)), axis=1) < 4).sum()
+    whole_ends = np.array([s.geometry.coords[i][:2] for s in whole.segments for i in (0, -1)])
+    near_whole = (np.min(np.abs(whole_ends[:, 0:1] - np.array(borders)), axis=1) < 4).sum()
+    assert near <= near_whole + 2
+
+
+def test_process_pool_gives_the_same_segments(drawn):
+    path, _ = drawn
+    serial = delineate_segments(path, params=LDParams(tile_px=256))
+    pooled = delineate_segments(path, params=LDParams(tile_px=256), workers=2)
+    assert len(serial.segments) == len(pooled.segments)
+    assert shapely.equals_exact(_union(serial), _union(pooled), 1e-9)
+
+
+def test_sixteen_bit_and_float_inputs(tmp_path):
+    p16, roads = write_drawn(tmp_path / "u16.tif", dtype="uint16")
+    pf, _ = write_drawn(tmp_path / "f32.tif", dtype="float32")
+    ref = shapely.union_all(roads)
+    for p in (p16, pf):
+        assert _coverage(ref, _union(delineate_segments(p)), 8.0) >= 0.85
+
+
+def test_blank_image_gives_empty_result(tmp_path):
+    grid = Grid(UTM, Affine(4, 0, 420000, 0, -4, 4510000), 200, 200)
+    path = write_raster(tmp_path / "blank.tif", np.full((200, 200), 90, np.uint8), grid)
+    result = delineate_segments(path)
+    assert result.segments == () and result.counts["mask_points"] == 0
+
+
+def test_all_nodata_is_refused(tmp_path):
+    grid = Grid(UTM, Affine(4, 0, 420000, 0, -4, 4510000), 200, 200)
+    path = write_raster(tmp_path / "nodata.tif", np.zeros((200, 200), np.uint8), grid, nodata=0)
+    with pytest.raises(EmptyInputError, match="no valid pixels"):
+        delineate_segments(path)
+
+
+def test_no_crs_refused_unless_assumed(tmp_path):
+    from scenes import drawn_roads
+
+    img, _ = drawn_roads(300)
+    grid = Grid(None, Affine(4, 0, 0, 0, -4, 0), 300, 300)
+    path = write_raster(tmp_path / "nocrs.tif", img, grid)
+    with pytest.raises(CRSError):
+        delineate_segments(path)
+    assert delineate_segments(path, assume_crs="EPSG:32618").segments
+
+
+def test_five_bands_and_bad_resolution(tmp_path):
+    grid = Grid(UTM, Affine(4, 0, 420000, 0, -4, 4510000), 64, 64)
+    path = write_raster(tmp_path / "five.tif", np.zeros((5, 64, 64), np.uint8), grid)
+    with pytest.raises(InvalidInputError):
+        delineate_segments(path)
+    for bad in (1.0, 9.0):
+        with pytest.raises(InvalidParameterError):
+            LDParams(resolution_m=bad)
+
+
+def test_input_file_not_modified(drawn):
+    path, _ = drawn
+    before = path.read_bytes()
+    delineate_segments(path)
+    assert path.read_bytes() == before

@@ -1,0 +1,103 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.errors import InvalidInputError, InvalidParameterError
+from core.roads.line_mask import line_mask
+from core.roads.mst import spanning_forest
+from core.roads.paths import RPath, parse_paths
+from core.roads.semantic_filter import SemanticFilterParams, semantic_filter, split_at_salient_points
+
+
+def _run(img, **kw):
+    lm = line_mask(img)
+    f = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity)
+    rc = f.points + lm.offset[:, f.points[:, 0], f.points[:, 1]].T
+    paths = parse_paths(f, rc=rc, intensity=img[f.points[:, 0], f.points[:, 1]])
+    return semantic_filter(paths, img, lm, resolution_m=4.0, params=SemanticFilterParams(**kw)), lm
+
+
+def _background(shape, seed=0, noise=0.015):
+    rng = np.random.default_rng(seed)
+    return np.full(shape, 0.45, np.float32) + rng.normal(0, noise, shape).astype(np.float32)
+
+
+def test_split_at_a_corner_only():
+    t = np.arange(0, 40, 1.0)
+    corner = np.r_[np.column_stack([np.zeros_like(t), t]), np.column_stack([t[1:], np.full(39, 39.0)])]
+    pieces = split_at_salient_points(corner)
+    assert len(pieces) == 2
+    np.testing.assert_array_equal(pieces[0][-1], pieces[1][0])
+    assert pieces[0][-1].tolist() == pytest.approx([0, 39], abs=1.01)
+    theta = np.linspace(0, np.pi / 2, 200)  # a smooth quarter circle of radius 60 px
+    arc = np.column_stack([60 * np.sin(theta), 60 * np.cos(theta)])
+    assert len(split_at_salient_points(arc)) == 1
+
+
+def test_road_accepted_river_rejected_as_too_wide():
+    img = _background((160, 300))
+    yy = np.arange(160)[:, None]
+    img += 0.25 * (np.abs(yy - 40) < 1.25)  # a 2.5 px (10 m) light road
+    img -= 0.2 * (np.abs(yy - 110) < 4.0)  # an 8 px (32 m) dark river
+    segs, _ = _run(img)
+    accepted = [s for s in segs if s.accepted]
+    assert accepted and all(abs(np.median(s.rc[:, 0]) - 40) < 1.5 for s in accepted)
+    assert sum(s.scores.length_px for s in accepted) > 250
+    river = [s for s in segs if abs(np.median(s.rc[:, 0]) - 110) < 3]
+    assert all(not s.accepted for s in river)
+    assert any("too wide" in s.reasons for s in river)
+    road = accepted[0].scores
+    assert road.polarity == 1 and road.width_m == pytest.approx(10, abs=4)
+
+
+def test_furrows_rejected_as_repeated_structure():
+    img = _background((300, 300))
+    xx = np.arange(300)[None, :]
+    img[100:200, 100:200] += (0.15 * ((xx % 5) < 2))[:, 100:200]  # a field furrowed every 5 px (20 m)
+    segs, _ = _run(img)
+    assert segs
+    accepted_length = sum(s.scores.length_px for s in segs if s.accepted)
+    total = sum(s.scores.length_px for s in segs)
+    assert accepted_length < 0.1 * total
+    assert any("repeated structure" in s.reasons for s in segs)
+
+
+def test_step_edge_rejected():
+    img = _background((120, 200))
+    img[60:] += 0.3
+    segs, _ = _run(img)
+    assert not any(s.accepted and abs(np.median(s.rc[:, 0]) - 60) < 4 for s in segs)
+
+
+def test_short_and_rough_segs_rejected():
+    rng = np.random.default_rng(4)
+    img = _background((100, 100))
+    for _ in range(40):  # scattered blobs: short, random clutter
+        r, c = rng.integers(5, 95, 2)
+        img[r:r + 2, c:c + 3] += 0.3
+    segs, _ = _run(img)
+    assert not any(s.accepted for s in segs)
+
+
+def test_empty_and_bad_inputs():
+    img = _background((50, 50))
+    lm = line_mask(img)
+    assert semantic_filter([], img, lm, resolution_m=4.0) == []
+    with pytest.raises(InvalidInputError):
+        semantic_filter([], img[:10], lm, resolution_m=4.0)
+    with pytest.raises(InvalidParameterError):
+        semantic_filter([], img, lm, resolution_m=0)
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(min_width_m=20, max_width_m=10)
+
+
+def test_inputs_not_modified():
+    img = _background((160, 300))
+    img += 0.25 * (np.abs(np.arange(160)[:, None] - 40) < 1.25)
+    lm = line_mask(img)
+    path = RPath(nodes=np.arange(200), rc=np.column_stack([np.full(200, 40.0), np.arange(50, 250.0)]))
+    before_img, before_rc = img.copy(), path.rc.copy()
+    semantic_filter([path], img, lm, resolution_m=4.0)
+    np.testing.assert_array_equal(img, before_img)
+    np.testing.assert_array_equal(path.rc, before_rc)
