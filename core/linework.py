@@ -136,19 +136,23 @@ def split_line(line: LineString, distances: Sequence[float]) -> list[LineString]
 
 def _snap_ends_onto_interiors(pieces: list[LineString], tol: float) -> list[LineString]:
     """Split lines where another line's endpoint comes within `tol` of their interior."""
-    tree = shapely.STRtree(pieces)
-    ends = [shapely.Point(p.coords[k]) for p in pieces for k in (0, -1)]
-    owner = np.repeat(np.arange(len(pieces)), 2)
-    pairs = tree.query(ends, predicate="dwithin", distance=tol)
+    arr = np.asarray(pieces, dtype=object)
+    tree = shapely.STRtree(arr)
+    starts, ends = shapely.get_point(arr, 0), shapely.get_point(arr, -1)
+    points = np.empty(2 * len(arr), dtype=object)
+    points[0::2], points[1::2] = starts, ends
+    owner = np.repeat(np.arange(len(arr)), 2)
+    end_i, line_i = tree.query(points, predicate="dwithin", distance=tol)
+    other = owner[end_i] != line_i
+    end_i, line_i = end_i[other], line_i[other]
+    if not len(end_i):
+        return pieces
+    d = shapely.line_locate_point(arr[line_i], points[end_i])
+    length = shapely.length(arr[line_i])
+    interior = np.minimum(d, length - d) > tol  # near the other line's own end: merged later instead
     cuts: dict[int, list[float]] = {}
-    for end_i, line_i in zip(*pairs, strict=True):
-        if owner[end_i] == line_i:
-            continue
-        line = pieces[line_i]
-        d = line.project(ends[end_i])
-        if min(d, line.length - d) <= tol:  # that is near the other line's own end: merged later
-            continue
-        cuts.setdefault(int(line_i), []).append(float(d))
+    for li, di in zip(line_i[interior].tolist(), d[interior].tolist(), strict=True):
+        cuts.setdefault(li, []).append(di)
     if not cuts:
         return pieces
     out: list[LineString] = []
