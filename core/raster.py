@@ -893,6 +893,7 @@ class RasterWriter:
                     os.replace(tmp_cog, self._tmp)
                 finally:
                     tmp_cog.unlink(missing_ok=True)
+            os.chmod(self._tmp, 0o644)  # mkstemp makes 0600; a product is for everyone to read
             os.replace(self._tmp, self.path)
         except RasterioError as err:
             self._abort()

@@ -18,10 +18,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from rasterio.windows import Window
 from shapely import LineString
 
 from core import __version__
-from core.raster import write_raster
+from core.raster import RasterWriter
 from core.roads.pipeline import LDResult, RoadSeg
 from core.vector import Feature, write_geojson
 
@@ -80,9 +81,7 @@ def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrit
     crs = result.grid.crs
     assert crs is not None
     written = []
-    if result.mask is not None:
-        written.append(write_raster(folder / "mask.tif", result.mask.astype(np.uint8), result.grid,
-                                    overwrite=overwrite))
+    written.append(_write_mask(folder / "mask.tif", result, overwrite=overwrite))
     member = {"delineate": metadata(result, stage="debug")}
     rpath_feats = [Feature(_line(rc, result), {"kind": "rpath", "rpath_id": i, "points": len(rc)})
                    for i, rc in enumerate(result.rpaths) if len(rc) >= 2]
@@ -96,6 +95,16 @@ def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrit
                                               kind="rejected_seg"),
                                  crs=crs, members=member, overwrite=overwrite))
     return written
+
+
+def _write_mask(path: Path, result: LDResult, *, overwrite: bool) -> Path:
+    """The MASK as a uint8 0/1 GeoTIFF on the LD grid, written in strips (bounded memory)."""
+    h, w = result.mask.shape
+    with RasterWriter(path, result.grid, count=1, dtype="uint8", overwrite=overwrite) as writer:
+        for r0 in range(0, h, 1024):
+            r1 = min(h, r0 + 1024)
+            writer.write(result.mask.window(r0, r1, 0, w).astype(np.uint8), Window(0, r0, w, r1 - r0))
+    return path
 
 
 def _line(rc: np.ndarray, result: LDResult) -> LineString:

@@ -44,7 +44,10 @@ from core.roads.mst import MSTParams, spanning_forest
 from core.roads.paths import PathParams, parse_paths
 from core.roads.semantic_filter import SegScores, SemanticFilterParams, semantic_filter
 
-__all__ = ["LDParams", "LDResult", "RoadSeg", "delineate_segments", "ld_grid", "measure_normalization"]
+__all__ = [
+    "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments", "ld_grid",
+    "measure_normalization",
+]
 
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
@@ -78,8 +81,8 @@ class LDParams:
         if not lo <= self.resolution_m <= hi:
             raise InvalidParameterError(
                 f"LD resolution must be between {lo:g} and {hi:g} m, got {self.resolution_m:g}")
-        if self.tile_px < 128:
-            raise InvalidParameterError(f"tile_px must be >= 128, got {self.tile_px}")
+        if self.tile_px < 128 or self.tile_px % 8:
+            raise InvalidParameterError(f"tile_px must be a multiple of 8, >= 128, got {self.tile_px}")
         if self.halo_px < self.mask.halo_px:
             raise InvalidParameterError(f"halo_px must be >= {self.mask.halo_px} (the filters' reach)")
 
@@ -105,6 +108,54 @@ class RoadSeg:
 
 
 @dataclass(frozen=True, eq=False)
+class PackedMask:
+    """The MASK of a whole image, eight pixels a byte (a 16,000² MASK takes 32 MB).
+
+    Attributes
+    ----------
+    bits : (H, ceil(W / 8)) ndarray of uint8
+        Rows packed with :func:`numpy.packbits` (big-endian bit order).
+    shape : (int, int)
+        (H, W) in pixels of the LD grid.
+    """
+
+    bits: np.ndarray
+    shape: tuple[int, int]
+
+    @classmethod
+    def empty(cls, shape: tuple[int, int]) -> PackedMask:
+        """An all-False mask."""
+        return cls(np.zeros((shape[0], (shape[1] + 7) // 8), np.uint8), shape)
+
+    def put(self, r0: int, c0: int, block: np.ndarray) -> None:
+        """Write a bool block at (r0, c0); `c0` must be a multiple of 8."""
+        if c0 % 8:
+            raise InvalidParameterError(f"column offset {c0} is not a multiple of 8")
+        packed = np.packbits(block, axis=1)
+        self.bits[r0:r0 + block.shape[0], c0 // 8:c0 // 8 + packed.shape[1]] = packed
+
+    def window(self, r0: int, r1: int, c0: int, c1: int) -> np.ndarray:
+        """The bool window [r0, r1) × [c0, c1); pixels outside the image are False."""
+        h, w = self.shape
+        out = np.zeros((max(r1 - r0, 0), max(c1 - c0, 0)), bool)
+        rr0, rr1, cc0, cc1 = max(r0, 0), min(r1, h), max(c0, 0), min(c1, w)
+        if rr1 <= rr0 or cc1 <= cc0:
+            return out
+        b0, b1 = cc0 // 8, (cc1 + 7) // 8
+        rows = np.unpackbits(self.bits[rr0:rr1, b0:b1], axis=1)
+        out[rr0 - r0:rr1 - r0, cc0 - c0:cc1 - c0] = rows[:, cc0 - 8 * b0:cc1 - 8 * b0].astype(bool)
+        return out
+
+    def full(self) -> np.ndarray:
+        """The whole mask as bool (H, W)."""
+        return self.window(0, self.shape[0], 0, self.shape[1])
+
+    def count(self) -> int:
+        """Number of mask points."""
+        return int(np.unpackbits(self.bits, axis=1)[:, :self.shape[1]].sum())
+
+
+@dataclass(frozen=True, eq=False)
 class LDResult:
     """The outcome of LD → SF.
 
@@ -118,8 +169,8 @@ class LDResult:
         What SF turned down, with reasons (kept when asked for).
     rpaths : tuple of ndarray
         RPATHS in global pixel (row, col) (kept when asked for).
-    mask : ndarray of bool or None
-        The MASK on the LD grid (kept when asked for).
+    mask : PackedMask
+        The MASK on the LD grid (the linker looks for evidence in it).
     counts : dict
         Points and segments per stage, as the paper reports them.
     timings : dict
@@ -130,7 +181,7 @@ class LDResult:
     segments: tuple[RoadSeg, ...]
     rejected: tuple[RoadSeg, ...]
     rpaths: tuple[np.ndarray, ...]
-    mask: np.ndarray | None
+    mask: PackedMask
     counts: dict[str, int]
     timings: dict[str, float]
     params: LDParams
@@ -154,7 +205,7 @@ class _TileResult:
     accepted: list[tuple[np.ndarray, SegScores]]
     rejected: list[tuple[np.ndarray, SegScores, tuple[str, ...]]]
     rpaths: list[np.ndarray]
-    mask_core: np.ndarray | None
+    mask_core: np.ndarray
     counts: dict[str, int]
     timings: dict[str, float]
 
@@ -245,7 +296,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs if not s.accepted] \
         if task.keep_debug else []
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
-    mask_core = np.packbits(lm.mask[inner]) if task.keep_debug else None
+    mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
 
 
@@ -412,16 +463,14 @@ def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: b
     timings["wall"] = t_wall
     rejected: tuple[RoadSeg, ...] = ()
     rpaths: tuple[np.ndarray, ...] = ()
-    mask = None
     if keep_debug:
         rejected = tuple(RoadSeg(_to_map(rc, grid), rc, s, False, why) for res in results
                          for rc, s, why in res.rejected if _mid_in(rc, res.core))
         rpaths = tuple(rc for res in results for rc in res.rpaths if _mid_in(rc, res.core))
-        mask = np.zeros(grid.shape, bool)
-        for res in results:
-            r0, c0, h, w = res.core
-            assert res.mask_core is not None
-            mask[r0:r0 + h, c0:c0 + w] = np.unpackbits(res.mask_core, count=h * w).reshape(h, w)
+    mask = PackedMask.empty(grid.shape)
+    for res in results:
+        r0, c0, h, _ = res.core
+        mask.bits[r0:r0 + h, c0 // 8:c0 // 8 + res.mask_core.shape[1]] = res.mask_core
     return LDResult(grid, segments, rejected, rpaths, mask, counts, timings, p)
 
 

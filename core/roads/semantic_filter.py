@@ -119,6 +119,7 @@ class SegScores:
     asymmetry: float
     contrast: float
     contrast_consistency: float
+    uniformity: float
     repetition: float
     polarity: int
     snr: float
@@ -211,6 +212,7 @@ class _Batch:
     asymmetry: np.ndarray
     contrast: np.ndarray
     consistency: np.ndarray
+    uniformity: np.ndarray
     repetition: np.ndarray
     polarity: np.ndarray
     snr: np.ndarray
@@ -328,6 +330,7 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     contrast = grouped_median(xs["contrast"], sid, k)
     stands_out = (xs["contrast"] > np.maximum(1e-6, 0.25 * np.abs(contrast[sid]))) \
         & (xs["asym"] <= 2 * p.max_asymmetry)
+    spread = grouped_median(np.abs(xs["contrast"] - contrast[sid]), sid, k) * 1.4826
     return _Batch(
         length=segs.lengths(),
         direction=_direction_consistency(segs),
@@ -336,6 +339,7 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         asymmetry=grouped_median(xs["asym"], sid, k),
         contrast=contrast,
         consistency=grouped_mean(stands_out.astype(float), sid, k),
+        uniformity=spread / np.maximum(np.abs(contrast), 1e-6),
         repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
@@ -412,7 +416,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             length_px=float(b.length[i]), direction_consistency=float(b.direction[i]),
             arc_rms_px=float(b.arc_rms[i]), width_m=float(b.width_m[i]),
             asymmetry=float(b.asymmetry[i]), contrast=float(b.contrast[i]),
-            contrast_consistency=float(b.consistency[i]), repetition=float(b.repetition[i]),
+            contrast_consistency=float(b.consistency[i]), uniformity=float(b.uniformity[i]),
+            repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out
