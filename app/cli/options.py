@@ -15,7 +15,7 @@ T = TypeVar("T")
 overwrite_opt = click.option("--overwrite", is_flag=True, default=False,
                              help="Replace output files that exist.")
 quiet_opt = click.option("-q", "--quiet", is_flag=True, default=False,
-                         help="No progress bars and no summary line.")
+                         help="Quiet: no progress on stderr and no summary line.")
 
 #: An input file that must exist (checked by click with a one-line error).
 input_file = click.Path(exists=True, dir_okay=False, readable=True)
