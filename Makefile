@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml
 venv: $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/python -m app.demo --out $(OUT)
+	$(BIN)/python -m app.demo --out $(OUT)/demo
 
 test: $(STAMP)
 	$(BIN)/ruff check .

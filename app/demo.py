@@ -1,0 +1,89 @@
+"""``make demo``: a sample scene, the road job on it, the evaluation, and where the files are.
+
+Runs with the embedded defaults and nothing to install beyond the project:
+
+1. a synthetic rural scene (``delineate synth``) into ``OUT/scene``;
+2. the road job on its orthophoto (``delineate roads``) → ``OUT/roads.geojson``;
+3. the evaluation against the scene's reference (``delineate evaluate``) →
+   ``OUT/report.json`` and ``OUT/overlay.png`` (TP green, FP red, FN blue).
+
+It prints the paths and the scores. ``python -m app.demo --out DIR``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+from core.errors import CoreError
+
+
+def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) -> dict[str, object]:
+    """Run the demo into `out` (replacing an earlier demo there) and return its summary."""
+    from core.evaluation.overlay import render_overlay, write_overlay
+    from core.evaluation.report import evaluate_files
+    from core.fileio import atomic_write_json
+    from core.parallel import default_workers
+    from core.roads.outputs import write_segments
+    from core.roads.pipeline import LDParams, delineate_segments
+    from core.synth import generate_scene
+
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    scene = generate_scene(out / "scene", seed=seed, kind="rural", size=size, resolution=resolution,
+                           overwrite=True)
+    t1 = time.perf_counter()
+    result = delineate_segments(scene.image, params=LDParams(), workers=default_workers())
+    roads = write_segments(out / "roads.geojson", result, overwrite=True, source=str(scene.image))
+    t2 = time.perf_counter()
+    report = evaluate_files(roads, scene.reference, tolerance_m=2 * result.params.resolution_m,
+                            dont_evaluate=scene.dont_evaluate)
+    atomic_write_json(out / "report.json", report.to_dict(), overwrite=True)
+    overlay = out / "overlay.png"
+    if report.match is not None:
+        write_overlay(overlay, render_overlay(report.match.pieces(), crs=report.inputs.metric_crs,
+                                              report=report, image=scene.image), overwrite=True)
+    t3 = time.perf_counter()
+    return {
+        "scene": str(scene.outdir),
+        "image": str(scene.image),
+        "reference": str(scene.reference),
+        "roads": str(roads),
+        "report": str(out / "report.json"),
+        "overlay": str(overlay),
+        "stage": "segments (LD → SF)",
+        "scores": {"completeness": report.completeness, "correctness": report.correctness,
+                   "quality": report.quality,
+                   "apls": report.apls.apls if report.apls is not None else None,
+                   "tolerance_m": report.inputs.tolerance_m},
+        "counts": result.counts,
+        "seconds": {"synth": round(t1 - t0, 2), "roads": round(t2 - t1, 2),
+                    "evaluate": round(t3 - t2, 2)},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command-line entry: ``python -m app.demo [--out DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m app.demo", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=Path("out") / "demo", help="output folder")
+    parser.add_argument("--seed", type=int, default=7)
+    args = parser.parse_args(argv)
+    try:
+        summary = run(args.out, seed=args.seed)
+    except CoreError as err:
+        print(f"demo: error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(summary, indent=2))
+    scores = summary["scores"]
+    assert isinstance(scores, dict)
+    print(f"\nDemo written to {args.out}/: open {summary['overlay']} to see the roads and the errors.")
+    print("completeness {completeness:.3f}  correctness {correctness:.3f}  quality {quality:.3f}"
+          .format(**{k: (v if v is not None else float('nan')) for k, v in scores.items()}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
