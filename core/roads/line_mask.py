@@ -80,9 +80,9 @@ class LineMaskParams:
     """
 
     sigmas_px: tuple[float, ...] = (1.0, 1.5, 2.2)
-    high_snr: float = 7.0
-    low_snr: float = 3.5
-    max_edge_ratio: float = 0.5
+    high_snr: float = 2.5
+    low_snr: float = 1.2
+    max_edge_ratio: float = 1.0
     min_component_px: int = 5
     polarity: Literal["both", "light", "dark"] = "both"
 

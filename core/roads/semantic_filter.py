@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+import shapely
 
 from core.errors import InvalidInputError, InvalidParameterError
 from core.roads.line_mask import LineMask
@@ -81,6 +82,17 @@ class SemanticFilterParams:
         sides with the seg's polarity.
     max_repetition : float
         Largest share of the seg with parallel lines on both sides.
+    max_roughness : float
+        Largest band-passed brightness variation along the seg over its
+        contrast (a row of tree crowns is rough, a road surface is not).
+    max_roughness_long : float
+        The same bound for segs longer than `sure_length_px`.
+    roughness_band_m : (float, float)
+        The band (Gaussian σ, metres) of that variation.
+    side_lobe_px : float
+        An accepted seg lying for most of its length within this distance of
+        a stronger accepted seg is an echo of it (the dark flanks of a light
+        road, a second answer to the same road) and is dropped.
     profile_half_px : float
         Half-length of the cross profiles.
     """
@@ -96,6 +108,10 @@ class SemanticFilterParams:
     max_asymmetry: float = 1.0
     min_contrast_consistency: float = 0.5
     max_repetition: float = 0.5
+    max_roughness: float = 0.09
+    max_roughness_long: float = 0.13
+    roughness_band_m: tuple[float, float] = (1.0, 8.0)
+    side_lobe_px: float = 3.5
     profile_half_px: float = 8.0
 
     def __post_init__(self) -> None:
@@ -120,6 +136,7 @@ class SegScores:
     contrast: float
     contrast_consistency: float
     uniformity: float
+    roughness: float
     repetition: float
     polarity: int
     snr: float
@@ -213,6 +230,7 @@ class _Batch:
     contrast: np.ndarray
     consistency: np.ndarray
     uniformity: np.ndarray
+    roughness: np.ndarray
     repetition: np.ndarray
     polarity: np.ndarray
     snr: np.ndarray
@@ -314,6 +332,46 @@ def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: np.
     return sides[0] & sides[1]
 
 
+def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contrast: np.ndarray,
+               resolution_m: float, band_m: tuple[float, float]) -> np.ndarray:
+    """Per seg: band-passed variation of the brightness along the line, over its contrast.
+
+    The line's middle third is sampled every metre (or every quarter pixel)
+    and averaged across; the along-line signal is band-passed between
+    ``band_m`` (Gaussian σ in metres) and its spread is divided by the seg's
+    contrast. Asphalt and gravel vary little at the 2–8 m scale; a row of
+    tree crowns (a hedgerow), a line of roofs or a chain of shadows varies a
+    lot: this is our measure of the paper's "randomness" of a seg.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    k = len(segs)
+    step = min(0.25, 1.0 / resolution_m)
+    pts, normal, sid = segs.sample(step)
+    quarter = np.maximum(np.nan_to_num(width_px[sid], nan=1.0) / 4, 0.25)[:, None]
+    offs = np.array([-1.0, 0.0, 1.0])[None, :] * quarter
+    rows = (pts[:, :1] + normal[:, :1] * offs).astype(np.float32)
+    cols = (pts[:, 1:] + normal[:, 1:] * offs).astype(np.float32)
+    vals = np.empty(rows.shape, np.float32)
+    for a in range(0, len(rows), 30000):  # OpenCV maps are limited to 32767 rows
+        vals[a:a + 30000] = cv2.remap(image, cols[a:a + 30000], rows[a:a + 30000],
+                                      interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+    v = vals.mean(axis=1).astype(np.float64)
+    small = band_m[0] / resolution_m / step
+    big = band_m[1] / resolution_m / step
+    bounds = np.r_[0, np.cumsum(np.bincount(sid, minlength=k))]
+    out = np.full(k, np.nan)
+    for i in range(k):
+        vi = v[bounds[i]:bounds[i + 1]]
+        if len(vi) < 8:
+            continue
+        bp = gaussian_filter1d(vi, small, mode="nearest") - gaussian_filter1d(vi, big, mode="nearest")
+        trim = int(big)
+        inner = bp[trim:-trim] if len(bp) > 2 * trim + 8 else bp
+        out[i] = float(np.std(inner))
+    return out / np.maximum(np.abs(contrast), 1e-6)
+
+
 def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: float,
              p: SemanticFilterParams) -> _Batch:
     k = len(segs)
@@ -331,19 +389,42 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     stands_out = (xs["contrast"] > np.maximum(1e-6, 0.25 * np.abs(contrast[sid]))) \
         & (xs["asym"] <= 2 * p.max_asymmetry)
     spread = grouped_median(np.abs(xs["contrast"] - contrast[sid]), sid, k) * 1.4826
+    width_m = grouped_median(xs["width"], sid, k) * resolution_m
     return _Batch(
         length=segs.lengths(),
         direction=_direction_consistency(segs),
         arc_rms=_arc_rms(segs),
-        width_m=grouped_median(xs["width"], sid, k) * resolution_m,
+        width_m=width_m,
         asymmetry=grouped_median(xs["asym"], sid, k),
         contrast=contrast,
         consistency=grouped_mean(stands_out.astype(float), sid, k),
         uniformity=spread / np.maximum(np.abs(contrast), 1e-6),
+        roughness=_roughness(segs, image, width_m / resolution_m, contrast, resolution_m, p.roughness_band_m),
         repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
     )
+
+
+def _side_lobes(segs: Polylines, b: _Batch, reasons: list[tuple[str, ...]], dist_px: float) -> list[int]:
+    """Accepted segs that run, for 60 % of their length, within `dist_px` of a stronger accepted one."""
+    accepted = [i for i, r in enumerate(reasons) if not r]
+    if len(accepted) < 2:
+        return []
+    lines = [shapely.LineString(segs.points[segs.offsets[i]:segs.offsets[i + 1]]) for i in accepted]
+    tree = shapely.STRtree(lines)
+    left, right = tree.query(lines, predicate="dwithin", distance=dist_px)
+    strength = b.snr * np.abs(b.contrast)
+    out = []
+    for a in np.unique(left):
+        others = right[(left == a) & (right != a)]
+        stronger = [o for o in others if strength[accepted[o]] > strength[accepted[a]]]
+        if not stronger:
+            continue
+        near = shapely.union_all([lines[o] for o in stronger]).buffer(dist_px)
+        if lines[a].intersection(near).length >= 0.6 * lines[a].length:
+            out.append(accepted[a])
+    return out
 
 
 def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
@@ -355,6 +436,7 @@ def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
         ("edge", b.asymmetry > p.max_asymmetry),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
+        ("rough", b.roughness > np.where(short_ok, p.max_roughness_long, p.max_roughness)),
         ("no consistent direction", ~short_ok & (b.direction < p.min_direction_consistency)),
         ("not smooth", ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
     ]
@@ -410,6 +492,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
         return []
     b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
     reasons = _verdicts(b, p)
+    for i in _side_lobes(segs, b, reasons, p.side_lobe_px):
+        reasons[i] = (*reasons[i], "beside a stronger line")
     out = []
     for i, rc in enumerate(segs.to_list()):
         scores = SegScores(
@@ -417,6 +501,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             arc_rms_px=float(b.arc_rms[i]), width_m=float(b.width_m[i]),
             asymmetry=float(b.asymmetry[i]), contrast=float(b.contrast[i]),
             contrast_consistency=float(b.consistency[i]), uniformity=float(b.uniformity[i]),
+            roughness=float(b.roughness[i]),
             repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
