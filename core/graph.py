@@ -91,8 +91,14 @@ class RoadGraph:
         if len(coords) < 2:
             raise InvalidInputError("an edge needs at least two coordinates")
         ndim = coords.shape[1]
-        coords[0, :2] = self.graph.nodes[u]["xy"][:2]
-        coords[-1, :2] = self.graph.nodes[v]["xy"][:2]
+        pu = np.asarray(self.graph.nodes[u]["xy"][:2])
+        pv = np.asarray(self.graph.nodes[v]["xy"][:2])
+        forward = np.hypot(*(coords[0, :2] - pu)) + np.hypot(*(coords[-1, :2] - pv))
+        backward = np.hypot(*(coords[-1, :2] - pu)) + np.hypot(*(coords[0, :2] - pv))
+        if backward < forward:
+            coords = coords[::-1].copy()  # the geometry runs from u to v
+        coords[0, :2] = pu
+        coords[-1, :2] = pv
         geom = LineString(coords[:, :ndim])
         data = {"width_m": None, "confidence": 1.0, "dubious": False, "flags": [], **attrs}
         return int(self.graph.add_edge(u, v, geometry=geom, **data))

@@ -1,0 +1,272 @@
+"""The road job: LD → SF → SNL → a RoadGraph with confidences, at an operating point.
+
+:func:`extract_roads` is what ``delineate roads`` and the service's
+``road-extraction`` process run. It chains :func:`core.roads.pipeline.
+delineate_segments` (tiled, parallel) and :func:`core.roads.linker.
+link_segments`, and grades every edge of the result:
+
+* **confidence** in [0, 1] from the edge's evidence: the share of its length
+  that the MASK supports, the line strength and contrast consistency of the
+  road-segs it was made of, and how it was linked (a link the MASK did not
+  confirm counts less);
+* **dubious** with the reasons in ``flags`` where a person should look
+  (weak MASK support, an unconfirmed link, a long link, a dead end shorter
+  than a road spur, a width outside the usual range, low confidence).
+
+Operating points (report Appendix 2 §5: run "at a point of the ROC curve that
+produces the highest obtainable correctness", regain completeness by
+integration) move the filter's and the linker's bounds together:
+``conservative`` asks more evidence for everything, ``complete`` less.
+
+Multi-resolution integration (Appendix 2 §5): with ``second_resolution_m``
+the image is also delineated at a coarser resolution at the conservative
+point, and the coarse road-segs that the fine run did not find are added to
+the fine ones before linking — a superposition of conservative models.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely import LineString
+
+from core import __version__
+from core.errors import InvalidParameterError
+from core.graph import RoadGraph
+from core.raster import ground_resolution
+from core.roads.linker import LinkerParams, link_segments
+from core.roads.network import LinkerResult, PixelEdge
+from core.roads.pipeline import LDParams, LDResult, PackedMask, RoadSeg, delineate_segments
+
+__all__ = ["OPERATING_POINTS", "RoadParams", "RoadsResult", "extract_roads", "operating_point"]
+
+OPERATING_POINTS = ("conservative", "balanced", "complete")
+
+
+@dataclass(frozen=True)
+class RoadParams:
+    """Everything the road job needs: LD/SF, linker, and how to run."""
+
+    ld: LDParams = field(default_factory=LDParams)
+    linker: LinkerParams = field(default_factory=LinkerParams)
+    operating_point: str = "balanced"
+    second_resolution_m: float | None = None
+
+
+def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmented: bool = True,
+                    second_resolution_m: float | None = None) -> RoadParams:
+    """The parameters of an operating point.
+
+    Parameters
+    ----------
+    name : {"conservative", "balanced", "complete"}
+    resolution_m : float
+        LD resolution (2–8 m).
+    augmented : bool
+        The augmented linker (focused search along dead ends).
+    second_resolution_m : float, optional
+        Also run LD at this coarser resolution and superimpose (Appendix 2 §5).
+
+    Raises
+    ------
+    InvalidParameterError
+        An unknown name or a second resolution not coarser than the first.
+    """
+    if name not in OPERATING_POINTS:
+        raise InvalidParameterError(f"operating point must be one of {', '.join(OPERATING_POINTS)}, "
+                                    f"got {name!r}")
+    if second_resolution_m is not None and second_resolution_m <= resolution_m:
+        raise InvalidParameterError("the second resolution must be coarser than the first")
+    ld = LDParams(resolution_m=resolution_m)
+    sf, lk = ld.sf, LinkerParams(resolution_m=resolution_m, augmented=augmented)
+    if name == "conservative":
+        sf = replace(sf, min_length_px=12.0, max_roughness=0.08, max_roughness_long=0.11,
+                     min_contrast_consistency=0.6, max_asymmetry=0.8)
+        lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
+                     strong_spur_m=float("inf"), strong_component_m=float("inf"))
+    elif name == "complete":
+        sf = replace(sf, min_length_px=8.0, max_roughness=0.11, max_roughness_long=0.16,
+                     min_contrast_consistency=0.4, max_asymmetry=1.2, max_width_m=20.0)
+        lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
+                     end_search_px=14.0)
+    return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
+                      second_resolution_m=second_resolution_m)
+
+
+@dataclass(frozen=True, eq=False)
+class RoadsResult:
+    """The road graph and what it was made from."""
+
+    graph: RoadGraph
+    ld: LDResult
+    linked: LinkerResult
+    timings: dict[str, float]
+
+
+def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float) -> list[np.ndarray]:
+    """Fine road-segs plus the coarse ones (in fine pixels) lying outside `tol_m` of every fine one."""
+    segs = [s.rc for s in fine.segments]
+    if not coarse.segments:
+        return segs
+    fine_lines = [s.geometry for s in fine.segments]
+    cover = shapely.union_all(fine_lines).buffer(tol_m) if fine_lines else shapely.Polygon()
+    for s in coarse.segments:
+        extra = s.geometry.difference(cover)
+        for part in shapely.get_parts(extra):
+            if part.geom_type == "LineString" and part.length >= 4 * fine.params.resolution_m:
+                xy = np.asarray(part.coords)
+                r, c = fine.grid.rowcol(xy[:, 0], xy[:, 1])
+                segs.append(np.column_stack([r, c]))
+    return segs
+
+
+def extract_roads(
+    image: str | Path,
+    *,
+    params: RoadParams | None = None,
+    assume_crs: Any = None,
+    workers: int = 1,
+    executor: Any = None,
+    keep_debug: bool = False,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> RoadsResult:
+    """Run the road job on an orthophoto.
+
+    Parameters
+    ----------
+    image : path-like
+        The orthophoto.
+    params : RoadParams, optional
+        Default: :func:`operating_point` ``("balanced")``.
+    assume_crs : CRS-like, optional
+        CRS for an image that has none.
+    workers, executor
+        Where the LD tiles run (see :func:`core.roads.pipeline.delineate_segments`).
+    keep_debug : bool
+        Keep the RPATHS and rejected segs in ``result.ld``.
+    progress : callable, optional
+        ``progress(stage, done, total)``.
+
+    Returns
+    -------
+    RoadsResult
+    """
+    p = params or operating_point()
+    t0 = time.perf_counter()
+
+    def tile_progress(stage: str) -> Callable[[int, int], None]:
+        return lambda done, total: progress(stage, done, total) if progress else None
+
+    ld = delineate_segments(image, params=p.ld, assume_crs=assume_crs, workers=workers,
+                            executor=executor, keep_debug=keep_debug, progress=tile_progress("LD tiles"))
+    seg_rcs = [s.rc for s in ld.segments]
+    if p.second_resolution_m is not None:
+        coarse_params = replace(operating_point("conservative", resolution_m=p.second_resolution_m).ld,
+                                tile_px=p.ld.tile_px, halo_px=p.ld.halo_px)
+        coarse = delineate_segments(image, params=coarse_params, assume_crs=assume_crs, workers=workers,
+                                    executor=executor, progress=tile_progress("LD tiles (coarse)"))
+        seg_rcs = _superimpose(ld, coarse, 2 * p.second_resolution_m)
+    t1 = time.perf_counter()
+    if progress:
+        progress("linking", 0, 1)
+    strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
+    linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong)
+    if progress:
+        progress("linking", 1, 1)
+    t2 = time.perf_counter()
+    graph = _to_graph(linked, ld, p, source=str(image))
+    timings = {"ld_s": t1 - t0, "linking_s": t2 - t1, "graph_s": time.perf_counter() - t2,
+               "total_s": time.perf_counter() - t0}
+    graph.metadata["timings_s"] = {**{k: round(v, 4) for k, v in ld.timings.items()},
+                                   **{k: round(v, 4) for k, v in timings.items()}}
+    return RoadsResult(graph, ld, linked, timings)
+
+
+# ---------------------------------------------------------------------------- grading the edges
+
+
+def _is_strong(s: RoadSeg) -> bool:
+    """A road-seg whose own evidence is strong: a clear, consistent, smooth line."""
+    sc = s.scores
+    return sc.snr >= 4.0 and sc.contrast_consistency >= 0.85 and sc.length_px >= 20 and not (
+        sc.roughness > 0.07)
+
+
+def _mask_support(rc: np.ndarray, mask: PackedMask) -> float:
+    """Share of an edge's length (sampled every pixel) within one pixel of a MASK point."""
+    from scipy import ndimage
+
+    r0, c0 = np.floor(rc.min(axis=0)).astype(int) - 2
+    r1, c1 = np.ceil(rc.max(axis=0)).astype(int) + 3
+    win = ndimage.binary_dilation(mask.window(r0, r1, c0, c1), structure=np.ones((3, 3), bool))
+    line = LineString(rc)
+    n = max(2, int(line.length) + 1)
+    pts = np.array([line.interpolate(t).coords[0] for t in np.linspace(0, line.length, n)])
+    rr = np.clip(np.round(pts[:, 0]).astype(int) - r0, 0, win.shape[0] - 1)
+    cc = np.clip(np.round(pts[:, 1]).astype(int) - c0, 0, win.shape[1] - 1)
+    return float(win[rr, cc].mean())
+
+
+def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], mask: PackedMask, res_m: float,
+           dead_end: bool, p: RoadParams) -> dict[str, Any]:
+    """Width, confidence, dubious flags and evidence of one edge."""
+    support = _mask_support(e.rc, mask)
+    members = [segs[i] for i in e.seg_indices if 0 <= i < len(segs)]
+    weights = np.array([s.scores.length_px for s in members]) if members else np.zeros(0)
+    width = float(np.average([s.scores.width_m for s in members], weights=weights)) if members else None
+    snr = float(np.average([s.scores.snr for s in members], weights=weights)) if members else 0.0
+    consistency = float(np.average([s.scores.contrast_consistency for s in members],
+                                   weights=weights)) if members else 0.0
+    linked = [s for s in e.sources if s != "seg"]
+    unverified = any(s.endswith("-unverified") for s in e.sources)
+    link_factor = 0.8 if unverified else (0.92 if linked else 1.0)
+    confidence = link_factor * (0.15 + 0.5 * support + 0.2 * min(1.0, snr / 6.0) + 0.15 * consistency)
+    length_m = e.length_px * res_m
+    flags = []
+    if support < 0.5:
+        flags.append("weak MASK support")
+    if unverified:
+        flags.append("link not confirmed in the MASK")
+    if dead_end and length_m < p.linker.min_spur_m:
+        flags.append("short dead end")
+    if width is not None and not 3.0 <= width <= 16.0:
+        flags.append("unusual width")
+    confidence = float(np.clip(confidence, 0.0, 1.0))
+    if confidence < 0.5:
+        flags.append("low confidence")
+    return {"width_m": round(width, 2) if width is not None else None,
+            "confidence": round(confidence, 3), "dubious": bool(flags), "flags": flags,
+            "mask_support": round(support, 3), "snr": round(snr, 2),
+            "link": sorted(set(linked)), "segs": list(e.seg_indices)}
+
+
+def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str) -> RoadGraph:
+    grid = ld.grid
+    assert grid.crs is not None
+    res = ground_resolution(grid) or p.ld.resolution_m
+    deg = np.zeros(len(linked.nodes), int)
+    for e in linked.edges:
+        deg[e.u] += 1
+        deg[e.v] += 1
+    g = RoadGraph(crs=grid.crs, metadata={
+        "stage": "graph", "source": source, "resolution_m": p.ld.resolution_m,
+        "operating_point": p.operating_point, "parameters": asdict(p),
+        "counts": {**ld.counts, **{f"snl_{k}": v for k, v in linked.counts.items()}},
+    })
+    used = sorted({e.u for e in linked.edges} | {e.v for e in linked.edges})
+    ids = {}
+    for n in used:
+        x, y = grid.xy(np.array([linked.nodes[n][0]]), np.array([linked.nodes[n][1]]))
+        ids[n] = g.add_vertex((float(x[0]), float(y[0])))
+    for e in linked.edges:
+        x, y = grid.xy(e.rc[:, 0], e.rc[:, 1])
+        attrs = _grade(e, ld.segments, ld.mask, res, bool(deg[e.u] == 1 or deg[e.v] == 1), p)
+        g.add_edge(ids[e.u], ids[e.v], LineString(np.column_stack([x, y])), **attrs)
+    g.metadata["version"] = __version__
+    return g

@@ -1,0 +1,486 @@
+"""SNL: the semantic network linker — road-segs into a topological road graph.
+
+The linker of the report (Appendix 2; Appendix 1 §5) turns the road-segs of
+the semantic filter into a road graph: it recovers the intersections that
+the segs imply, fills gaps "only on evidence", and uses what a road network
+is (one connected network; spurs of 300 m and more; no road isolated) to
+throw out what cannot be road. This module follows its design:
+
+* **link decisions per pair of seg ends**, candidates from a spatial index
+  (a KD-tree over the ends, an STRtree over the segs), never all pairs,
+  each bounded by join angle and end separation (Appendix 2 §3);
+* **the four directed searches** for the continuation of an end (§3.1):
+  any part of another seg within ``touch_m`` (5–10 m): join, no further
+  test; another end within ``end_search_px`` (the 10–30 px area search):
+  join if the MASK holds an acceptably dense path between them (found by
+  the least-cost path search F*, :mod:`core.roads.costpath`), or without
+  evidence when both are dead ends that continue each other well; the
+  tangent's straight extrapolation (``tangent_search_px``) hitting exactly
+  one other seg: a T-intersection; and, in the *augmented* linker, a
+  focused search for a vertex in a narrow strip along the tangent of a dead
+  end (30–60 px), confirmed in the MASK;
+* **vertex clustering**: the ends that meet form a vertex only if it is at
+  most ``vertex_px`` (5 px, 25 m) across, and a vertex never holds both ends
+  of a seg shorter than ``min_seg_px`` (5 px); clusters that would break
+  either rule are split (complete-linkage agglomeration);
+* **network semantics**: small isolated components go (unless they reach the
+  image border: the network continues outside), spurs shorter than
+  ``min_spur_m`` (300 m) go, and the linker runs again until nothing changes
+  (2–3 rounds), each round with a simpler, better connected graph;
+* **conservative**: where an end has more than one obvious continuation of
+  about the same quality, nothing is done.
+
+Work is in pixels of the LD grid (the paper's thresholds are in pixels);
+the caller turns the result into map coordinates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely import LineString
+
+from core.errors import InvalidParameterError
+from core.roads.costpath import least_cost_path, mask_cost
+from core.roads.network import (
+    LinkerResult,
+    PixelEdge,
+    Seg2,
+    build_network,
+    cluster_ends,
+    drop_small_components,
+    prune_spurs,
+)
+
+__all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments"]
+
+
+@dataclass(frozen=True)
+class LinkerParams:
+    """Bounds of the linker (pixels of the LD grid unless ``_m``).
+
+    Attributes
+    ----------
+    resolution_m : float
+        Metres per pixel (to convert the metric bounds).
+    vertex_px : float
+        Largest vertex diameter (5 px / 25 m, Appendix 2 §2).
+    min_seg_px : float
+        A seg shorter than this may not have both ends in one vertex.
+    touch_m : float
+        An end this close to another seg touches it (5–10 m, §3.1).
+    end_search_px : float
+        Radius of the area search for another end (the paper's 10–30 px
+        diameter search; radius 10 px = diameter 20 px).
+    tangent_search_px : float
+        Length of the straight extrapolation looking for a T-intersection.
+    focused_search_px, focused_halfwidth_px : float
+        The augmented search strip along a dead end's tangent (30–60 px).
+    max_join_turn_deg : float
+        Good continuation: largest turn between a seg end's direction and
+        the link, and between the two joined ends.
+    evidence_density : float
+        A MASK path is acceptably dense when this share of it lies within
+        one pixel of MASK points.
+    min_spur_m : float
+        Dead-end edges shorter than this are not roads (the definition of
+        a road: a spur of 300 m or more).
+    min_component_m : float
+        Connected pieces with less road than this that do not reach the
+        image border are not roads (an isolated road-like object is not a road).
+    border_px : float
+        Ends this close to the image border continue outside it.
+    rounds : int
+        Linker repetitions (the paper: 2–3).
+    augmented : bool
+        Use the focused search (the augmented SNL).
+    evidence_free : bool
+        Allow links without MASK evidence between two dead ends that
+        continue each other well (off at the conservative operating point).
+    strong_spur_m, strong_component_m : float
+        A spur, or an isolated piece, made of *strong* road-segs (see
+        :func:`link_segments`) at least this long is kept (and flagged)
+        instead of deleted: a driveway seen only in part, a road cut off by
+        canopy. ``inf`` keeps the paper's rules strict.
+    """
+
+    resolution_m: float = 4.0
+    vertex_px: float = 5.0
+    min_seg_px: float = 5.0
+    touch_m: float = 8.0
+    end_search_px: float = 10.0
+    tangent_search_px: float = 25.0
+    focused_search_px: float = 45.0
+    focused_halfwidth_px: float = 3.0
+    max_join_turn_deg: float = 35.0
+    evidence_density: float = 0.6
+    min_spur_m: float = 300.0
+    min_component_m: float = 500.0
+    border_px: float = 6.0
+    rounds: int = 3
+    augmented: bool = True
+    evidence_free: bool = True
+    strong_spur_m: float = 120.0
+    strong_component_m: float = 200.0
+
+    def __post_init__(self) -> None:
+        if self.resolution_m <= 0:
+            raise InvalidParameterError(f"resolution_m must be > 0, got {self.resolution_m}")
+        if not 0 < self.evidence_density <= 1:
+            raise InvalidParameterError(f"evidence_density must be in (0, 1], got {self.evidence_density}")
+        if self.rounds < 1:
+            raise InvalidParameterError(f"rounds must be >= 1, got {self.rounds}")
+        for name in ("vertex_px", "end_search_px", "tangent_search_px", "focused_search_px"):
+            if getattr(self, name) <= 0:
+                raise InvalidParameterError(f"{name} must be > 0")
+
+    @property
+    def touch_px(self) -> float:
+        """`touch_m` in pixels."""
+        return self.touch_m / self.resolution_m
+
+
+@dataclass(frozen=True)
+class Link:
+    """A link decision: a new seg (pixel path) joining one or two seg ends to the network."""
+
+    rc: np.ndarray
+    kind: str
+    evidence: float
+    ends: tuple[int, ...]
+
+
+# ---------------------------------------------------------------------------- geometry helpers
+
+
+def _length(rc: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(rc, axis=0).T).sum()) if len(rc) > 1 else 0.0
+
+
+def _end_direction(rc: np.ndarray, end: int, arc_px: float = 6.0) -> np.ndarray:
+    """Unit vector pointing out of a polyline at its start (end=0) or end (end=1)."""
+    pts = rc if end == 1 else rc[::-1]
+    tip = pts[-1]
+    acc = 0.0
+    far = pts[0]
+    for k in range(len(pts) - 2, -1, -1):
+        acc += float(np.hypot(*(pts[k + 1] - pts[k])))
+        far = pts[k]
+        if acc >= arc_px:
+            break
+    v = tip - far
+    n = float(np.hypot(*v))
+    return v / n if n > 0 else np.array([0.0, 0.0])
+
+
+def _turn(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle in degrees between two unit vectors."""
+    return math.degrees(math.acos(float(np.clip(a @ b, -1.0, 1.0))))
+
+
+@dataclass
+class _Ends:
+    """Every seg end: position, outward direction, owner and whether it is a dead end."""
+
+    pos: np.ndarray  # (2S, 2)
+    dirs: np.ndarray  # (2S, 2)
+    seg: np.ndarray  # (2S,)
+    dead: np.ndarray  # (2S,) bool: degree-1 vertex of the current graph
+    at_border: np.ndarray  # (2S,) bool
+
+
+def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _Ends:
+    pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float).reshape(-1, 2)
+    dirs = np.array([_end_direction(s.rc, k) for s in segs for k in (0, 1)]).reshape(-1, 2)
+    seg = np.repeat(np.arange(len(segs)), 2)
+    h, w = shape
+    at_border = ((pos[:, 0] < p.border_px) | (pos[:, 1] < p.border_px)
+                 | (pos[:, 0] > h - 1 - p.border_px) | (pos[:, 1] > w - 1 - p.border_px))
+    # an end is dead when no other end or seg interior is within the vertex tolerance
+    lines = [LineString(s.rc) for s in segs]
+    tree = shapely.STRtree(lines)
+    pts = shapely.points(pos)
+    near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.vertex_px / 2)
+    others = np.zeros(len(pos), int)
+    np.add.at(others, near_e[near_l != seg[near_e]], 1)
+    return _Ends(pos, dirs, seg, (others == 0) & ~at_border, at_border)
+
+
+# ---------------------------------------------------------------------------- MASK evidence
+
+
+def _evidence(mask: object, a: np.ndarray, b: np.ndarray, margin: int = 6) -> tuple[float, np.ndarray | None]:
+    """Density of the least-cost MASK path between two pixels, and the path (row, col)."""
+    r0 = math.floor(min(a[0], b[0])) - margin
+    c0 = math.floor(min(a[1], b[1])) - margin
+    r1 = math.ceil(max(a[0], b[0])) + margin + 1
+    c1 = math.ceil(max(a[1], b[1])) + margin + 1
+    win = mask.window(r0, r1, c0, c1)  # type: ignore[attr-defined]
+    cost = mask_cost(win)
+    start = (round(a[0]) - r0, round(a[1]) - c0)
+    goal = (round(b[0]) - r0, round(b[1]) - c0)
+    path = least_cost_path(cost, start, goal)
+    if path is None or len(path.rc) < 2:
+        return 0.0, None
+    straight = float(np.hypot(*(b - a)))
+    if path.length > 1.6 * straight + 3:
+        return 0.0, None
+    on = cost[path.rc[:, 0], path.rc[:, 1]] <= 2.5  # on the MASK or next to it
+    rc = path.rc.astype(float) + np.array([r0, c0])
+    rc[0], rc[-1] = a, b
+    return float(on.mean()), rc
+
+
+# ---------------------------------------------------------------------------- the four searches
+
+
+def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shapely.STRtree,
+                 lines: list[LineString]) -> list[Link]:
+    """Ends within `touch_m` of another seg's interior: join to the nearest point (no test)."""
+    out = []
+    pts = shapely.points(ends.pos)
+    e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
+    for e in np.unique(e_idx):
+        cand = [int(j) for j in l_idx[e_idx == e] if j != ends.seg[e]]
+        if not cand or not ends.dead[e]:
+            continue
+        dists = sorted((float(lines[j].distance(pts[e])), j) for j in cand)
+        d, j = dists[0]
+        if len(dists) > 1 and dists[1][0] < 2 * d + 1:
+            continue  # two segs about as near: not obvious
+        line = lines[j]
+        at = line.project(pts[e])
+        if min(at, line.length - at) <= p.vertex_px / 2:
+            continue  # that is near the other seg's end: the vertex clustering joins them
+        hit = np.asarray(line.interpolate(at).coords[0])
+        if d < 1e-6:
+            continue
+        out.append(Link(np.vstack([ends.pos[e], hit]), "touch", 1.0, (int(e),)))
+    return out
+
+
+def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerParams,
+                        taken: set[int]) -> list[Link]:
+    """Area search for another end: join on MASK evidence, or unverified between two dead ends."""
+    out = []
+    kd = cKDTree(ends.pos)
+    pairs = kd.query_pairs(p.end_search_px, output_type="ndarray")
+    best: dict[int, list[tuple[float, int]]] = {}
+    for a, b in pairs:
+        if ends.seg[a] == ends.seg[b] or a in taken or b in taken:
+            continue
+        gap = ends.pos[b] - ends.pos[a]
+        dist = float(np.hypot(*gap))
+        if dist <= p.vertex_px:
+            continue  # the vertex clustering decides
+        u = gap / dist
+        t_a, t_b = _turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)
+        if max(t_a, t_b) > p.max_join_turn_deg:
+            continue
+        score = dist * (1 + (t_a + t_b) / p.max_join_turn_deg)
+        best.setdefault(int(a), []).append((score, int(b)))
+        best.setdefault(int(b), []).append((score, int(a)))
+    for a, options in sorted(best.items()):
+        options.sort()
+        score, b = options[0]
+        if a > b or a in taken or b in taken:
+            continue
+        if len(options) > 1 and options[1][0] < 1.5 * score:
+            continue  # conservative: more than one obvious choice
+        partner_options = sorted(best.get(b, []))
+        if partner_options and partner_options[0][1] != a:
+            continue  # not mutual
+        density, rc = _evidence(mask, ends.pos[a], ends.pos[b])
+        if rc is not None and density >= p.evidence_density:
+            out.append(Link(_simplify(rc), "continuation", density, (a, b)))
+        elif p.evidence_free and ends.dead[a] and ends.dead[b]:
+            straight = np.vstack([ends.pos[a], ends.pos[b]])
+            out.append(Link(straight, "continuation-unverified", density, (a, b)))
+        else:
+            continue
+        taken.update((a, b))
+    return out
+
+
+def _ray_hits(origin: np.ndarray, direction: np.ndarray, length: float, tree: shapely.STRtree,
+              lines: list[LineString], own: int) -> list[tuple[float, int, np.ndarray]]:
+    ray = LineString([origin + 0.5 * direction, origin + length * direction])
+    hits = []
+    for j in tree.query(ray, predicate="intersects"):
+        if int(j) == own:
+            continue
+        inter = ray.intersection(lines[int(j)])
+        for g in shapely.get_parts(inter):
+            if g.geom_type == "Point":
+                pt = np.asarray(g.coords[0])
+                hits.append((float(np.hypot(*(pt - origin))), int(j), pt))
+    return sorted(hits, key=lambda h: h[0])
+
+
+def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: list[LineString],
+                   taken: set[int]) -> list[Link]:
+    """A dead end's straight extrapolation hitting exactly one other seg: a T-intersection."""
+    out = []
+    for e in np.flatnonzero(ends.dead):
+        if int(e) in taken:
+            continue
+        hits = _ray_hits(ends.pos[e], ends.dirs[e], p.tangent_search_px, tree, lines, int(ends.seg[e]))
+        segs_hit = {j for _, j, _ in hits}
+        if len(segs_hit) != 1:
+            continue  # none, or more than one: not obvious
+        _, _, pt = hits[0]
+        out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))
+        taken.add(int(e))
+    return out
+
+
+def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerParams,
+                   taken: set[int]) -> list[Link]:
+    """Augmented SNL: a vertex in a narrow strip along a dead end's tangent, confirmed in the MASK."""
+    out = []
+    kd = cKDTree(ends.pos)
+    for e in np.flatnonzero(ends.dead):
+        if int(e) in taken:
+            continue
+        origin, d = ends.pos[e], ends.dirs[e]
+        near = kd.query_ball_point(origin + 0.5 * p.focused_search_px * d, 0.5 * p.focused_search_px + 1)
+        best = None
+        for f in near:
+            if ends.seg[f] == ends.seg[e]:
+                continue
+            rel = ends.pos[f] - origin
+            along = float(rel @ d)
+            across = abs(float(rel[0] * d[1] - rel[1] * d[0]))
+            if not (p.vertex_px < along <= p.focused_search_px and across <= p.focused_halfwidth_px):
+                continue
+            if best is None or along < best[0]:
+                best = (along, int(f))
+        if best is None:
+            continue
+        f = best[1]
+        density, rc = _evidence(mask, origin, ends.pos[f])
+        if rc is not None and density >= p.evidence_density:
+            out.append(Link(_simplify(rc), "focused", density, (int(e), f)))
+        elif p.evidence_free and ends.dead[f] and _facing(ends, int(e), f, p.max_join_turn_deg):
+            # after the first round, lack of negative evidence is enough between two dead ends
+            # that continue each other (Appendix 2 §2, step 3)
+            out.append(Link(np.vstack([origin, ends.pos[f]]), "focused-unverified", density, (int(e), f)))
+        else:
+            continue
+        taken.update((int(e), f))
+    return out
+
+
+def _facing(ends: _Ends, a: int, b: int, max_turn: float) -> bool:
+    gap = ends.pos[b] - ends.pos[a]
+    dist = float(np.hypot(*gap))
+    if dist == 0:
+        return False
+    u = gap / dist
+    return max(_turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)) <= max_turn
+
+
+def _simplify(rc: np.ndarray) -> np.ndarray:
+    line = LineString(rc).simplify(0.75)
+    return np.asarray(line.coords)
+
+
+# ---------------------------------------------------------------------------- the linker
+
+
+def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerParams,
+           focused: bool) -> list[Link]:
+    """One pass of the four searches over every seg end."""
+    ends = _ends(segs, shape, p)
+    lines = [LineString(s.rc) for s in segs]
+    tree = shapely.STRtree(lines)
+    taken: set[int] = set()
+    links = _touch_links(segs, ends, p, tree, lines)
+    for link in links:
+        taken.update(link.ends)
+    links += _continuation_links(segs, ends, mask, p, taken)
+    links += _tangent_links(ends, p, tree, lines, taken)
+    if focused:
+        links += _focused_links(segs, ends, mask, p, taken)
+    return links
+
+
+def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int, int], *,
+                  params: LinkerParams | None = None,
+                  strong: Sequence[bool] | None = None) -> LinkerResult:
+    """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
+
+    Parameters
+    ----------
+    seg_rcs : sequence of (n, 2) ndarray
+        The road-segs in pixel (row, col) of the LD grid.
+    mask : PackedMask
+        The MASK on the same grid (``window(r0, r1, c0, c1)`` gives a bool
+        window), searched for evidence of links.
+    shape : (int, int)
+        The LD grid's (height, width), for the border rules.
+    params : LinkerParams, optional
+    strong : sequence of bool, optional
+        Per seg: whether its own evidence is strong (clear, consistent, long);
+        strong pieces are spared by the spur and small-component rules down to
+        ``strong_spur_m`` / ``strong_component_m``.
+
+    Returns
+    -------
+    LinkerResult
+        The road graph in pixels, each edge with the segs and links it was
+        made of; ``counts`` tells the links by kind, the vertices, the
+        components and spurs deleted and the rounds run.
+
+    References
+    ----------
+    SRI report, Appendix 2 §2 (link-pairs, vertex table), §3 (link criteria),
+    §3.1 (the four searches), Definitions (300 m spurs, isolated objects).
+    """
+    p = params or LinkerParams()
+    segs = [Seg2(np.asarray(rc, float), "seg", i, 1.0) for i, rc in enumerate(seg_rcs) if len(rc) >= 2]
+    counts: dict[str, int] = {"input_segs": len(segs)}
+    min_comp_px = p.min_component_m / p.resolution_m
+    rounds = 0
+    for r in range(p.rounds):
+        rounds += 1
+        segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px)
+        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0)
+        for link in links:
+            counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
+        segs += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]
+        if r > 0 and not links:
+            break
+    net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px))
+    is_strong = set() if strong is None else {i for i, s in enumerate(strong) if s}
+
+    def strong_len(e: PixelEdge) -> float:
+        return e.length_px if e.seg_indices and set(e.seg_indices) <= is_strong else 0.0
+
+    net, spurs = prune_spurs(net, shape=shape, min_length_px=p.min_spur_m / p.resolution_m,
+                             border_px=p.border_px,
+                             keep=lambda e: strong_len(e) * p.resolution_m >= p.strong_spur_m)
+    net, dropped = drop_small_components(
+        net, shape=shape, min_length_px=min_comp_px, border_px=p.border_px,
+        keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.strong_component_m)
+    counts["spurs_deleted"] = spurs
+    counts["components_deleted"] = counts.get("components_deleted", 0) + dropped
+    counts["rounds"] = rounds
+    counts["vertices"] = len({e.u for e in net.edges} | {e.v for e in net.edges})
+    counts["edges"] = len(net.edges)
+    return LinkerResult(net.nodes, net.edges, counts)
+
+
+def _segs_of(net: LinkerResult) -> list[Seg2]:
+    """Back from a graph to segs (one per edge), keeping where each came from."""
+    out = []
+    for e in net.edges:
+        source = e.sources[0] if len(e.sources) == 1 else "seg"
+        index = e.seg_indices[0] if e.seg_indices else -1
+        out.append(Seg2(e.rc, source, index, e.evidence))
+    return out

@@ -1,0 +1,305 @@
+"""The road graph the linker works on, in pixels: vertex clustering, noding, and network semantics.
+
+:mod:`core.roads.linker` decides links; this module turns *road-segs2* (the
+input segs plus the links) into a graph and applies what the SRI linker knows
+about road networks (Appendix 2 §2, §3; Definitions):
+
+* :func:`cluster_ends` — seg ends that meet form one vertex at most
+  ``vertex_px`` across (complete linkage, so a cluster that would be wider is
+  never formed: it stays split), and a vertex never holds both ends of a seg
+  shorter than ``min_seg_px``;
+* :func:`build_network` — crossings and T-junctions noded, vertices of
+  degree 2 contracted, each edge knowing which segs and links made it;
+* :func:`drop_small_components` — "a completely isolated road-like object is
+  not a road": pieces with less road than a bound go, unless they reach the
+  image border (the network continues outside);
+* :func:`prune_spurs` — "a spur is considered to be a road if it is at least
+  300 m long": shorter dead-end edges go, repeatedly.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import networkx as nx
+import numpy as np
+import shapely
+from scipy.spatial import cKDTree
+from shapely import LineString
+
+from core.linework import build_line_graph
+
+__all__ = [
+    "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
+    "prune_spurs",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class Seg2:
+    """A member of *road-segs2*: an input seg or a link the linker added.
+
+    Attributes
+    ----------
+    rc : (n, 2) ndarray of float
+        Pixel (row, col) along it.
+    source : str
+        ``"seg"`` for an input seg, else the kind of link: ``"touch"``,
+        ``"continuation"``, ``"continuation-unverified"``, ``"t-junction"``,
+        ``"focused"``.
+    index : int
+        The input seg it is (−1 for links).
+    evidence : float
+        MASK density along a link (1 for input segs; NaN when not checked).
+    """
+
+    rc: np.ndarray
+    source: str = "seg"
+    index: int = -1
+    evidence: float = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class PixelEdge:
+    """An edge of the linked graph in pixel coordinates, with what it was made of."""
+
+    u: int
+    v: int
+    rc: np.ndarray
+    sources: tuple[str, ...]
+    seg_indices: tuple[int, ...]
+    evidence: float
+
+    @property
+    def length_px(self) -> float:
+        """Arc length in pixels."""
+        return float(np.hypot(*np.diff(self.rc, axis=0).T).sum()) if len(self.rc) > 1 else 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class LinkerResult:
+    """The linked road graph in pixels of the LD grid.
+
+    Attributes
+    ----------
+    nodes : (N, 2) ndarray of float
+        Vertex (row, col).
+    edges : tuple of PixelEdge
+    counts : dict
+        Links added by kind, spurs and components deleted, rounds run.
+    """
+
+    nodes: np.ndarray
+    edges: tuple[PixelEdge, ...]
+    counts: dict[str, int] = field(default_factory=dict)
+
+    def to_networkx(self) -> nx.MultiGraph:
+        """The graph: node attribute ``rc``, edge attribute ``edge`` (the PixelEdge)."""
+        g = nx.MultiGraph()
+        for i, rc in enumerate(self.nodes):
+            g.add_node(i, rc=tuple(rc))
+        for e in self.edges:
+            g.add_edge(e.u, e.v, edge=e)
+        return g
+
+
+def _length(rc: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(rc, axis=0).T).sum()) if len(rc) > 1 else 0.0
+
+
+def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float) -> list[Seg2]:
+    """Gather seg ends that meet into vertices at most `vertex_px` across; move the ends there.
+
+    Parameters
+    ----------
+    segs : sequence of Seg2
+    vertex_px : float
+        Largest vertex diameter.
+    min_seg_px : float
+        Both ends of a seg shorter than this never join one vertex.
+
+    Returns
+    -------
+    list of Seg2
+        New segs with their ends at the vertex centres; segs that collapse go.
+    """
+    if not segs:
+        return []
+    pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float)
+    owner = np.repeat(np.arange(len(segs)), 2)
+    short = np.array([_length(s.rc) < min_seg_px for s in segs])
+    members: dict[int, list[int]] = {i: [i] for i in range(len(pos))}
+    root = list(range(len(pos)))
+    pairs = cKDTree(pos).query_pairs(vertex_px, output_type="ndarray")
+    if len(pairs):
+        d = np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T)
+        for a, b in pairs[np.argsort(d, kind="stable")]:
+            ra, rb = root[a], root[b]
+            if ra == rb:
+                continue
+            ma, mb = members[ra], members[rb]
+            merged = ma + mb
+            owners = owner[merged]
+            if any(short[o] and np.sum(owners == o) > 1 for o in set(owners.tolist())):
+                continue  # would hold both ends of a short seg
+            diam = np.max(np.hypot(*(pos[ma][:, None, :] - pos[mb][None, :, :]).transpose(2, 0, 1)))
+            if diam > vertex_px:
+                continue  # complete linkage: the vertex would be too wide
+            members[ra] = merged
+            for m in mb:
+                root[m] = ra
+            del members[rb]
+    centre = pos.copy()
+    for ms in members.values():
+        if len(ms) > 1:
+            centre[ms] = pos[ms].mean(axis=0)
+    out = []
+    for i, s in enumerate(segs):
+        rc = s.rc.astype(float).copy()
+        rc[0], rc[-1] = centre[2 * i], centre[2 * i + 1]
+        if _length(rc) > 0.5:
+            out.append(Seg2(rc, s.source, s.index, s.evidence))
+    return out
+
+
+def build_network(segs: Sequence[Seg2], *, snap_px: float = 0.5) -> LinkerResult:
+    """Node *road-segs2* into a graph and contract its degree-2 vertices.
+
+    Every edge records the sources, input segs and the weakest link
+    evidence of the pieces it was made of.
+    """
+    if not segs:
+        return LinkerResult(np.zeros((0, 2)), ())
+    lines = [LineString(s.rc) for s in segs]
+    lg = build_line_graph(lines, snap_tolerance=snap_px)
+    tree = shapely.STRtree(lines)
+    g = nx.MultiGraph()
+    for i in range(len(lg.nodes)):
+        g.add_node(i)
+    for e in lg.edges:
+        mid = e.geometry.interpolate(0.5, normalized=True)
+        k = int(tree.nearest(mid))
+        s = segs[k]
+        g.add_edge(e.u, e.v, rc=np.asarray(e.geometry.coords), sources=(s.source,),
+                   segs=((s.index,) if s.index >= 0 else ()), evidence=s.evidence)
+    return _finish(g, lg.nodes)
+
+
+def _finish(g: nx.MultiGraph, nodes: np.ndarray, counts: dict[str, int] | None = None) -> LinkerResult:
+    """Contract degree-2 vertices, drop unused ones, renumber."""
+    _contract(g, nodes)
+    used = sorted(n for n in g.nodes if g.degree(n) > 0)
+    remap = {n: i for i, n in enumerate(used)}
+    edges = tuple(PixelEdge(remap[u], remap[v], _oriented(d["rc"], nodes[u], nodes[v]),
+                            tuple(dict.fromkeys(d["sources"])), tuple(sorted(set(d["segs"]))),
+                            float(d["evidence"]))
+                  for u, v, d in g.edges(data=True))
+    return LinkerResult(nodes[used] if used else np.zeros((0, 2)), edges, dict(counts or {}))
+
+
+def _graph_of(edges: Sequence[PixelEdge], n_nodes: int) -> nx.MultiGraph:
+    g = nx.MultiGraph()
+    g.add_nodes_from(range(n_nodes))
+    for e in edges:
+        g.add_edge(e.u, e.v, rc=e.rc, sources=e.sources, segs=e.seg_indices, evidence=e.evidence)
+    return g
+
+
+def _contract(g: nx.MultiGraph, nodes: np.ndarray) -> None:
+    """Merge the two edges at every degree-2 vertex (not at loops) into one."""
+    changed = True
+    while changed:
+        changed = False
+        for n in list(g.nodes):
+            if g.degree(n) != 2:
+                continue
+            inc = list(g.edges(n, keys=True, data=True))
+            if len(inc) != 2 or inc[0][1] == n or inc[1][1] == n:
+                continue  # a loop
+            (_, a, ka, da), (_, b, kb, db) = inc
+            if a == n or b == n:
+                continue
+            ra = _oriented(da["rc"], nodes[a], nodes[n])  # a → n
+            rb = _oriented(db["rc"], nodes[n], nodes[b])  # n → b
+            g.remove_edge(n, a, ka)
+            g.remove_edge(n, b, kb)
+            ev = np.nanmin([da["evidence"], db["evidence"]]) if not (
+                np.isnan(da["evidence"]) and np.isnan(db["evidence"])) else np.nan
+            g.add_edge(a, b, rc=np.vstack([ra, rb[1:]]), sources=da["sources"] + db["sources"],
+                       segs=da["segs"] + db["segs"], evidence=ev)
+            changed = True
+
+
+def _oriented(rc: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """The polyline running from `start` to `end`."""
+    forward = np.hypot(*(rc[0] - start)) + np.hypot(*(rc[-1] - end))
+    backward = np.hypot(*(rc[-1] - start)) + np.hypot(*(rc[0] - end))
+    return rc if forward <= backward else rc[::-1]
+
+
+def _touches_border(rc: np.ndarray, shape: tuple[int, int], border_px: float) -> np.ndarray:
+    h, w = shape
+    return ((rc[:, 0] < border_px) | (rc[:, 1] < border_px)
+            | (rc[:, 0] > h - 1 - border_px) | (rc[:, 1] > w - 1 - border_px))
+
+
+def drop_small_components(net: LinkerResult, *, shape: tuple[int, int], min_length_px: float,
+                          border_px: float, keep: Callable[[list[PixelEdge]], bool] | None = None
+                          ) -> tuple[LinkerResult, int]:
+    """Delete connected pieces with less road than `min_length_px` that do not reach the border.
+
+    ``keep(edges)`` may spare a piece (strong evidence of its own).
+    """
+    g = net.to_networkx()
+    doomed: set[int] = set()
+    n_deleted = 0
+    for comp in nx.connected_components(g):
+        edges = [d["edge"] for _, _, d in g.subgraph(comp).edges(data=True)]
+        total = sum(e.length_px for e in edges)
+        if total >= min_length_px or (keep is not None and keep(edges)):
+            continue
+        if _touches_border(net.nodes[list(comp)], shape, border_px).any():
+            continue
+        doomed.update(comp)
+        n_deleted += 1
+    kept = tuple(e for e in net.edges if e.u not in doomed)
+    return LinkerResult(net.nodes, kept, dict(net.counts)), n_deleted
+
+
+def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: float,
+                border_px: float, keep: Callable[[PixelEdge], bool] | None = None
+                ) -> tuple[LinkerResult, int]:
+    """Delete dead-end edges shorter than `min_length_px` hanging off a junction, until none is left.
+
+    A dead end at the image border is not a dead end (the road goes on), and
+    an edge whose other end is not a junction (an isolated piece) is left to
+    :func:`drop_small_components`. ``keep(edge)`` may spare a spur.
+    """
+    edges = list(net.edges)
+    n_deleted = 0
+    at_border = _touches_border(net.nodes, shape, border_px) if len(net.nodes) else np.zeros(0, bool)
+    while True:
+        deg = np.zeros(len(net.nodes), int)
+        for e in edges:
+            deg[e.u] += 1
+            deg[e.v] += 1
+        doomed = []
+        for i, e in enumerate(edges):
+            if e.u == e.v:
+                continue
+            for tip, other in ((e.u, e.v), (e.v, e.u)):
+                if (deg[tip] == 1 and not at_border[tip] and deg[other] >= 3
+                        and e.length_px < min_length_px and not (keep is not None and keep(e))):
+                    doomed.append(i)
+                    break
+        if not doomed:
+            break
+        n_deleted += len(doomed)
+        gone = set(doomed)
+        kept = [e for i, e in enumerate(edges) if i not in gone]
+        # vertices that pruning left with degree 2 are contracted again
+        net = _finish(_graph_of(kept, len(net.nodes)), net.nodes, net.counts)
+        edges = list(net.edges)
+        at_border = _touches_border(net.nodes, shape, border_px) if len(net.nodes) else np.zeros(0, bool)
+    return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
