@@ -3,7 +3,8 @@
 Runs with the embedded defaults and nothing to install beyond the project:
 
 1. a synthetic rural scene (``delineate synth``) into ``OUT/scene``;
-2. the road job on its orthophoto (``delineate roads``) → ``OUT/roads.geojson``;
+2. the road job on its orthophoto (``delineate roads``: LD → SF → SNL) → ``OUT/roads.geojson``
+   (and ``OUT/roads.gpkg``, ``OUT/roads.png``: the graph on the image);
 3. the evaluation against the scene's reference (``delineate evaluate``) →
    ``OUT/report.json`` and ``OUT/overlay.png`` (TP green, FP red, FN blue).
 
@@ -27,8 +28,8 @@ def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) 
     from core.evaluation.report import evaluate_files
     from core.fileio import atomic_write_json
     from core.parallel import default_workers
-    from core.roads.outputs import write_segments
-    from core.roads.pipeline import LDParams, delineate_segments
+    from core.roads.job import extract_roads, operating_point
+    from core.roads.outputs import write_roads_overlay
     from core.synth import generate_scene
 
     out.mkdir(parents=True, exist_ok=True)
@@ -36,10 +37,14 @@ def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) 
     scene = generate_scene(out / "scene", seed=seed, kind="rural", size=size, resolution=resolution,
                            overwrite=True)
     t1 = time.perf_counter()
-    result = delineate_segments(scene.image, params=LDParams(), workers=default_workers())
-    roads = write_segments(out / "roads.geojson", result, overwrite=True, source=str(scene.image))
+    params = operating_point("balanced")
+    result = extract_roads(scene.image, params=params, workers=default_workers())
+    roads = result.graph.write_geojson(out / "roads.geojson", overwrite=True)
+    result.graph.write_gpkg(out / "roads.gpkg", overwrite=True)
+    write_roads_overlay(out / "roads.png", scene.image, result.graph.lines(), result.graph.crs,
+                        graph=result.graph, overwrite=True)
     t2 = time.perf_counter()
-    report = evaluate_files(roads, scene.reference, tolerance_m=2 * result.params.resolution_m,
+    report = evaluate_files(roads, scene.reference, tolerance_m=2 * params.ld.resolution_m,
                             dont_evaluate=scene.dont_evaluate)
     atomic_write_json(out / "report.json", report.to_dict(), overwrite=True)
     overlay = out / "overlay.png"
@@ -52,14 +57,16 @@ def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) 
         "image": str(scene.image),
         "reference": str(scene.reference),
         "roads": str(roads),
+        "roads_gpkg": str(out / "roads.gpkg"),
+        "roads_picture": str(out / "roads.png"),
         "report": str(out / "report.json"),
         "overlay": str(overlay),
-        "stage": "segments (LD → SF)",
+        "stage": "graph (LD → SF → SNL), balanced operating point",
         "scores": {"completeness": report.completeness, "correctness": report.correctness,
                    "quality": report.quality,
                    "apls": report.apls.apls if report.apls is not None else None,
                    "tolerance_m": report.inputs.tolerance_m},
-        "counts": result.counts,
+        "counts": result.graph.metadata.get("counts"),
         "seconds": {"synth": round(t1 - t0, 2), "roads": round(t2 - t1, 2),
                     "evaluate": round(t3 - t2, 2)},
     }

@@ -247,7 +247,7 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     for e in np.unique(e_idx):
         cand = [int(j) for j in l_idx[e_idx == e] if j != ends.seg[e]]
-        if not cand or not ends.dead[e]:
+        if not cand or ends.at_border[e]:
             continue
         dists = sorted((float(lines[j].distance(pts[e])), j) for j in cand)
         d, j = dists[0]
@@ -258,8 +258,8 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
         if min(at, line.length - at) <= p.vertex_px / 2:
             continue  # that is near the other seg's end: the vertex clustering joins them
         hit = np.asarray(line.interpolate(at).coords[0])
-        if d < 1e-6:
-            continue
+        if d < 0.5:
+            continue  # already on it: the noding makes the junction
         out.append(Link(np.vstack([ends.pos[e], hit]), "touch", 1.0, (int(e),)))
     return out
 

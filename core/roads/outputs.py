@@ -22,11 +22,14 @@ from rasterio.windows import Window
 from shapely import LineString
 
 from core import __version__
+from core.graph import RoadGraph
 from core.raster import RasterWriter
 from core.roads.pipeline import LDResult, RoadSeg
 from core.vector import Feature, write_geojson
 
-__all__ = ["metadata", "seg_features", "write_debug", "write_segments"]
+__all__ = [
+    "metadata", "roads_picture", "seg_features", "write_debug", "write_roads_overlay", "write_segments",
+]
 
 
 def metadata(result: LDResult, *, stage: str, source: str | None = None) -> dict[str, Any]:
@@ -110,3 +113,65 @@ def _write_mask(path: Path, result: LDResult, *, overwrite: bool) -> Path:
 def _line(rc: np.ndarray, result: LDResult) -> LineString:
     x, y = result.grid.xy(rc[:, 0], rc[:, 1])
     return LineString(np.column_stack([x, y]))
+
+
+#: BGR colours of vertices by degree.
+VERTEX_COLOURS = {1: (0, 140, 255), 2: (160, 160, 160), 3: (200, 80, 0), 4: (160, 0, 160)}
+
+
+def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: Any, *,
+                  graph: RoadGraph | None = None, max_side: int = 2048) -> np.ndarray:
+    """The roads on their image: edges coloured by confidence, dubious ones dashed, vertices by degree.
+
+    Without a graph (road-segs), the lines are drawn in one colour.
+    """
+    from shapely import Point
+
+    from core.render import (
+        background,
+        confidence_colour,
+        draw_legend,
+        draw_lines,
+        draw_points,
+        image_grid,
+        line_width,
+    )
+
+    grid = image_grid(image, max_side=max_side)
+    img = background(image, grid)
+    width = line_width(img)
+    rows: list[Any] = []
+    if graph is None:
+        draw_lines(img, lines, grid, colour=(0, 170, 0), width=width, src_crs=crs)
+        rows = [((0, 170, 0), "road-seg", f"{len(lines)}", "line")]
+    else:
+        for _, _, _, d in graph.edges():
+            draw_lines(img, [d["geometry"]], grid, colour=confidence_colour(d.get("confidence") or 0.0),
+                       width=width, src_crs=graph.crs, dashed=bool(d.get("dubious")))
+        nodes = sorted(graph.graph.nodes)
+        degrees = [graph.graph.degree(n) for n in nodes]
+        draw_points(img, [Point(graph.xy(n)[:2]) for n in nodes], grid,
+                    colours=[VERTEX_COLOURS.get(min(d, 4), (0, 0, 0)) for d in degrees],
+                    radius=max(2, width + 1), src_crs=graph.crs)
+        n_dub = sum(1 for *_, d in graph.edges() if d.get("dubious"))
+        rows = [(confidence_colour(1.0), "confident edge", "", "line"),
+                (confidence_colour(0.3), "weak edge", "", "line"),
+                ((120, 120, 120), "dubious (dashed)", f"{n_dub}", "dash"),
+                (VERTEX_COLOURS[1], "dead end", f"{degrees.count(1)}", "dot"),
+                (VERTEX_COLOURS[3], "T-junction", f"{degrees.count(3)}", "dot"),
+                (VERTEX_COLOURS[4], "crossing (4+)", f"{sum(1 for d in degrees if d >= 4)}", "dot"),
+                (None, "edges", f"{graph.n_edges}", ""),
+                (None, "road length", f"{graph.total_length() / 1000:.2f} km", "")]
+    draw_legend(img, rows)
+    return img
+
+
+def write_roads_overlay(path: str | os.PathLike[str], image: str | os.PathLike[str],
+                        lines: list[LineString], crs: Any, *, graph: RoadGraph | None = None,
+                        overwrite: bool = False) -> Path:
+    """Write :func:`roads_picture` as PNG, atomically."""
+    from core.fileio import atomic_write_bytes
+    from core.render import png_bytes
+
+    return atomic_write_bytes(path, png_bytes(roads_picture(image, lines, crs, graph=graph)),
+                              overwrite=overwrite)

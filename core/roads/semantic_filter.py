@@ -41,7 +41,6 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-import shapely
 
 from core.errors import InvalidInputError, InvalidParameterError
 from core.roads.line_mask import LineMask
@@ -89,10 +88,6 @@ class SemanticFilterParams:
         The same bound for segs longer than `sure_length_px`.
     roughness_band_m : (float, float)
         The band (Gaussian σ, metres) of that variation.
-    side_lobe_px : float
-        An accepted seg lying for most of its length within this distance of
-        a stronger accepted seg is an echo of it (the dark flanks of a light
-        road, a second answer to the same road) and is dropped.
     profile_half_px : float
         Half-length of the cross profiles.
     """
@@ -111,7 +106,6 @@ class SemanticFilterParams:
     max_roughness: float = 0.09
     max_roughness_long: float = 0.13
     roughness_band_m: tuple[float, float] = (1.0, 8.0)
-    side_lobe_px: float = 3.5
     profile_half_px: float = 8.0
 
     def __post_init__(self) -> None:
@@ -406,27 +400,6 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     )
 
 
-def _side_lobes(segs: Polylines, b: _Batch, reasons: list[tuple[str, ...]], dist_px: float) -> list[int]:
-    """Accepted segs that run, for 60 % of their length, within `dist_px` of a stronger accepted one."""
-    accepted = [i for i, r in enumerate(reasons) if not r]
-    if len(accepted) < 2:
-        return []
-    lines = [shapely.LineString(segs.points[segs.offsets[i]:segs.offsets[i + 1]]) for i in accepted]
-    tree = shapely.STRtree(lines)
-    left, right = tree.query(lines, predicate="dwithin", distance=dist_px)
-    strength = b.snr * np.abs(b.contrast)
-    out = []
-    for a in np.unique(left):
-        others = right[(left == a) & (right != a)]
-        stronger = [o for o in others if strength[accepted[o]] > strength[accepted[a]]]
-        if not stronger:
-            continue
-        near = shapely.union_all([lines[o] for o in stronger]).buffer(dist_px)
-        if lines[a].intersection(near).length >= 0.6 * lines[a].length:
-            out.append(accepted[a])
-    return out
-
-
 def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
     short_ok = b.length >= p.sure_length_px
     tests = [
@@ -492,8 +465,6 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
         return []
     b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
     reasons = _verdicts(b, p)
-    for i in _side_lobes(segs, b, reasons, p.side_lobe_px):
-        reasons[i] = (*reasons[i], "beside a stronger line")
     out = []
     for i, rc in enumerate(segs.to_list()):
         scores = SegScores(

@@ -1,0 +1,123 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from affine import Affine
+from pyproj import CRS
+
+from core.graph import RoadGraph
+from core.raster import Grid, write_raster
+
+UTM = CRS.from_epsg(32618)
+
+
+def run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([sys.executable, "-m", "app.cli", "roads", *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory) -> Path:
+    from core.synth import generate_scene
+
+    return generate_scene(tmp_path_factory.mktemp("scene"), seed=3, size=512, resolution=2.0).outdir
+
+
+def _one_line_exit_2(r: subprocess.CompletedProcess[str], mentions: str) -> None:
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error:"), r.stderr
+    assert mentions in r.stderr and "Traceback" not in r.stderr
+
+
+def test_graph_job_writes_geojson_gpkg_report_and_picture(tmp_path, scene):
+    out = tmp_path / "roads.geojson"
+    r = run(str(scene / "image.tif"), "-o", str(out), "--gpkg", str(tmp_path / "roads.gpkg"),
+            "--report", str(tmp_path / "report.json"), "--overlay", str(tmp_path / "roads.png"),
+            "--reference", str(scene / "reference.geojson"), "-q")
+    assert r.returncode == 0, r.stderr
+    g = RoadGraph.read_geojson(out)
+    assert g.n_edges > 0 and g.metadata["stage"] == "graph"
+    assert all(0 <= d["confidence"] <= 1 for *_, d in g.edges())
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["evaluation"]["completeness"] > 0.3 and "counts" in report
+    assert (tmp_path / "roads.gpkg").stat().st_size > 0
+    import cv2
+
+    assert cv2.imread(str(tmp_path / "roads.png")).shape[0] >= 512
+
+
+def test_segments_stage_and_debug_dir(tmp_path, scene):
+    r = run(str(scene / "image.tif"), "-o", str(tmp_path / "segs.geojson"), "--stage", "segments",
+            "--debug-dir", str(tmp_path / "debug"))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "segs.geojson").read_text())
+    assert doc["delineate"]["stage"] == "segments" and doc["features"]
+    assert {p.name for p in (tmp_path / "debug").iterdir()} >= {
+        "mask.tif", "rpaths.geojson", "road_segs.geojson", "rejected_segs.geojson"}
+
+
+def _grid(n: int = 128) -> Grid:
+    return Grid(UTM, Affine(4, 0, 420000, 0, -4, 4510000), n, n)
+
+
+def test_not_a_raster(tmp_path):
+    bad = tmp_path / "x.tif"
+    bad.write_text("hello")
+    _one_line_exit_2(run(str(bad), "-o", str(tmp_path / "o.geojson")), "not a readable raster")
+    assert not (tmp_path / "o.geojson").exists()
+
+
+def test_no_crs_refused_unless_pixel_crs(tmp_path):
+    img = (np.random.default_rng(0).random((128, 128)) * 255).astype(np.uint8)
+    path = write_raster(tmp_path / "nocrs.tif", img, Grid(None, Affine(4, 0, 0, 0, -4, 0), 128, 128))
+    _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "no CRS")
+    r = run(str(path), "-o", str(tmp_path / "o.geojson"), "--pixel-crs", "EPSG:32618", "-q")
+    assert r.returncode == 0, r.stderr
+
+
+def test_all_nodata(tmp_path):
+    path = write_raster(tmp_path / "nd.tif", np.zeros((128, 128), np.uint8), _grid(), nodata=0)
+    _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "no valid pixels")
+
+
+def test_blank_image_gives_empty_collection_and_a_warning(tmp_path):
+    path = write_raster(tmp_path / "blank.tif", np.full((128, 128), 77, np.uint8), _grid())
+    out = tmp_path / "o.geojson"
+    r = run(str(path), "-o", str(out), "-q")
+    assert r.returncode == 0 and "warning" in r.stderr
+    assert [f for f in json.loads(out.read_text())["features"] if f["properties"]["kind"] == "road"] == []
+
+
+def test_five_bands(tmp_path):
+    path = write_raster(tmp_path / "five.tif", np.zeros((5, 128, 128), np.uint8), _grid())
+    _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "5 data bands")
+
+
+@pytest.mark.parametrize("res", ["1", "9"])
+def test_resolution_outside_2_to_8(tmp_path, res, scene):
+    _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(tmp_path / "o.geojson"), "--resolution", res),
+                     "--resolution")
+
+
+def test_sixteen_bit_and_float(tmp_path, scene):
+    import rasterio
+
+    with rasterio.open(scene / "image.tif") as ds:
+        data, grid = ds.read(1), Grid(UTM, ds.transform, ds.width, ds.height)
+    for dtype, scale in (("uint16", 257), ("float32", 1 / 255)):
+        path = write_raster(tmp_path / f"{dtype}.tif", (data.astype(np.float64) * scale).astype(dtype), grid)
+        r = run(str(path), "-o", str(tmp_path / f"{dtype}.geojson"), "-q")
+        assert r.returncode == 0, r.stderr
+        assert RoadGraph.read_geojson(tmp_path / f"{dtype}.geojson").n_edges > 0
+
+
+def test_existing_output_needs_overwrite(tmp_path, scene):
+    out = tmp_path / "o.geojson"
+    out.write_text("{}")
+    _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(out)), "exists")
+    assert out.read_text() == "{}"

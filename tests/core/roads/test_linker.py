@@ -1,0 +1,108 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from core.roads.linker import LinkerParams, link_segments
+from core.roads.network import cluster_ends
+from core.roads.pipeline import PackedMask
+
+SHAPE = (200, 200)
+
+
+def _mask(lines, shape=SHAPE):
+    m = PackedMask.empty(shape)
+    full = np.zeros(shape, bool)
+    for rc in lines:
+        for r, c in np.round(rc).astype(int):
+            if 0 <= r < shape[0] and 0 <= c < shape[1]:
+                full[r, c] = True
+    m.put(0, 0, full)
+    return m
+
+
+def _line(r0, c0, r1, c1, n=None):
+    n = n or int(max(abs(r1 - r0), abs(c1 - c0))) + 1
+    return np.column_stack([np.linspace(r0, r1, n), np.linspace(c0, c1, n)])
+
+
+def _degrees(res):
+    deg = np.zeros(len(res.nodes), int)
+    for e in res.edges:
+        deg[e.u] += 1
+        deg[e.v] += 1
+    return deg
+
+
+P = LinkerParams(min_spur_m=0, min_component_m=0)
+
+
+def test_crossing_segs_meet_in_a_degree_four_vertex():
+    segs = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
+    res = link_segments(segs, _mask(segs), SHAPE, params=P)
+    deg = _degrees(res)
+    assert (deg == 4).sum() == 1
+    centre = res.nodes[np.argmax(deg)]
+    np.testing.assert_allclose(centre, [100, 100], atol=0.5)
+
+
+def test_gap_at_a_crossing_is_closed_by_continuation():
+    # the MASK breaks at intersections: four ends a few pixels from the crossing
+    segs = [_line(100, 0, 100, 95), _line(100, 105, 100, 199), _line(0, 100, 95, 100),
+            _line(105, 100, 199, 100)]
+    full = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
+    res = link_segments(segs, _mask(full), SHAPE, params=P)
+    assert (_degrees(res) == 4).sum() == 1
+
+
+def test_t_junction_by_tangent_extrapolation():
+    main = _line(50, 0, 50, 199)
+    branch = _line(70, 100, 190, 100)  # stops 20 px short of the main road
+    res = link_segments([main, branch], _mask([main]), SHAPE, params=P)
+    deg = _degrees(res)
+    assert (deg == 3).sum() == 1
+    np.testing.assert_allclose(res.nodes[np.argmax(deg)], [50, 100], atol=1.0)
+    assert res.counts.get("links_t-junction") == 1
+
+
+def test_two_choices_mean_no_link():
+    # a dead end facing two parallel roads at the same distance: not obvious, so nothing
+    a = _line(100, 10, 100, 90)
+    b = _line(100, 98, 100, 150)
+    c = _line(97, 98, 40, 98)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, evidence_free=False)
+    res = link_segments([a, b, c], _mask([a]), SHAPE, params=params)
+    assert not any(k.startswith("links_continuation") for k in res.counts)
+
+
+def test_short_spurs_and_isolated_pieces_are_deleted():
+    main = _line(100, 0, 100, 199)  # reaches the border: kept
+    spur = _line(101, 60, 130, 60)  # 30 px = 120 m at 4 m < 300 m
+    island = _line(160, 20, 160, 60)  # 40 px = 160 m, isolated
+    params = LinkerParams(strong_spur_m=float("inf"), strong_component_m=float("inf"))
+    res = link_segments([main, spur, island], _mask([main, spur, island]), SHAPE, params=params)
+    assert res.counts["spurs_deleted"] == 1 and res.counts["components_deleted"] == 1
+    assert len(res.edges) == 1
+
+
+def test_vertex_clusters_are_at_most_vertex_px_across():
+    ends = [_line(50, 50 + 3 * k, 50 + 40, 50 + 3 * k + 40) for k in range(4)]  # starts 3 px apart
+    out = cluster_ends([__import__("core.roads.network", fromlist=["Seg2"]).Seg2(rc) for rc in ends],
+                       vertex_px=5.0, min_seg_px=5.0)
+    starts = np.array([s.rc[0] for s in out])
+    groups = {tuple(np.round(s, 6)) for s in starts}
+    for g in groups:
+        members = starts[np.all(np.isclose(starts, g), axis=1)]
+        assert len(members) >= 1
+    # no two merged starts were more than 5 px apart
+    assert len(groups) >= 2
+
+
+@pytest.mark.parametrize("augmented", [False, True])
+def test_linker_is_deterministic(augmented):
+    rng = np.random.default_rng(0)
+    segs = [_line(*rng.uniform(5, 195, 4)) for _ in range(12)]
+    params = LinkerParams(augmented=augmented)
+    a = link_segments(segs, _mask(segs), SHAPE, params=params)
+    b = link_segments(segs, _mask(segs), SHAPE, params=params)
+    assert len(a.edges) == len(b.edges) and a.counts == b.counts

@@ -1,0 +1,79 @@
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pyogrio
+import pytest
+from pyproj import CRS
+from shapely import LineString
+
+from core.errors import OutputExistsError, VectorIOError
+from core.graph import RoadGraph
+
+UTM = CRS.from_epsg(32618)
+
+
+def _cross():
+    lines = [LineString([(420000, 4510000), (420200, 4510000)]),
+             LineString([(420100, 4509900), (420100, 4510100)])]
+    return RoadGraph.from_lines(lines, crs=UTM, attrs=[{"width_m": 6.0}, {"width_m": 9.0}],
+                                metadata={"resolution_m": 4.0, "counts": {"road_segs": 2}})
+
+
+def test_from_lines_nodes_the_crossing():
+    g = _cross()
+    assert g.n_vertices == 5 and g.n_edges == 4
+    assert sorted(dict(g.graph.degree).values()) == [1, 1, 1, 1, 4]
+    assert g.total_length() == pytest.approx(400.0)
+    assert sorted(d["width_m"] for *_, d in g.edges()) == [6.0, 6.0, 9.0, 9.0]
+
+
+def test_edge_geometry_runs_from_u_to_v_even_if_given_reversed():
+    g = RoadGraph(crs=UTM)
+    a, b = g.add_vertex((0, 0)), g.add_vertex((10, 0))
+    g.add_edge(a, b, LineString([(10, 0.2), (5, 1), (0, 0.1)]))
+    (_, _, _, d), = g.edges()
+    assert d["geometry"].coords[0] == (0.0, 0.0) and d["geometry"].coords[-1] == (10.0, 0.0)
+
+
+def test_geojson_roundtrip_is_lossless(tmp_path):
+    g = _cross()
+    g.add_edge(0, 0, LineString([(420000, 4510000), (419950, 4510050), (420000, 4510100),
+                                 (420000, 4510000)]), confidence=0.4, dubious=True, flags=["loop"])
+    path = g.write_geojson(tmp_path / "g.geojson")
+    doc = json.loads(path.read_text())
+    assert doc["delineate"]["crs"] == "EPSG:32618" and doc["delineate"]["resolution_m"] == 4.0
+    kinds = [f["properties"]["kind"] for f in doc["features"]]
+    assert kinds.count("road") == 5 and kinds.count("vertex") == 5
+    road = next(f for f in doc["features"] if f["properties"]["kind"] == "road")
+    assert set(road["properties"]) >= {"edge_id", "from", "to", "length_m", "width_m", "confidence",
+                                       "dubious", "flags"}
+    back = RoadGraph.read_geojson(path)
+    assert back.crs == UTM and back.n_edges == g.n_edges and back.n_vertices == g.n_vertices
+    assert back.total_length() == pytest.approx(g.total_length(), abs=1e-3)
+    assert dict(back.graph.degree) == dict(g.graph.degree)
+    loops = [d for u, v, _, d in back.edges() if u == v]
+    assert loops and loops[0]["flags"] == ["loop"] and loops[0]["dubious"] is True
+    for n in g.graph.nodes:
+        np.testing.assert_allclose(back.xy(n), g.xy(n), atol=1e-3)
+
+
+def test_read_refuses_plain_geojson(tmp_path):
+    p = tmp_path / "plain.geojson"
+    p.write_text(json.dumps({"type": "FeatureCollection", "features": []}))
+    with pytest.raises(VectorIOError, match="not a Delineate road graph"):
+        RoadGraph.read_geojson(p)
+
+
+def test_geopackage_has_edges_and_vertices_layers(tmp_path):
+    g = _cross()
+    path = g.write_gpkg(tmp_path / "g.gpkg")
+    layers = dict(pyogrio.list_layers(path))
+    assert layers == {"edges": "LineString", "vertices": "Point"}
+    info = pyogrio.read_info(path, layer="edges")
+    assert info["features"] == 4 and "EPSG:32618" in info["crs"]
+    assert {"edge_id", "from", "to", "width_m", "confidence"} <= set(info["fields"])
+    with pytest.raises(OutputExistsError):
+        g.write_gpkg(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g.gpkg"]
