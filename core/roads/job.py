@@ -42,7 +42,7 @@ from core.graph import RoadGraph
 from core.raster import ground_resolution
 from core.roads.linker import LinkerParams, link_segments
 from core.roads.network import LinkerResult, PixelEdge
-from core.roads.pipeline import LDParams, LDResult, PackedMask, RoadSeg, delineate_segments
+from core.roads.pipeline import RESCUABLE, LDParams, LDResult, PackedMask, RoadSeg, delineate_segments
 
 __all__ = ["OPERATING_POINTS", "RoadParams", "RoadsResult", "extract_roads", "operating_point"]
 
@@ -176,7 +176,9 @@ def extract_roads(
     if progress:
         progress("linking", 0, 1)
     strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
-    linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong)
+    rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
+    linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong,
+                           candidates=rescuable)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()

@@ -120,13 +120,13 @@ class LinkerParams:
     max_join_turn_deg: float = 35.0
     evidence_density: float = 0.6
     min_spur_m: float = 300.0
-    min_component_m: float = 500.0
-    border_px: float = 6.0
+    min_component_m: float = 300.0
+    border_px: float = 12.0
     rounds: int = 3
     augmented: bool = True
     evidence_free: bool = True
-    strong_spur_m: float = 120.0
-    strong_component_m: float = 200.0
+    strong_spur_m: float = 100.0
+    strong_component_m: float = 120.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -393,9 +393,51 @@ def _simplify(rc: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------- the linker
 
 
+def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, taken: set[int]) -> list[Link]:
+    """Extend dead ends along rejected segs that continue them (the extended linker's *rpaths*).
+
+    A rejected seg whose nearer end lies within ``end_search_px`` of a dead
+    end, with the gap and the seg itself both heading on in the dead end's
+    direction (within ``max_join_turn_deg``), becomes part of the road. Used
+    segs leave the pool.
+    """
+    live = [i for i, c in enumerate(pool) if c is not None]
+    if not live:
+        return []
+    cand_ends = np.array([pool[i][k] for i in live for k in (0, -1)])  # type: ignore[index]
+    kd = cKDTree(cand_ends)
+    out = []
+    for e in np.flatnonzero(ends.dead):
+        if int(e) in taken:
+            continue
+        best = None
+        for j in kd.query_ball_point(ends.pos[e], p.end_search_px):
+            ci = live[j // 2]
+            rc = pool[ci]
+            if rc is None:
+                continue
+            rc = rc if j % 2 == 0 else rc[::-1]  # run away from the dead end
+            gap = rc[0] - ends.pos[e]
+            dist = float(np.hypot(*gap))
+            heading = -_end_direction(rc, 0)  # the seg's direction leaving its near end
+            if dist > 0.5 and _turn(ends.dirs[e], gap / dist) > p.max_join_turn_deg:
+                continue
+            if _turn(ends.dirs[e], heading) > p.max_join_turn_deg:
+                continue
+            if best is None or dist < best[0]:
+                best = (dist, ci, rc)
+        if best is None:
+            continue
+        _, ci, rc = best
+        out.append(Link(np.vstack([ends.pos[e], rc]), "rpath", math.nan, (int(e),)))
+        pool[ci] = None
+        taken.add(int(e))
+    return out
+
+
 def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerParams,
-           focused: bool) -> list[Link]:
-    """One pass of the four searches over every seg end."""
+           focused: bool, pool: list[np.ndarray | None]) -> list[Link]:
+    """One pass of the searches over every seg end."""
     ends = _ends(segs, shape, p)
     lines = [LineString(s.rc) for s in segs]
     tree = shapely.STRtree(lines)
@@ -404,6 +446,7 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
     for link in links:
         taken.update(link.ends)
     links += _continuation_links(segs, ends, mask, p, taken)
+    links += _rpath_links(ends, pool, p, taken)
     links += _tangent_links(ends, p, tree, lines, taken)
     if focused:
         links += _focused_links(segs, ends, mask, p, taken)
@@ -412,7 +455,8 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
 
 def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int, int], *,
                   params: LinkerParams | None = None,
-                  strong: Sequence[bool] | None = None) -> LinkerResult:
+                  strong: Sequence[bool] | None = None,
+                  candidates: Sequence[np.ndarray] = ()) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
@@ -429,6 +473,10 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         Per seg: whether its own evidence is strong (clear, consistent, long);
         strong pieces are spared by the spur and small-component rules down to
         ``strong_spur_m`` / ``strong_component_m``.
+    candidates : sequence of (n, 2) ndarray
+        Segs the semantic filter rejected but that may continue a road
+        (e.g. a stretch under canopy): a dead end is extended along one that
+        continues it well; none starts a road of its own.
 
     Returns
     -------
@@ -447,10 +495,11 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     counts: dict[str, int] = {"input_segs": len(segs)}
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
+    pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]
     for r in range(p.rounds):
         rounds += 1
         segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px)
-        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0)
+        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
         segs += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]

@@ -49,6 +49,11 @@ __all__ = [
     "measure_normalization",
 ]
 
+#: Reasons of rejection that do not rule a seg out as a road's continuation (the linker may
+#: extend a road along such a seg; it never starts one from it).
+RESCUABLE = frozenset({"rough", "edge", "not smooth", "no consistent direction", "inconsistent contrast",
+                       "short"})
+
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
 
@@ -166,7 +171,8 @@ class LDResult:
     segments : tuple of RoadSeg
         The road-segs (accepted by SF), joined across tile borders.
     rejected : tuple of RoadSeg
-        What SF turned down, with reasons (kept when asked for).
+        What SF turned down, with reasons: all of it with ``keep_debug``,
+        else the segs rejected only for reasons in :data:`RESCUABLE`.
     rpaths : tuple of ndarray
         RPATHS in global pixel (row, col) (kept when asked for).
     mask : PackedMask
@@ -293,8 +299,10 @@ def _process_tile(task: _TileTask) -> _TileResult:
         "segs": sum(1 for s in segs if _mid_in_core(s.rc, task.halo, h, w)),
     }
     accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
-    rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs if not s.accepted] \
-        if task.keep_debug else []
+    # rejected segs go back too: all of them for inspection, else those the linker may still
+    # use to extend a road (Appendix 2: the extended linker "also looks at *rpaths*")
+    rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs
+                if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE)]
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
     mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
@@ -461,11 +469,10 @@ def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: b
     counts["road_seg_points"] = int(sum(len(s.rc) for s in segments))
     counts["tiles"] = len(results)
     timings["wall"] = t_wall
-    rejected: tuple[RoadSeg, ...] = ()
+    rejected = tuple(RoadSeg(_to_map(rc, grid), rc, s, False, why) for res in results
+                     for rc, s, why in res.rejected if _mid_in(rc, res.core))
     rpaths: tuple[np.ndarray, ...] = ()
     if keep_debug:
-        rejected = tuple(RoadSeg(_to_map(rc, grid), rc, s, False, why) for res in results
-                         for rc, s, why in res.rejected if _mid_in(rc, res.core))
         rpaths = tuple(rc for res in results for rc in res.rpaths if _mid_in(rc, res.core))
     mask = PackedMask.empty(grid.shape)
     for res in results:

@@ -103,8 +103,8 @@ class SemanticFilterParams:
     max_asymmetry: float = 1.0
     min_contrast_consistency: float = 0.5
     max_repetition: float = 0.5
-    max_roughness: float = 0.09
-    max_roughness_long: float = 0.13
+    max_roughness: float = 0.05
+    max_roughness_long: float = 0.08
     roughness_band_m: tuple[float, float] = (1.0, 8.0)
     profile_half_px: float = 8.0
 
@@ -362,7 +362,8 @@ def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contras
         bp = gaussian_filter1d(vi, small, mode="nearest") - gaussian_filter1d(vi, big, mode="nearest")
         trim = int(big)
         inner = bp[trim:-trim] if len(bp) > 2 * trim + 8 else bp
-        out[i] = float(np.std(inner))
+        # robust spread: a canopy patch over part of a road does not make it rough; crowns all along do
+        out[i] = 1.4826 * float(np.median(np.abs(inner - np.median(inner))))
     return out / np.maximum(np.abs(contrast), 1e-6)
 
 
