@@ -72,7 +72,11 @@ def write_segments(path: str | os.PathLike[str], result: LDResult, *, overwrite:
 
 
 def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrite: bool = True) -> list[Path]:
-    """Write the MASK, RPATHS, road-segs and rejected segs into a folder.
+    """Write the MASK, RPATHS, road-segs and rejected segs into a folder, and a picture per stage.
+
+    Files: ``mask.tif``, ``rpaths.geojson``, ``road_segs.geojson``,
+    ``rejected_segs.geojson``, and (when the image is known) ``mask.png``,
+    ``rpaths.png``, ``road_segs.png`` — each stage drawn on the faint image.
 
     Returns
     -------
@@ -97,7 +101,57 @@ def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrit
                                  seg_features(result.rejected, result.params.resolution_m,
                                               kind="rejected_seg"),
                                  crs=crs, members=member, overwrite=overwrite))
+    if result.source is not None:
+        written.extend(_stage_pictures(result, folder, overwrite=overwrite))
     return written
+
+
+def _stage_pictures(result: LDResult, folder: Path, *, overwrite: bool) -> list[Path]:
+    """mask.png, rpaths.png, road_segs.png: each LD stage over the faint image."""
+    from core.fileio import atomic_write_bytes
+    from core.render import background, draw_legend, draw_lines, image_grid, line_width, png_bytes
+
+    assert result.source is not None
+    grid = image_grid(result.source, max_side=2048)
+    base = background(result.source, grid)
+    width = max(1, line_width(base) - 1)
+    c = result.counts
+    out = []
+    # MASK: points as 1-pixel dots of the LD grid, scaled to the picture
+    img = base.copy()
+    pts = [_line(np.array([[r, cc], [r, cc + 0.01]]), result) for r, cc in _mask_points(result, 200_000)]
+    draw_lines(img, pts, grid, colour=(0, 190, 230), width=width, src_crs=result.grid.crs)
+    draw_legend(img, [((0, 190, 230), "MASK point", f"{c.get('mask_points', 0):,}", "dot"),
+                      (None, "pixels", f"{c.get('pixels', 0):,}", "")])
+    out.append(atomic_write_bytes(folder / "mask.png", png_bytes(img), overwrite=overwrite))
+    img = base.copy()
+    draw_lines(img, [_line(rc, result) for rc in result.rpaths if len(rc) >= 2], grid,
+               colour=(200, 120, 0), width=width, src_crs=result.grid.crs)
+    draw_legend(img, [((200, 120, 0), "RPATH", f"{c.get('rpaths', 0):,}", "line"),
+                      (None, "points", f"{c.get('rpath_points', 0):,}", "")])
+    out.append(atomic_write_bytes(folder / "rpaths.png", png_bytes(img), overwrite=overwrite))
+    img = base.copy()
+    draw_lines(img, [s.geometry for s in result.rejected], grid, colour=(0, 0, 210), width=width,
+               src_crs=result.grid.crs)
+    draw_lines(img, [s.geometry for s in result.segments], grid, colour=(0, 170, 0), width=width + 1,
+               src_crs=result.grid.crs)
+    draw_legend(img, [((0, 170, 0), "road-seg (accepted)", f"{len(result.segments):,}", "line"),
+                      ((0, 0, 210), "seg rejected by SF", f"{len(result.rejected):,}", "line")])
+    out.append(atomic_write_bytes(folder / "road_segs.png", png_bytes(img), overwrite=overwrite))
+    return out
+
+
+def _mask_points(result: LDResult, limit: int) -> list[tuple[int, int]]:
+    """MASK points (row, col), a regular subsample when there are more than `limit`."""
+    h, w = result.mask.shape
+    rows, cols = [], []
+    for r0 in range(0, h, 1024):
+        rr, cc = np.nonzero(result.mask.window(r0, min(h, r0 + 1024), 0, w))
+        rows.append(rr + r0)
+        cols.append(cc)
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    step = max(1, len(r) // limit)
+    return list(zip(r[::step].tolist(), c[::step].tolist(), strict=True))
 
 
 def _write_mask(path: Path, result: LDResult, *, overwrite: bool) -> Path:

@@ -181,6 +181,9 @@ class LDResult:
         Points and segments per stage, as the paper reports them.
     timings : dict
         Seconds per stage (summed over tiles) and wall time.
+    params : LDParams
+    source : str or None
+        The image path.
     """
 
     grid: Grid
@@ -191,6 +194,7 @@ class LDResult:
     counts: dict[str, int]
     timings: dict[str, float]
     params: LDParams
+    source: str | None = None
 
 
 @dataclass(frozen=True)
@@ -445,7 +449,8 @@ def delineate_segments(
         if progress is not None:
             progress(done, len(tasks))
     tile_results = [r for r in results if r is not None]
-    return _assemble(grid, tile_results, p, keep_debug, t_norm, time.perf_counter() - t_wall)
+    result = _assemble(grid, tile_results, p, keep_debug, t_norm, time.perf_counter() - t_wall)
+    return replace(result, source=str(path))
 
 
 def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: bool,

@@ -1,0 +1,154 @@
+"""Benchmark: accuracy of road-segs (LD → SF) and of the road graph (→ SNL).
+
+Synthetic scenes (``core.synth``; 10 seeds of each kind by default, 1024² at
+2 m, cached under out/bench/accuracy/) and the real sets in ../shared/data/roads:
+the three Massachusetts tiles (Mnih 2013; 1 m, no-data masked out) and the
+SpaceNet 3 Las Vegas chip (CC BY-SA 4.0). The tolerance is 2 LD pixels (8 m
+at 4 m). Prints JSON: per scene and mean completeness, correctness,
+quality, APLS and junction recall, for segments and graph; on Massachusetts
+also the plain scikit-image skeleton pipeline the issues compare against
+(sato ridges at σ 3, 5, 8 px, Otsu, small objects removed, skeleton, spurs
+pruned, ends bridged within 20 px).
+
+    .venv/bin/python bench/accuracy.py [--seeds 10] [--kinds rural grid mountain] [--no-real]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+REPO = Path(__file__).resolve().parents[1]
+CACHE = REPO / "out" / "bench" / "accuracy"
+
+
+def _scores(rep: Any) -> dict[str, Any]:
+    return {"completeness": rep.completeness, "correctness": rep.correctness, "quality": rep.quality,
+            "apls": rep.apls.apls if rep.apls is not None else None,
+            "junction_recall": rep.junctions.recall if rep.junctions is not None else None}
+
+
+def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any], *,
+                 resolution: float, operating_point_name: str, assume_crs: Any = None) -> dict[str, Any]:
+    from core.evaluation import evaluate
+    from core.roads.job import extract_roads, operating_point
+    from core.vector import reproject
+
+    t = time.perf_counter()
+    result = extract_roads(image, params=operating_point(operating_point_name, resolution_m=resolution),
+                           assume_crs=assume_crs, workers=2)
+    seconds = time.perf_counter() - t
+    crs = result.graph.crs
+    ref = reproject(reference, ref_crs, crs)
+    dont_m = reproject(dont, ref_crs, crs) if dont else None
+    tol = 2 * resolution
+    seg = evaluate([s.geometry for s in result.ld.segments], ref, tolerance_m=tol, dont_evaluate=dont_m)
+    graph = evaluate(result.graph.lines(), ref, tolerance_m=tol, dont_evaluate=dont_m)
+    return {"segments": _scores(seg), "graph": _scores(graph), "seconds": round(seconds, 2),
+            "edges": result.graph.n_edges}
+
+
+def synthetic(kind: str, seed: int) -> tuple[Path, list[Any], Any, list[Any]]:
+    from core.synth import generate_scene
+    from core.vector import read_lines, read_polygons
+
+    out = CACHE / f"{kind}_{seed}"
+    if not (out / "scene.json").exists():
+        generate_scene(out, seed=seed, kind=kind, size=1024, resolution=2.0, overwrite=True)
+    ref = read_lines(out / "reference.geojson")
+    dont = read_polygons(out / "dont_evaluate.geojson")
+    return out / "image.tif", ref.geometries, ref.crs, list(dont.geometries)
+
+
+def _mean(rows: list[dict[str, Any]], stage: str) -> dict[str, float | None]:
+    keys = ("completeness", "correctness", "quality", "apls", "junction_recall")
+    out: dict[str, float | None] = {}
+    for k in keys:
+        vals = [r[stage][k] for r in rows if r[stage][k] is not None]
+        out[k] = round(statistics.mean(vals), 4) if vals else None
+    return out
+
+
+def skimage_baseline(tile: Any) -> dict[str, Any]:
+    """The plain scikit-image pipeline of the issue, scored by our evaluation."""
+    import rasterio
+    from realdata import mask_centrelines
+    from scipy import ndimage
+    from skimage.filters import sato, threshold_otsu
+    from skimage.morphology import remove_small_objects, skeletonize
+
+    from core.evaluation import evaluate
+    from core.raster import Grid
+
+    with rasterio.open(tile.image) as ds:
+        rgb = ds.read().astype(np.float32)
+        valid = ds.dataset_mask() > 0
+        grid = Grid(tile.reference_crs, ds.transform, ds.width, ds.height)
+    grey = (0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]) / 255.0
+    ridge = sato(grey, sigmas=(3, 5, 8), black_ridges=False)
+    ridge[~valid] = 0
+    binary = ridge > threshold_otsu(ridge[valid])
+    binary = remove_small_objects(binary, min_size=200)
+    skel = skeletonize(binary)
+    # bridge ends within 20 px: dilate the skeleton by 10 px and thin it again
+    bridged = skeletonize(ndimage.binary_dilation(skel, iterations=10))
+    lines = mask_centrelines(bridged, grid)
+    rep = evaluate(lines, tile.reference, tolerance_m=8.0, dont_evaluate=tile.dont_evaluate)
+    return _scores(rep)
+
+
+def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
+    import realdata
+
+    if not realdata.available():
+        return {"skipped": "../shared/data is absent"}
+    out: dict[str, Any] = {}
+    for name in realdata.MASSACHUSETTS:
+        tile = realdata.massachusetts(name)
+        out[tile.name] = evaluate_job(tile.image, tile.reference, tile.reference_crs, tile.dont_evaluate,
+                                      resolution=resolution, operating_point_name=operating_point_name)
+        out[tile.name]["skimage_baseline"] = skimage_baseline(tile)
+    vegas = realdata.spacenet_vegas()
+    out[vegas.name] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
+                                   resolution=2.0, operating_point_name=operating_point_name)
+    out[vegas.name]["note"] = "0.3 m chip of 390 m: run at the finest LD resolution (2 m)"
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--kinds", nargs="+", default=["rural", "grid", "mountain"])
+    parser.add_argument("--operating-point", default="balanced")
+    parser.add_argument("--resolution", type=float, default=4.0)
+    parser.add_argument("--no-real", action="store_true")
+    args = parser.parse_args()
+    report: dict[str, Any] = {"resolution_m": args.resolution, "tolerance_m": 2 * args.resolution,
+                              "operating_point": args.operating_point, "synthetic": {}}
+    for kind in args.kinds:
+        rows = []
+        for seed in range(1, args.seeds + 1):
+            image, ref, crs, dont = synthetic(kind, seed)
+            row = evaluate_job(image, ref, crs, dont, resolution=args.resolution,
+                               operating_point_name=args.operating_point)
+            row["seed"] = seed
+            rows.append(row)
+            print(f"{kind} {seed}: {row['graph']}", file=sys.stderr)
+        report["synthetic"][kind] = {"mean_segments": _mean(rows, "segments"),
+                                     "mean_graph": _mean(rows, "graph"), "scenes": rows}
+    if not args.no_real:
+        report["real"] = real(args.resolution, args.operating_point)
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
