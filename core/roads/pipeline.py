@@ -293,14 +293,17 @@ def _process_tile(task: _TileTask) -> _TileResult:
     offset = np.array([rr0, cc0], float)
     inner = (slice(task.halo, task.halo + h), slice(task.halo, task.halo + w))
     in_core = _in_core(pts, task.halo, h, w)
+    path_pts = np.concatenate([q.rc for q in paths]) if paths else np.zeros((0, 2))
+    path_mids = np.array([q.rc[len(q.rc) // 2] for q in paths]).reshape(-1, 2)
+    seg_mids = np.array([s.rc[len(s.rc) // 2] for s in segs]).reshape(-1, 2)
     counts = {
         "pixels": h * w,
         "valid_pixels": int(valid[inner].sum()),
         "mask_points": int(in_core.sum()),
         "trees": len(np.unique(forest.labels[in_core])) if in_core.any() else 0,
-        "rpaths": sum(1 for q in paths if _mid_in_core(q.rc, task.halo, h, w)),
-        "rpath_points": int(sum(_in_core(q.rc, task.halo, h, w).sum() for q in paths)),
-        "segs": sum(1 for s in segs if _mid_in_core(s.rc, task.halo, h, w)),
+        "rpaths": int(_in_core(path_mids, task.halo, h, w).sum()),
+        "rpath_points": int(_in_core(path_pts, task.halo, h, w).sum()),
+        "segs": int(_in_core(seg_mids, task.halo, h, w).sum()),
     }
     accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
     # rejected segs go back too: all of them for inspection, else those the linker may still
@@ -315,10 +318,6 @@ def _process_tile(task: _TileTask) -> _TileResult:
 def _in_core(rc: np.ndarray, halo: int, h: int, w: int) -> np.ndarray:
     r, c = rc[:, 0] - halo, rc[:, 1] - halo
     return (r >= -0.5) & (r < h - 0.5) & (c >= -0.5) & (c < w - 0.5)
-
-
-def _mid_in_core(rc: np.ndarray, halo: int, h: int, w: int) -> bool:
-    return bool(_in_core(rc[len(rc) // 2: len(rc) // 2 + 1], halo, h, w).all())
 
 
 def _tiles(grid: Grid, tile_px: int) -> list[tuple[int, int, int, int]]:

@@ -126,8 +126,15 @@ class Polylines:
 
 
 def grouped_median(values: np.ndarray, groups: np.ndarray, n_groups: int) -> np.ndarray:
-    """Median of `values` per group (NaN for an empty group)."""
-    order = np.lexsort((values, groups))
+    """Median of `values` per group, NaNs left out (NaN for a group with no value)."""
+    keep = ~np.isnan(values)
+    values, groups = values[keep], groups[keep]
+    if not len(values):
+        return np.full(n_groups, np.nan)
+    # one float sort key (group + value scaled into [0, 1)) is much faster than lexsort
+    lo, hi = float(values.min()), float(values.max())
+    key = groups + (values - lo) * (0.999 / (hi - lo)) if hi > lo else groups.astype(float)
+    order = np.argsort(key, kind="quicksort")
     v, g = values[order], groups[order]
     counts = np.bincount(g, minlength=n_groups)
     start = np.r_[0, np.cumsum(counts)][:-1]

@@ -353,17 +353,33 @@ def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contras
     v = vals.mean(axis=1).astype(np.float64)
     small = band_m[0] / resolution_m / step
     big = band_m[1] / resolution_m / step
-    bounds = np.r_[0, np.cumsum(np.bincount(sid, minlength=k))]
-    out = np.full(k, np.nan)
-    for i in range(k):
-        vi = v[bounds[i]:bounds[i + 1]]
-        if len(vi) < 8:
-            continue
-        bp = gaussian_filter1d(vi, small, mode="nearest") - gaussian_filter1d(vi, big, mode="nearest")
-        trim = int(big)
-        inner = bp[trim:-trim] if len(bp) > 2 * trim + 8 else bp
-        # robust spread: a canopy patch over part of a road does not make it rough; crowns all along do
-        out[i] = 1.4826 * float(np.median(np.abs(inner - np.median(inner))))
+    counts = np.bincount(sid, minlength=k)
+    # All segs in one signal, separated by gaps wider than the kernels' reach;
+    # normalised convolution (filter(v·w) / filter(w)) keeps each seg to itself.
+    gap = int(np.ceil(4 * big)) + 1
+    start = np.r_[0, np.cumsum(counts + gap)][:-1]
+    pos = start[sid] + (np.arange(len(sid)) - np.repeat(np.r_[0, np.cumsum(counts)][:-1], counts))
+    signal = np.zeros(int(start[-1] + counts[-1] + gap) if k else 0)
+    weight = np.zeros_like(signal)
+    signal[pos], weight[pos] = v, 1.0
+
+    def smooth(sigma: float) -> np.ndarray:
+        num = gaussian_filter1d(signal, sigma, mode="constant")
+        den = gaussian_filter1d(weight, sigma, mode="constant")
+        return (num / np.maximum(den, 1e-9))[pos]
+
+    bp = smooth(small) - smooth(big)
+    # the middle of each seg (a kernel's reach away from its ends), where it is long enough
+    local = pos - start[sid]
+    trim = int(big)
+    inner = (local >= trim) & (local < counts[sid] - trim)
+    use = np.where((counts > 2 * trim + 8)[sid], inner, True)
+    use &= (counts >= 8)[sid]
+    med = grouped_median(np.where(use, bp, np.nan), sid, k)
+    # robust spread: a canopy patch over part of a road does not make it rough; crowns all along do
+    dev = np.abs(bp - med[sid])
+    out = 1.4826 * grouped_median(np.where(use, dev, np.nan), sid, k)
+    out[counts < 8] = np.nan
     return out / np.maximum(np.abs(contrast), 1e-6)
 
 
