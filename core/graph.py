@@ -101,7 +101,26 @@ class RoadGraph:
         coords[-1, :2] = pv
         geom = LineString(coords[:, :ndim])
         data = {"width_m": None, "confidence": 1.0, "dubious": False, "flags": [], **attrs}
+        if data.get("edge_id") is None:
+            data["edge_id"] = self._next_edge_id()
         return int(self.graph.add_edge(u, v, geometry=geom, **data))
+
+    def _next_edge_id(self) -> int:
+        ids = [d.get("edge_id") for *_, d in self.graph.edges(data=True)]
+        return 1 + max((int(i) for i in ids if i is not None), default=-1)
+
+    def find_edge(self, edge_id: int) -> tuple[int, int, int]:
+        """``(u, v, key)`` of the edge with this stable id.
+
+        Raises
+        ------
+        InvalidInputError
+            No such edge.
+        """
+        for u, v, k, d in self.edges():
+            if d.get("edge_id") == edge_id:
+                return u, v, k
+        raise InvalidInputError(f"there is no edge {edge_id}")
 
     @classmethod
     def from_lines(cls, lines: Sequence[LineString], *, crs: CRS,
@@ -177,10 +196,9 @@ class RoadGraph:
     def features(self) -> list[Feature]:
         """GeoJSON-ready features: edges (``kind: road``) then vertices (``kind: vertex``)."""
         unit = self._unit_m()
-        ids = {edge: i for i, edge in enumerate(sorted((u, v, k) for u, v, k, _ in self.edges()))}
         out: list[Feature] = []
-        for u, v, k, d in sorted(self.edges(), key=lambda e: ids[(e[0], e[1], e[2])]):
-            props: dict[str, Any] = {"kind": "road", "edge_id": ids[(u, v, k)], "from": u, "to": v,
+        for u, v, _, d in sorted(self.edges(), key=lambda e: (e[3].get("edge_id", 0), e[0], e[1], e[2])):
+            props: dict[str, Any] = {"kind": "road", "edge_id": d.get("edge_id"), "from": u, "to": v,
                                      "length_m": round(d["geometry"].length * unit, 3)}
             for key in ("width_m", "confidence", "dubious", "flags"):
                 props[key] = d.get(key)
@@ -234,8 +252,7 @@ class RoadGraph:
                 u, v = int(props["from"]), int(props["to"])
             except (KeyError, TypeError, ValueError) as err:
                 raise VectorIOError(f"{path}: edge {props.get('edge_id')} has no from/to vertex") from err
-            attrs = {k: val for k, val in props.items()
-                     if k not in ("kind", "edge_id", "from", "to", "length_m")}
+            attrs = {k: val for k, val in props.items() if k not in ("kind", "from", "to", "length_m")}
             attrs["flags"] = list(attrs.get("flags") or [])
             g.add_edge(u, v, geom, **attrs)
         return g

@@ -54,7 +54,7 @@ from scipy import ndimage
 
 from core.errors import InvalidInputError, InvalidParameterError
 
-__all__ = ["LineMask", "LineMaskParams", "estimate_noise", "line_mask"]
+__all__ = ["LineMask", "LineMaskParams", "LineResponse", "estimate_noise", "line_mask", "line_response"]
 
 
 @dataclass(frozen=True)
@@ -372,6 +372,40 @@ def line_mask(image: np.ndarray, valid: np.ndarray | None = None, *,
         width_px=scatter(2 * c["sigma"], np.float32),
         noise=tuple(float(n) for n in noise),
     )
+
+
+@dataclass(frozen=True, eq=False)
+class LineResponse:
+    """The detector's dense answer at every pixel (before binarisation).
+
+    Attributes
+    ----------
+    snr : (H, W) ndarray of float32
+        Line strength in noise units at the best scale.
+    polarity : (H, W) ndarray of int8
+        +1 where the best answer is a light line, -1 a dark one.
+    """
+
+    snr: np.ndarray
+    polarity: np.ndarray
+
+
+def line_response(image: np.ndarray, valid: np.ndarray | None = None, *,
+                  params: LineMaskParams | None = None,
+                  noise: tuple[float, ...] | None = None) -> LineResponse:
+    """The dense line strength and polarity of every pixel (the MASK before thresholds).
+
+    Used as the "roadness" of a cost raster by the tracing tools. Inputs are
+    not modified; invalid pixels get strength 0.
+    """
+    p = params or LineMaskParams()
+    img, ok = _prepare(image, valid)
+    if noise is None:
+        noise = estimate_noise(img, ok, params=p)
+    best = _best_scale(img, p, noise)
+    curv = best["lrr"] + best["lcc"]  # the trace's sign is the larger eigenvalue's at a line
+    snr = np.where(ok, best["snr"], 0).astype(np.float32)
+    return LineResponse(snr=snr, polarity=np.where(curv < 0, 1, -1).astype(np.int8))
 
 
 def _interior(valid: np.ndarray, p: LineMaskParams) -> np.ndarray:
