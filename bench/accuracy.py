@@ -106,6 +106,11 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
     return _scores(rep)
 
 
+#: Settings run on the real tiles: the default one, and 2 m (roads of 7–10 m are then 3.5–5 px,
+#: the width the LD is designed for) at the complete operating point.
+REAL_SETTINGS = ((4.0, "balanced"), (2.0, "complete"))
+
+
 def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
     import realdata
 
@@ -114,9 +119,12 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in realdata.MASSACHUSETTS:
         tile = realdata.massachusetts(name)
-        out[tile.name] = evaluate_job(tile.image, tile.reference, tile.reference_crs, tile.dont_evaluate,
-                                      resolution=resolution, operating_point_name=operating_point_name)
-        out[tile.name]["skimage_baseline"] = skimage_baseline(tile)
+        row: dict[str, Any] = {}
+        for res, op in {(resolution, operating_point_name), *REAL_SETTINGS}:
+            row[f"{res:g}m_{op}"] = evaluate_job(tile.image, tile.reference, tile.reference_crs,
+                                                 tile.dont_evaluate, resolution=res, operating_point_name=op)
+        row["skimage_baseline"] = skimage_baseline(tile)
+        out[tile.name] = row
     vegas = realdata.spacenet_vegas()
     out[vegas.name] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
                                    resolution=2.0, operating_point_name=operating_point_name)

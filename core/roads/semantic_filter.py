@@ -86,6 +86,11 @@ class SemanticFilterParams:
         contrast (a row of tree crowns is rough, a road surface is not).
     max_roughness_long : float
         The same bound for segs longer than `sure_length_px`.
+    max_roughness_light, max_roughness_light_long : float
+        The bounds for light lines. Dark lines are held stricter: the
+        line-like structures that are rough — tree rows, hedgerows, chains of
+        shadows — are dark, while a light road's surface carries cars,
+        markings and patches that a dark asphalt band at 4 m seldom shows.
     roughness_band_m : (float, float)
         The band (Gaussian σ, metres) of that variation.
     profile_half_px : float
@@ -105,6 +110,8 @@ class SemanticFilterParams:
     max_repetition: float = 0.5
     max_roughness: float = 0.05
     max_roughness_long: float = 0.08
+    max_roughness_light: float = 0.12
+    max_roughness_light_long: float = 0.18
     roughness_band_m: tuple[float, float] = (1.0, 8.0)
     profile_half_px: float = 8.0
 
@@ -426,7 +433,9 @@ def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
         ("edge", b.asymmetry > p.max_asymmetry),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
-        ("rough", b.roughness > np.where(short_ok, p.max_roughness_long, p.max_roughness)),
+        ("rough", b.roughness > np.where(
+            b.polarity > 0, np.where(short_ok, p.max_roughness_light_long, p.max_roughness_light),
+            np.where(short_ok, p.max_roughness_long, p.max_roughness))),
         ("no consistent direction", ~short_ok & (b.direction < p.min_direction_consistency)),
         ("not smooth", ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
     ]
