@@ -208,7 +208,9 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _End
     near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.vertex_px / 2)
     others = np.zeros(len(pos), int)
     np.add.at(others, near_e[near_l != seg[near_e]], 1)
-    return _Ends(pos, dirs, seg, (others == 0) & ~at_border, at_border)
+    # an end near the border may continue outside: it is still searched from (the deletion
+    # rules are what spare it), so crossings near the border are completed too
+    return _Ends(pos, dirs, seg, others == 0, at_border)
 
 
 # ---------------------------------------------------------------------------- MASK evidence
@@ -247,7 +249,7 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     for e in np.unique(e_idx):
         cand = [int(j) for j in l_idx[e_idx == e] if j != ends.seg[e]]
-        if not cand or ends.at_border[e]:
+        if not cand:
             continue
         dists = sorted((float(lines[j].distance(pts[e])), j) for j in cand)
         d, j = dists[0]

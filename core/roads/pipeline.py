@@ -275,9 +275,13 @@ def _process_tile(task: _TileTask) -> _TileResult:
     t = time.perf_counter()
     pan, valid = _read_pan(task.path, task.grid, win, task.assume_crs)
     img = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
+    inside = _inside_image(task.grid, rr0, cc0, img.shape)
+    img, valid = _mirror_outside(img, valid, inside)
     timings["read"] = time.perf_counter() - t
     t = time.perf_counter()
     lm = line_mask(img, valid, params=p.mask, noise=task.norm.noise)
+    if not inside.all():
+        lm = replace(lm, mask=lm.mask & inside)  # nothing is detected beyond the image
     timings["mask"] = time.perf_counter() - t
     t = time.perf_counter()
     forest = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity, params=p.mst)
@@ -288,7 +292,8 @@ def _process_tile(task: _TileTask) -> _TileResult:
     paths = parse_paths(forest, rc=rc, intensity=img[pts[:, 0], pts[:, 1]], params=p.paths)
     timings["paths"] = time.perf_counter() - t
     t = time.perf_counter()
-    segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf)
+    box = (-rr0, -cc0, task.grid.height - rr0, task.grid.width - cc0)  # the image in tile pixels
+    segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf, image_box=box)
     timings["sf"] = time.perf_counter() - t
     offset = np.array([rr0, cc0], float)
     inner = (slice(task.halo, task.halo + h), slice(task.halo, task.halo + w))
@@ -313,6 +318,32 @@ def _process_tile(task: _TileTask) -> _TileResult:
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
     mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
+
+
+def _inside_image(grid: Grid, r0: int, c0: int, shape: tuple[int, int]) -> np.ndarray:
+    """(H, W) bool: which pixels of a tile window lie on the image grid."""
+    rows = np.arange(r0, r0 + shape[0])
+    cols = np.arange(c0, c0 + shape[1])
+    return ((rows >= 0) & (rows < grid.height))[:, None] & ((cols >= 0) & (cols < grid.width))[None, :]
+
+
+def _mirror_outside(img: np.ndarray, valid: np.ndarray, inside: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """Fill the part of a tile beyond the image by mirroring the image at its border.
+
+    A road running off the image then stays a line up to the border, where
+    a blank fill would end it a filter's reach early (and the detector keeps
+    away from invalid pixels); nodata inside the image stays invalid.
+    """
+    if inside.all():
+        return img, valid
+    rows, cols = np.flatnonzero(inside.any(axis=1)), np.flatnonzero(inside.any(axis=0))
+    if not len(rows) or not len(cols):
+        return img, valid
+    r0, r1, c0, c1 = rows[0], rows[-1] + 1, cols[0], cols[-1] + 1
+    pad = ((r0, img.shape[0] - r1), (c0, img.shape[1] - c1))
+    return (np.pad(img[r0:r1, c0:c1], pad, mode="reflect"),
+            np.pad(valid[r0:r1, c0:c1], pad, mode="reflect"))
 
 
 def _in_core(rc: np.ndarray, halo: int, h: int, w: int) -> np.ndarray:

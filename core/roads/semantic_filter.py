@@ -424,10 +424,22 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     )
 
 
-def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
+def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | None) -> np.ndarray:
+    """Per seg: whether an end lies within 2 px of the image border (the seg may go on outside)."""
+    if box is None:
+        return np.zeros(len(segs), bool)
+    r0, c0, r1, c1 = box
+    out = np.zeros(len(segs), bool)
+    for k in (segs.offsets[:-1], segs.offsets[1:] - 1):
+        r, c = segs.points[k, 0], segs.points[k, 1]
+        out |= (r - r0 < 2) | (c - c0 < 2) | (r1 - 1 - r < 2) | (c1 - 1 - c < 2)
+    return out
+
+
+def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray) -> list[tuple[str, ...]]:
     short_ok = b.length >= p.sure_length_px
     tests = [
-        ("short", b.length < p.min_length_px),
+        ("short", (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
         ("too wide", b.width_m > p.max_width_m),
         ("too narrow", b.width_m < p.min_width_m),
         ("edge", b.asymmetry > p.max_asymmetry),
@@ -445,7 +457,8 @@ def _verdicts(b: _Batch, p: SemanticFilterParams) -> list[tuple[str, ...]]:
 
 
 def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, resolution_m: float,
-                    params: SemanticFilterParams | None = None) -> list[Seg]:
+                    params: SemanticFilterParams | None = None,
+                    image_box: tuple[float, float, float, float] | None = None) -> list[Seg]:
     """Split RPATHS at salient points and judge every seg.
 
     Parameters
@@ -459,6 +472,9 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     resolution_m : float
         Pixel size in metres (for the width bounds).
     params : SemanticFilterParams, optional
+    image_box : (r0, c0, r1, c1), optional
+        The whole image's extent in these pixel coordinates: a seg that the
+        image border cuts is not rejected for being short.
 
     Returns
     -------
@@ -490,7 +506,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     if not len(segs):
         return []
     b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
-    reasons = _verdicts(b, p)
+    reasons = _verdicts(b, p, _cut_by_border(segs, image_box))
     out = []
     for i, rc in enumerate(segs.to_list()):
         scores = SegScores(
