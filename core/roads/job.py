@@ -71,7 +71,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     augmented : bool
         The augmented linker (focused search along dead ends).
     second_resolution_m : float, optional
-        Also run LD at this coarser resolution and superimpose (Appendix 2 §5).
+        Also run LD at this resolution (finer, for narrow roads, or coarser,
+        for wide ones) at the conservative point and superimpose (Appendix 2 §5).
 
     Raises
     ------
@@ -81,8 +82,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     if name not in OPERATING_POINTS:
         raise InvalidParameterError(f"operating point must be one of {', '.join(OPERATING_POINTS)}, "
                                     f"got {name!r}")
-    if second_resolution_m is not None and second_resolution_m <= resolution_m:
-        raise InvalidParameterError("the second resolution must be coarser than the first")
+    if second_resolution_m is not None and second_resolution_m == resolution_m:
+        raise InvalidParameterError("the second resolution must differ from the first")
     ld = LDParams(resolution_m=resolution_m)
     sf, lk = ld.sf, LinkerParams(resolution_m=resolution_m, augmented=augmented)
     if name == "conservative":
@@ -173,7 +174,7 @@ def extract_roads(
                                 tile_px=p.ld.tile_px, halo_px=p.ld.halo_px)
         coarse = delineate_segments(image, params=coarse_params, assume_crs=assume_crs, workers=workers,
                                     executor=executor, progress=tile_progress("LD tiles (coarse)"))
-        seg_rcs = _superimpose(ld, coarse, 2 * p.second_resolution_m)
+        seg_rcs = _superimpose(ld, coarse, 2 * max(p.second_resolution_m, p.ld.resolution_m))
     t1 = time.perf_counter()
     if progress:
         progress("linking", 0, 1)
