@@ -55,7 +55,8 @@ def measure(image: str, resolution: float, workers: int, stage: str) -> dict[str
     return {
         "wall_s": wall, "ld_pixels": pixels, "mpx_per_s": pixels / wall / 1e6,
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "workers_peak_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "workers_peak_rss_mb": (result.counts if stage == "segments" else roads.ld.counts).get(
+            "worker_peak_rss_mb"),
         "road_segs": counts.get("road_segs"), "edges": counts.get("snl_edges"),
     }
 

@@ -24,6 +24,7 @@ an untiled run.
 
 from __future__ import annotations
 
+import resource
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -309,6 +310,8 @@ def _process_tile(task: _TileTask) -> _TileResult:
         "rpaths": int(_in_core(path_mids, task.halo, h, w).sum()),
         "rpath_points": int(_in_core(path_pts, task.halo, h, w).sum()),
         "segs": int(_in_core(seg_mids, task.halo, h, w).sum()),
+        # the process's own peak (a pool worker's, or the caller's when run in-process)
+        "worker_peak_rss_mb": int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss // 1024),
     }
     accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
     # rejected segs go back too: all of them for inspection, else those the linker may still
@@ -497,7 +500,10 @@ def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: b
     timings: dict[str, float] = {"normalization": t_norm}
     for res in results:
         for key, val in res.counts.items():
-            counts[key] = counts.get(key, 0) + val
+            if key.endswith("_peak_rss_mb"):
+                counts[key] = max(counts.get(key, 0), val)
+            else:
+                counts[key] = counts.get(key, 0) + val
         for key, sec in res.timings.items():
             timings[key] = timings.get(key, 0.0) + sec
     counts["road_segs"] = len(segments)
