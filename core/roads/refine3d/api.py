@@ -104,6 +104,38 @@ def _elevation(graph: RoadGraph, bounds: tuple[float, float, float, float], *, d
     return dem_grid, dsm_grid
 
 
+def _chains(cl: Centerlines) -> list[list[tuple[int, bool]]]:
+    """Edges joined through vertices of degree 2 (one road cut into pieces), each with its direction."""
+    ends: dict[int, list[tuple[int, int]]] = {}
+    for e, (u, v, _) in enumerate(cl.keys):
+        ends.setdefault(u, []).append((e, 0))
+        ends.setdefault(v, []).append((e, 1))
+    used: set[int] = set()
+    chains = []
+    for first in range(len(cl.keys)):
+        if first in used:
+            continue
+        used.add(first)
+        chain = [(first, False)]
+        for forward in (True, False):
+            e, rev = first, False
+            while True:
+                u, v, _ = cl.keys[e]
+                at = (u if rev else v) if forward else (v if rev else u)
+                nxt = [(f, end) for f, end in ends[at] if f != e] if len(ends[at]) == 2 else []
+                if not nxt or nxt[0][0] in used:
+                    break
+                e, end = nxt[0]
+                rev = (end == 1) if forward else (end == 0)
+                used.add(e)
+                if forward:
+                    chain.append((e, rev))
+                else:
+                    chain.insert(0, (e, rev))
+        chains.append(chain)
+    return chains
+
+
 def _fixed_ends(graph: RoadGraph, cl: Centerlines, p: Refine3DParams) -> np.ndarray:
     """(E, 2) bool: which edge ends are held (junctions, loops; dead ends too when asked)."""
     out = np.ones((len(cl.keys), 2), bool)
@@ -167,9 +199,17 @@ def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: Eleva
     reach = np.repeat(width_in / 2 + 3.0, np.diff(cl.offsets))
     prof = profiles(cl, layers, p, reach_m=reach)
     visible = prof.section & ~excluded[None, :]
-    evidence, contrast, polarity = width_search(prof, cl, visible, p)
+    usable = visible & ~_near_junctions(graph, cl, p.junction_clear_m)[None, :]
+    evidence, contrast, polarity = width_search(prof, cl, usable, p)
+    some = np.bincount(cl.edge, weights=usable.any(axis=0), minlength=len(cl.keys)) > 0
+    if not some.all():  # edges that lie all within junctions: judge the images on all they see
+        ev_all, contrast_all, polarity_all = width_search(prof, cl, visible, p)
+        evidence = np.where(some[:, None, None], evidence, ev_all)
+        contrast = np.where(some[:, None], contrast, contrast_all)
+        polarity = np.where(some[:, None], polarity, polarity_all)
+    ids = [graph.graph.edges[key].get("edge_id", e) for e, key in enumerate(cl.keys)]
     selection = select_images(cl, layers, in_footprint=prof.centre, visible=visible, occluded=occluded,
-                              contrast=contrast, polarity=polarity, params=p)
+                              contrast=contrast, polarity=polarity, params=p, edge_ids=ids)
     timings["visibility"], t = time.perf_counter() - t, time.perf_counter()
     finest = min(layer.gsd_m for layer in layers)
     weights = np.array([np.sqrt(finest / layer.gsd_m) for layer in layers])
@@ -177,12 +217,42 @@ def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: Eleva
     timings["width_search"], t = time.perf_counter() - t, time.perf_counter()
     fixed = _fixed_ends(graph, cl, p)
     blur = _blur(layers, selection.chosen, contrast, weights)
-    fit = fit_edges(prof, cl, visible=visible, polarity=polarity, weights=weights, chosen=selection.chosen,
-                    width0=width0, fixed_ends=fixed, blur_m=blur, params=p)
+    fit = fit_edges(prof, cl, visible=usable, polarity=polarity, weights=weights, chosen=selection.chosen,
+                    width0=width0, fixed_ends=fixed, blur_m=blur, params=p, chains=_chains(cl))
     timings["ribbon_fit"] = time.perf_counter() - t
     had_images = np.array([bool(c) for c in selection.chosen])
-    return _Stages(cl, layers, selection, fit, occluded, contrast, np.where(had_images, width0, np.nan),
-                   visible, fixed)
+    width0 = np.where(had_images, _neighbour_widths(graph, cl, fit, width0), np.nan)
+    return _Stages(cl, layers, selection, fit, occluded, contrast, width0, visible, fixed)
+
+
+def _near_junctions(graph: RoadGraph, cl: Centerlines, clear_m: float) -> np.ndarray:
+    """(N,) samples within `clear_m` of a junction (degree ≥ 3): the crossing road hides the edges there."""
+    out = np.zeros(len(cl.z), bool)
+    for e, (u, v, _) in enumerate(cl.keys):
+        sl = cl.part(e)
+        s = cl.s_m[sl]
+        if graph.graph.degree(u) >= 3:
+            out[sl] |= s < clear_m
+        if graph.graph.degree(v) >= 3:
+            out[sl] |= s > s[-1] - clear_m
+    return out
+
+
+def _neighbour_widths(graph: RoadGraph, cl: Centerlines, fit: Fit, width0: np.ndarray) -> np.ndarray:
+    """Phase 1's widths, with edges the fit did not see (short junction links) given their neighbours'."""
+    fitted = {}
+    for e, key in enumerate(cl.keys):
+        sl = cl.part(e)
+        if fit.data[sl].any():
+            fitted[key] = float(np.median(fit.width_m[sl][fit.data[sl]]))
+    out = np.asarray(width0, float).copy()
+    for e, (u, v, k) in enumerate(cl.keys):
+        if (u, v, k) in fitted:
+            continue
+        near = [w for (a, b, c), w in fitted.items() if {a, b} & {u, v}]
+        if near:
+            out[e] = float(np.median(near))
+    return out
 
 
 def _vertices(graph: RoadGraph, out: RoadGraph, cl: Centerlines, xy: np.ndarray, z: np.ndarray,
@@ -247,9 +317,10 @@ def _output(graph: RoadGraph, st: _Stages, dem: ElevationGrid,
         line, attrs = _edge(graph, st, e, xy, z, gap, cross, p)
         out.add_edge(u, v, line, **attrs)
         sl = cl.part(e)
-        ribbons.append(Feature(ribbon_polygon(xy[sl], cl.normal[sl], fit.width_m[sl], cl.unit_m, z[sl]),
-                               {"kind": "ribbon", "edge_id": e, "from": u, "to": v, "key": k,
-                                "width_m": attrs["width_m"]}))
+        props = {"kind": "ribbon", "edge_id": attrs.get("edge_id", e), "from": u, "to": v, "key": k,
+                 "width_m": attrs["width_m"]}
+        polygon = ribbon_polygon(xy[sl], cl.normal[sl], fit.width_m[sl], cl.unit_m, z[sl])
+        ribbons.append(Feature(polygon, props))
     return out, ribbons
 
 

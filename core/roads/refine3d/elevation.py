@@ -39,7 +39,7 @@ from rasterio.windows import Window, from_bounds
 from scipy import ndimage
 
 from core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
-from core.raster import Grid, inspect_raster, linear_unit_m, read_raster
+from core.raster import Grid, ground_resolution, inspect_raster, linear_unit_m, read_raster
 
 __all__ = ["UNITS", "ElevationGrid", "parse_units", "read_elevation", "vertical_unit"]
 
@@ -177,8 +177,6 @@ class ElevationGrid:
     @property
     def resolution_m(self) -> float:
         """Post spacing on the ground, metres."""
-        from core.raster import ground_resolution
-
         return float(ground_resolution(self.grid) or 1.0)
 
     def sample(self, x: np.ndarray, y: np.ndarray, crs: CRS) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,7 @@ point clouds): the DEM is the linear interpolant on the Delaunay
 triangulation (TIN) of the ground-classified points (ASPRS class 2), which
 suits sparse clouds where most cells hold no point; without ground classes
 the lowest point of each coarse cell stands in for the ground. The DSM is
-the TIN of the highest point of each cell — cells at least twice the mean
+the TIN of the highest point of each cell — cells at least the mean
 point spacing, so that a sparse cloud's canopy is not averaged with the
 ground between single returns — never below the DEM. Cells outside
 the ground points' convex hull are nodata (gaps).
@@ -235,10 +235,10 @@ def grid_point_cloud(cloud: PointCloud, *, cell_m: float = 2.0,
                       math.ceil(width / 5), math.ceil(height / 5))
         dem = _tin(*_cell_extreme(cloud.x, cloud.y, cloud.z, coarse, highest=False), grid)
         source = "lowest-point TIN"
-    # the highest point per cell, with cells at least twice the mean point spacing: in a sparse
+    # the highest point per cell, with cells at least the mean point spacing: in a sparse
     # cloud most fine cells are empty and a TIN of single returns would average tops with ground
     spacing = math.sqrt((cloud.x.max() - cloud.x.min()) * (cloud.y.max() - cloud.y.min()) / len(cloud.x))
-    top_step = max(step, 2.0 * spacing)
+    top_step = max(step, spacing)
     tops = Grid(cloud.crs, Affine(top_step, 0.0, left, 0.0, -top_step, top),
                 max(1, math.ceil((right - left) / top_step)), max(1, math.ceil((top - bottom) / top_step)))
     dsm = _tin(*_cell_extreme(cloud.x, cloud.y, cloud.z, tops, highest=True), grid)

@@ -29,6 +29,7 @@ _BOUNDS: tuple[tuple[str, float, float], ...] = (
     ("min_pixel_m", 0.05, 10.0),
     ("min_visible_fraction", 0.0, 1.0),
     ("max_offset_m", 0.0, 30.0),
+    ("junction_clear_m", 0.0, 100.0),
     ("profile_step_m", 0.05, 2.0),
     ("offset_window_m", 0.1, 50.0),
     ("width_window_m", 0.1, 50.0),
@@ -62,7 +63,8 @@ class Refine3DParams:
         Occluded stretches are grown by this along the road (crown edges, shadows).
     min_contrast : float
         Least edge evidence (mean gradient across both ribbon edges, in noise units) for an image
-        to pass the visibility table's contrast filter.
+        to pass the visibility table's contrast filter; an image of pure noise scores about 2.5,
+        a plainly visible road 20–200.
     max_image_resolution_m : float
         Images coarser than this are left out ("filter ... on resolution"); the report asks for
         "less than 1 meter"; 2 m by default so that 2 m scenes can be refined.
@@ -74,6 +76,9 @@ class Refine3DParams:
         Images kept per edge, best first ("more than four or five images ... can degrade").
     max_offset_m : float
         Largest lateral move of a centre-line point in the per-point optimisation.
+    junction_clear_m : float
+        Samples this close to a junction take no part in the fit (the crossing road hides the
+        edges); an edge that lies all within junctions takes its neighbours' width.
     profile_step_m : float
         Sampling step across the road of the gradient profiles.
     offset_window_m, width_window_m : float
@@ -115,12 +120,13 @@ class Refine3DParams:
     width_step_m: float = 3.0
     occlusion_height_m: float = 2.5
     occlusion_margin_m: float = 6.0
-    min_contrast: float = 1.0
+    min_contrast: float = 5.0
     max_image_resolution_m: float = 2.0
     min_pixel_m: float = 0.5
     min_visible_fraction: float = 0.1
     max_images: int = 5
     max_offset_m: float = 4.0
+    junction_clear_m: float = 8.0
     profile_step_m: float = 0.25
     offset_window_m: float = 1.5
     width_window_m: float = 2.0

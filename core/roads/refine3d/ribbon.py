@@ -9,28 +9,40 @@ darker one). The report's two phases [1]_:
 
 1. *Width search* (:func:`width_search`): every edge's overall width is tried
    from 3 to 24 m in 3 m steps; the width that maximises the line integral
-   along both edges, summed over the chosen images, is kept (each sample may
-   slide sideways to its best offset: the report keeps the centre line as it is). The same integrals, per image, are the visibility table's
-   contrast measure and give each image's polarity.
+   along both edges, summed over the chosen images, is kept. The same
+   integrals, per image, are the visibility table's contrast measure and give
+   each image's polarity.
 2. *Per-point optimisation* (:func:`fit_edges`): offset and width at every
-   sample. Each iteration takes, per sample, the best ``(d, w)`` on a fine
-   grid of the summed evidence minus a trust-region penalty around the current
-   ribbon, then makes the ribbon smooth by a weighted smoothing spline —
-   second differences for the position (no sharp bends), first differences
-   for the width (slowly varying) — with the junctions held at offset 0.
-   The ribbon starts from each sample's best offset at phase 1's width.
-   Samples that no chosen image sees (canopy, off the footprint) get weight 0:
-   they are kept out of the fit and bridged by the spline. At most
-   :attr:`Refine3DParams.max_iterations` iterations ("to a maximum of five").
+   sample. Each iteration takes, per sample, the best ``(d, w)`` of the summed
+   evidence on a fine grid inside a trust region around the current ribbon
+   (:attr:`Refine3DParams.offset_window_m`, :attr:`Refine3DParams.width_window_m`),
+   then makes the ribbon smooth by a weighted smoothing spline — second
+   differences for the position (no sharp bends), first differences for the
+   width (slowly varying) — with the junctions held at offset 0. Samples that
+   no chosen image sees (canopy, off the footprint) get weight 0: they are
+   kept out of the fit and bridged by the spline; weak evidence counts little.
+   At most :attr:`Refine3DParams.max_iterations` iterations ("to a maximum of
+   five"), fewer when nothing moves by more than :attr:`Refine3DParams.converge_m`.
 
-Departures from the report: the evidence is the gradient *across* the road in
-units of each image's noise (not the gradient magnitude in grey levels), so
-images of different sensors add as evidence and edges parallel to the normal
-count for nothing; the optimisation is an exhaustive search on a grid per
-sample plus an exact quadratic smoothing step instead of gradient descent on
-the ribbon's parameters, which cannot be trapped by a local extremum within the
-trust region. The surface normal is not a free parameter: the across-road
-slope is read from the DEM (see :mod:`core.roads.refine3d.attributes`).
+Departures from the report, where current tools allow better:
+
+* the evidence is the gradient *across* the road in units of each image's
+  noise (not the gradient magnitude in grey levels), so images of different
+  sensors add as evidence and edges along the normal count for nothing; it is
+  sampled from a cubic B-spline of the gradient, so edges are located to a
+  fraction of a pixel;
+* in phase 1 each sample may slide sideways to its best offset (the report
+  keeps the centre line as it is, which makes an LD line a pixel or two off
+  the road prefer wrong widths), and phase 2 starts from those offsets;
+* the optimisation is an exhaustive search per sample plus an exact quadratic
+  smoothing step, not gradient descent on the ribbon's parameters;
+* the polarity (light or dark road) is decided locally, over about 30 m, so an
+  edge that runs from a concrete road onto an asphalt one is fitted on both;
+* the fitted edge separation is corrected for the blur of the images
+  (:func:`deblur_width`): gradient extrema of a road narrower than about three
+  blur σ lie further apart than its edges;
+* the surface normal is not a free parameter: the across-road slope is read
+  from the DEM (see :mod:`core.roads.refine3d.attributes`).
 
 References
 ----------
@@ -309,9 +321,25 @@ def _fit_one(g: np.ndarray, data: np.ndarray, fixed: np.ndarray, w0: float, prof
     return d, w, ev, it
 
 
+Chain = Sequence[tuple[int, bool]]
+
+
+def _summed(prof: Profiles, cl: Centerlines, e: int, imgs: Sequence[int], visible: np.ndarray,
+            polarity: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Edge `e`'s profiles summed over its images (signed by polarity), and which samples have data."""
+    sl = cl.part(e)
+    g = np.zeros((sl.stop - sl.start, len(prof.t_m)))
+    seen = np.zeros(sl.stop - sl.start, bool)
+    for i in imgs:
+        g += weights[i] * polarity[e, i] * prof.g[i, sl] * visible[i, sl][:, None]
+        seen |= visible[i, sl]
+    return g, seen
+
+
 def fit_edges(prof: Profiles, cl: Centerlines, *, visible: np.ndarray, polarity: np.ndarray,
               weights: np.ndarray, chosen: Sequence[Sequence[int]], width0: np.ndarray,
-              fixed_ends: np.ndarray, blur_m: np.ndarray, params: Refine3DParams) -> Fit:
+              fixed_ends: np.ndarray, blur_m: np.ndarray, params: Refine3DParams,
+              chains: Sequence[Chain] | None = None) -> Fit:
     """Phase 2: per-sample offset and width of every edge over its chosen images.
 
     Parameters
@@ -329,6 +357,9 @@ def fit_edges(prof: Profiles, cl: Centerlines, *, visible: np.ndarray, polarity:
     blur_m : (E,) ndarray of float
         Blur σ of each edge's images (see :func:`deblur_width`).
     params : Refine3DParams
+    chains : sequence of sequence of (int, bool), optional
+        Edges fitted as one ribbon, in order, each with whether it runs backwards (a road cut
+        into pieces at vertices of degree 2); default every edge alone.
 
     Returns
     -------
@@ -338,20 +369,27 @@ def fit_edges(prof: Profiles, cl: Centerlines, *, visible: np.ndarray, polarity:
     offset, width = np.zeros(n), np.repeat(np.asarray(width0, float), np.diff(cl.offsets))
     data, evidence = np.zeros(n, bool), np.zeros(n)
     iterations = np.zeros(len(cl.keys), int)
-    for e, imgs in enumerate(chosen):
-        sl = cl.part(e)
-        m = sl.stop - sl.start
-        if not imgs or m < 3:
+    for chain in chains if chains is not None else [[(e, False)] for e in range(len(cl.keys))]:
+        parts = [(e, rev, *_summed(prof, cl, e, chosen[e], visible, polarity, weights)) for e, rev in chain]
+        # a backward edge: its normal flips, so its profile is mirrored and negated
+        g = np.vstack([-gi[::-1, ::-1] if rev else gi for _, rev, gi, _ in parts])
+        seen = np.concatenate([si[::-1] if rev else si for _, rev, _, si in parts])
+        if not seen.any() or len(seen) < 3:
             continue
-        g = np.zeros((m, len(prof.t_m)))
-        seen = np.zeros(m, bool)
-        for i in imgs:
-            g += weights[i] * polarity[e, i] * prof.g[i, sl] * visible[i, sl][:, None]
-            seen |= visible[i, sl]
-        fixed = np.zeros(m, bool)
-        fixed[0], fixed[-1] = fixed_ends[e]
-        d, w, ev, it = _fit_one(g, seen, fixed, float(width0[e]), prof, params)
-        offset[sl], width[sl], data[sl], evidence[sl], iterations[e] = d, w, seen, ev, it
+        fixed = np.zeros(len(seen), bool)
+        (e0, r0), (e1, r1) = chain[0], chain[-1]
+        fixed[0], fixed[-1] = fixed_ends[e0][1 if r0 else 0], fixed_ends[e1][0 if r1 else 1]
+        lengths = np.array([len(si) for *_, si in parts])
+        w0 = float(np.average([width0[e] for e, _ in chain], weights=lengths))
+        d, w, ev, it = _fit_one(g, seen, fixed, w0, prof, params)
+        start = 0
+        for (e, rev), m in zip(chain, lengths, strict=True):
+            sl, piece = cl.part(e), slice(start, start + m)
+            step = -1 if rev else 1
+            offset[sl] = -d[piece][::-1] if rev else d[piece]
+            width[sl], evidence[sl], data[sl] = w[piece][::step], ev[piece][::step], seen[piece][::step]
+            iterations[e] = it
+            start += m
     sep = width
     width = np.clip(deblur_width(sep, np.repeat(blur_m, np.diff(cl.offsets))), params.width_min_m,
                     params.width_max_m)

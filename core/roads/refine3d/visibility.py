@@ -157,7 +157,7 @@ def _reason(gsd: float, seen: float, contrast: float, p: Refine3DParams) -> str 
 
 def select_images(cl: Centerlines, layers: Sequence[ImageLayer], *, in_footprint: np.ndarray,
                   visible: np.ndarray, occluded: np.ndarray, contrast: np.ndarray, polarity: np.ndarray,
-                  params: Refine3DParams) -> Selection:
+                  params: Refine3DParams, edge_ids: Sequence[int] | None = None) -> Selection:
     """Filter and rank the images of every edge (steps 3 and 4 of the module text).
 
     Parameters
@@ -170,6 +170,8 @@ def select_images(cl: Centerlines, layers: Sequence[ImageLayer], *, in_footprint
     contrast, polarity : (E, I) ndarray of float
         Edge evidence of each image for each edge and its sign (+1 light road, −1 dark road).
     params : Refine3DParams
+    edge_ids : sequence of int, optional
+        The edges' stable ids (``edge_id`` attributes); default their positions.
 
     Returns
     -------
@@ -190,7 +192,8 @@ def select_images(cl: Centerlines, layers: Sequence[ImageLayer], *, in_footprint
             weight = float(np.sqrt(finest / layer.gsd_m))
             if reason is None:
                 scores.append((contrast[e, i] * seen[i, e] * weight, i))
-            rows.append({"edge_id": e, "u": u, "v": v, "key": k, "image": layer.index, "path": layer.path,
+            rows.append({"edge_id": e if edge_ids is None else edge_ids[e], "u": u, "v": v, "key": k,
+                         "image": layer.index, "path": layer.path,
                          "in_footprint": round(float(inside[i, e]), 4),
                          "visible_fraction": round(float(seen[i, e]), 4),
                          "occluded_fraction": round(float(occ[e]), 4), "gsd_m": round(layer.gsd_m, 4),
