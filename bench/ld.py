@@ -93,9 +93,10 @@ def main() -> None:
     rows = []
     for size in args.sizes:
         runs = args.runs if size <= 4096 else 1
-        rows.append(run(scene(size, 4.0), 4.0, workers=args.workers, stage="segments", runs=runs))
-        if size <= 4096:
-            rows.append(run(scene(size, 4.0), 4.0, workers=args.workers, stage="graph", runs=runs))
+        stages = ("segments", "graph") if size <= 4096 else ("segments",)
+        for stage in stages:
+            rows.append(run(scene(size, 4.0), 4.0, workers=args.workers, stage=stage, runs=runs))
+            print(json.dumps(rows[-1]), file=sys.stderr)  # each result as soon as it is known
     report["scaling"] = rows
     seg_rows = {r["ld_pixels"]: r for r in rows if r["stage"] == "segments"}
     sizes = sorted(seg_rows)

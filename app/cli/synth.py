@@ -58,7 +58,7 @@ def _check_outdir(ctx: click.Context, param: click.Parameter, value: str) -> Pat
               help="Random seed: same arguments, byte-identical files.")
 @click.option("--kind", type=click.Choice(_KINDS), default="rural", show_default=True,
               help="rural roads, the SRI grid test pattern, or mountain switchbacks.")
-@click.option("--size", type=click.IntRange(128, 16384), default=1024, show_default=True,
+@click.option("--size", type=click.IntRange(128, 20000), default=1024, show_default=True,
               help="Image pixels per side.")
 @click.option("--resolution", type=click.FloatRange(0.5, 8.0), default=2.0, show_default=True,
               help="Metres per image pixel (the DEM and DSM get twice that).")

@@ -62,6 +62,10 @@ DEM_NODATA = -9999.0
 Progress = Callable[[str, int, int], None]
 
 
+#: Largest image side in pixels (a 20,000² scene at 1 m is the LD benchmark's big input).
+MAX_SIZE = 20000
+
+
 @dataclass(frozen=True)
 class SceneParams:
     """The generator's arguments, validated.
@@ -73,7 +77,7 @@ class SceneParams:
     kind : str
         ``"rural"``, ``"grid"`` or ``"mountain"``.
     size : int
-        Pixels per side, 128..16384.
+        Pixels per side, 128..20000.
     resolution : float
         Metres per pixel, 0.5..8.
     rgb : bool
@@ -95,8 +99,8 @@ class SceneParams:
         if self.kind not in KINDS:
             raise InvalidParameterError(f"unknown scene kind {self.kind!r} "
                                         f"(use one of {', '.join(KINDS)})")
-        if not isinstance(self.size, numbers.Integral) or not 128 <= self.size <= 16384:
-            raise InvalidParameterError(f"size must be an integer in 128..16384, got {self.size!r}")
+        if not isinstance(self.size, numbers.Integral) or not 128 <= self.size <= MAX_SIZE:
+            raise InvalidParameterError(f"size must be an integer in 128..20000, got {self.size!r}")
         if not isinstance(self.resolution, numbers.Real) or not 0.5 <= self.resolution <= 8.0:
             raise InvalidParameterError(f"resolution must be in 0.5..8 m, got {self.resolution!r}")
         if not isinstance(self.erase, numbers.Real) or not 0.0 <= self.erase <= 0.6:
@@ -256,7 +260,7 @@ def generate_scene(outdir: str | os.PathLike[str], *, seed: int = 0, kind: str =
         Same seed and arguments, byte-identical files.
     kind : {"rural", "grid", "mountain"}
     size : int
-        Pixels per side of the image, 128..16384.
+        Pixels per side of the image, 128..20000.
     resolution : float
         Metres per image pixel, 0.5..8 (the DEM and DSM have twice that).
     rgb : bool

@@ -48,7 +48,7 @@ def test_erase_grid(tmp_path) -> None:
     ["--resolution", "0.1"],
     ["--resolution", "9"],
     ["--size", "10"],
-    ["--size", "20000"],
+    ["--size", "20001"],
     ["--kind", "urban"],
     ["--erase", "0.7", "--kind", "grid"],
     ["--erase", "0.2"],  # rural

@@ -306,7 +306,7 @@ def test_overwrite_rules(tmp_path) -> None:
 
 
 def test_bad_arguments(tmp_path) -> None:
-    for kw in ({"size": 127}, {"size": 16385}, {"resolution": 0.1}, {"resolution": 9.0},
+    for kw in ({"size": 127}, {"size": 20001}, {"resolution": 0.1}, {"resolution": 9.0},
                {"kind": "urban"}, {"erase": 0.7}, {"erase": 0.2, "kind": "rural"}, {"seed": -1}):
         with pytest.raises(InvalidParameterError):
             generate_scene(tmp_path / "x", **kw)
