@@ -10,6 +10,7 @@ paths:
       tags:
       - Capabilities
       summary: Landing page
+      description: 'The entry point: links to the API definition, conformance, processes and jobs.'
       operationId: landing__get
       responses:
         '200':
@@ -17,26 +18,87 @@ paths:
           content:
             application/json:
               schema:
-                additionalProperties: true
-                type: object
-                title: Response Landing  Get
+                $ref: '#/components/schemas/LandingPage'
         '500':
-          description: Error
+          description: Server error
           content:
             application/problem+json:
               schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
                 type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
         '404':
-          description: Error
+          description: Not found
           content:
             application/problem+json:
               schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
                 type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+  /conformance:
+    get:
+      tags:
+      - Capabilities
+      summary: Conformance classes
+      description: The OGC API – Processes conformance classes this service implements.
+      operationId: conformance_conformance_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Conformance'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
   /health:
     get:
       tags:
       - Capabilities
       summary: Liveness probe
+      description: Up, and which version.
       operationId: health_health_get
       responses:
         '200':
@@ -49,8 +111,2738 @@ paths:
                 type: object
                 title: Response Health Health Get
         '500':
-          description: Error
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+  /processes:
+    get:
+      tags:
+      - Processes
+      summary: The processes
+      description: Every process this service runs.
+      operationId: list_processes_processes_get
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProcessList'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+  /processes/{processID}:
+    get:
+      tags:
+      - Processes
+      summary: A process's description
+      description: The inputs (with their bounds) and outputs of a process.
+      operationId: describe_process_processes__processID__get
+      parameters:
+      - name: processID
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Processid
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProcessDescription'
+        '500':
+          description: Server error
           content:
             application/problem+json:
               schema:
                 type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /processes/road-extraction/execution:
+    post:
+      tags:
+      - Processes
+      - Processes
+      summary: Execute road-extraction
+      description: 'Run road extraction: synchronously (small inputs) or, with `Prefer: respond-async`,
+        as a job (201 and Location).'
+      operationId: execute_road_extraction
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: prefer
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 1000
+          - type: 'null'
+          description: '`respond-async` for an asynchronous job'
+          title: Prefer
+        description: '`respond-async` for an asynchronous job'
+      - name: Idempotency-Key
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            minLength: 1
+            maxLength: 200
+          - type: 'null'
+          description: Resubmitting with the same key returns the same job
+          title: Idempotency-Key
+        description: Resubmitting with the same key returns the same job
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Execute_RoadExtractionInputs_'
+      responses:
+        '200':
+          description: The results (a document, or with response 'raw' the output itself)
+          content:
+            application/json:
+              schema:
+                type: object
+            application/geo+json:
+              schema:
+                type: object
+            image/png:
+              schema:
+                type: string
+                format: binary
+            image/tiff; application=geotiff:
+              schema:
+                type: string
+                format: binary
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '201':
+          description: 'Accepted: the job runs asynchronously'
+          headers:
+            Location:
+              description: the job's URL
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '429':
+          description: Too many jobs queued
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /processes/stereo-matching/execution:
+    post:
+      tags:
+      - Processes
+      - Processes
+      summary: Execute stereo-matching
+      description: 'Run stereo matching: synchronously (small inputs) or, with `Prefer: respond-async`,
+        as a job (201 and Location).'
+      operationId: execute_stereo_matching
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: prefer
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 1000
+          - type: 'null'
+          description: '`respond-async` for an asynchronous job'
+          title: Prefer
+        description: '`respond-async` for an asynchronous job'
+      - name: Idempotency-Key
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            minLength: 1
+            maxLength: 200
+          - type: 'null'
+          description: Resubmitting with the same key returns the same job
+          title: Idempotency-Key
+        description: Resubmitting with the same key returns the same job
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Execute_StereoMatchingInputs_'
+      responses:
+        '200':
+          description: The results (a document, or with response 'raw' the output itself)
+          content:
+            application/json:
+              schema:
+                type: object
+            application/geo+json:
+              schema:
+                type: object
+            image/png:
+              schema:
+                type: string
+                format: binary
+            image/tiff; application=geotiff:
+              schema:
+                type: string
+                format: binary
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '201':
+          description: 'Accepted: the job runs asynchronously'
+          headers:
+            Location:
+              description: the job's URL
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '429':
+          description: Too many jobs queued
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /processes/evaluation/execution:
+    post:
+      tags:
+      - Processes
+      - Processes
+      summary: Execute evaluation
+      description: 'Run evaluation: synchronously (small inputs) or, with `Prefer: respond-async`, as
+        a job (201 and Location).'
+      operationId: execute_evaluation
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: prefer
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 1000
+          - type: 'null'
+          description: '`respond-async` for an asynchronous job'
+          title: Prefer
+        description: '`respond-async` for an asynchronous job'
+      - name: Idempotency-Key
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            minLength: 1
+            maxLength: 200
+          - type: 'null'
+          description: Resubmitting with the same key returns the same job
+          title: Idempotency-Key
+        description: Resubmitting with the same key returns the same job
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/Execute_EvaluationInputs_'
+      responses:
+        '200':
+          description: The results (a document, or with response 'raw' the output itself)
+          content:
+            application/json:
+              schema:
+                type: object
+            application/geo+json:
+              schema:
+                type: object
+            image/png:
+              schema:
+                type: string
+                format: binary
+            image/tiff; application=geotiff:
+              schema:
+                type: string
+                format: binary
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '201':
+          description: 'Accepted: the job runs asynchronously'
+          headers:
+            Location:
+              description: the job's URL
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '429':
+          description: Too many jobs queued
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /processes/{processID}/execution:
+    post:
+      tags:
+      - Processes
+      summary: Execute a process (unknown ids)
+      description: Known processes have their own route above; any other id is answered 404.
+      operationId: execute_unknown_processes__processID__execution_post
+      parameters:
+      - name: processID
+        in: path
+        required: true
+        schema:
+          type: string
+          title: Processid
+      responses:
+        '404':
+          description: Not found
+          content:
+            application/json:
+              schema: {}
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /jobs:
+    get:
+      tags:
+      - Jobs
+      summary: The caller's jobs
+      description: A page of the caller's jobs, newest first, with next/prev links.
+      operationId: list_jobs_jobs_get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: status
+        in: query
+        required: false
+        schema:
+          type: array
+          items:
+            enum:
+            - accepted
+            - running
+            - successful
+            - failed
+            - dismissed
+            type: string
+          description: only jobs in these states
+          default: []
+          title: Status
+        description: only jobs in these states
+      - name: processID
+        in: query
+        required: false
+        schema:
+          type: array
+          items:
+            type: string
+          description: only jobs of these processes
+          default: []
+          title: Processid
+        description: only jobs of these processes
+      - name: limit
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 1000
+          minimum: 1
+          default: 50
+          title: Limit
+      - name: offset
+        in: query
+        required: false
+        schema:
+          type: integer
+          maximum: 1000000000
+          minimum: 0
+          default: 0
+          title: Offset
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobList'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /jobs/{jobId}:
+    get:
+      tags:
+      - Jobs
+      summary: A job's status
+      description: Status, progress (%) and a message per stage.
+      operationId: get_job_jobs__jobId__get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+    delete:
+      tags:
+      - Jobs
+      summary: Dismiss a job
+      description: Stop a queued or running job (its worker stops at its next heartbeat) and delete its
+        files.
+      operationId: dismiss_job_jobs__jobId__delete
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /jobs/{jobId}/results:
+    get:
+      tags:
+      - Jobs
+      summary: A job's results
+      description: JSON outputs inline, pictures as links (as the execute request asked).
+      operationId: get_results_jobs__jobId__results_get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      responses:
+        '200':
+          description: The results document (or the raw output)
+          content:
+            application/json:
+              schema:
+                type: object
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /jobs/{jobId}/results/{output}:
+    get:
+      tags:
+      - Jobs
+      summary: One output file
+      description: An output of a successful job as a file.
+      operationId: get_output_jobs__jobId__results__output__get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      - name: output
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          title: Output
+      responses:
+        '200':
+          description: The file
+          content:
+            application/json: {}
+            application/geo+json: {}
+            image/png: {}
+            image/tiff; application=geotiff: {}
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /uploads:
+    post:
+      tags:
+      - Uploads
+      summary: Upload a file
+      description: Stream a file (form field `file`) to the server; its `href` can be given as an input.
+      operationId: upload_uploads_post
+      requestBody:
+        content:
+          multipart/form-data:
+            schema:
+              properties:
+                file:
+                  type: string
+                  format: binary
+                  description: the file
+              type: object
+              required:
+              - file
+        required: true
+      responses:
+        '201':
+          description: Successful Response
+          headers:
+            Location:
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/UploadInfo'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '415':
+          description: Unsupported media type
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+      security:
+      - APIKeyHeader: []
+  /uploads/{uploadId}:
+    get:
+      tags:
+      - Uploads
+      summary: An upload
+      description: What was uploaded (the file itself is only read by jobs).
+      operationId: get_upload_uploads__uploadId__get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: uploadId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          title: Uploadid
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/UploadInfo'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+    delete:
+      tags:
+      - Uploads
+      summary: Delete an upload
+      description: Remove an upload and its file (a queued job that names it fails to read it).
+      operationId: delete_upload_uploads__uploadId__delete
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: uploadId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          title: Uploadid
+      responses:
+        '204':
+          description: Successful Response
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /v1/roads:
+    post:
+      tags:
+      - Shortcuts
+      summary: Road extraction, plain REST
+      description: '`curl -d ''{"image": "/data/a.tif"}'' …/v1/roads > roads.geojson`; `Prefer: respond-async`
+        for a job.'
+      operationId: roads_v1_roads_post
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: prefer
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 1000
+          - type: 'null'
+          description: '`respond-async` for an asynchronous job'
+          title: Prefer
+        description: '`respond-async` for an asynchronous job'
+      - name: Idempotency-Key
+        in: header
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            minLength: 1
+            maxLength: 200
+          - type: 'null'
+          description: Resubmitting with the same key returns the same job
+          title: Idempotency-Key
+        description: Resubmitting with the same key returns the same job
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/RoadsRequest'
+      responses:
+        '200':
+          description: The road graph (RFC 7946 GeoJSON)
+          content:
+            application/geo+json:
+              schema:
+                description: The road graph as RFC 7946 GeoJSON with the ``delineate`` foreign member.
+                properties:
+                  type:
+                    const: FeatureCollection
+                    default: FeatureCollection
+                    title: Type
+                    type: string
+                  features:
+                    items:
+                      additionalProperties: true
+                      type: object
+                    title: Features
+                    type: array
+                  delineate:
+                    additionalProperties: true
+                    title: Delineate
+                    type: object
+                required:
+                - features
+                title: RoadGraphOut
+                type: object
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '201':
+          description: 'Accepted: poll the Location'
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/StatusInfo'
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '429':
+          description: Too many jobs queued
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+components:
+  schemas:
+    Conformance:
+      properties:
+        conformsTo:
+          items:
+            type: string
+          type: array
+          title: Conformsto
+      type: object
+      required:
+      - conformsTo
+      title: Conformance
+      description: The conformance classes the service implements.
+    EvaluationInputs:
+      properties:
+        derived:
+          $ref: '#/components/schemas/Href'
+          description: Derived road lines.
+          x-media-type: application/geo+json
+        reference:
+          $ref: '#/components/schemas/Href'
+          description: Reference road lines.
+          x-media-type: application/geo+json
+        dont_evaluate:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: Polygons left out of the evaluation.
+          x-media-type: application/geo+json
+          x-polygons: true
+        tolerance:
+          type: number
+          maximum: 1000.0
+          exclusiveMinimum: 0.0
+          title: Tolerance
+          description: Buffer half-width in metres.
+          default: 8.0
+        apls_snap:
+          type: number
+          maximum: 1000.0
+          exclusiveMinimum: 0.0
+          title: Apls Snap
+          description: APLS control-point snap distance, metres.
+          default: 4.0
+      additionalProperties: false
+      type: object
+      required:
+      - derived
+      - reference
+      title: EvaluationInputs
+      description: 'Inputs of ``evaluation``: a derived road network scored against a reference.'
+    Execute_EvaluationInputs_:
+      properties:
+        inputs:
+          $ref: '#/components/schemas/EvaluationInputs'
+        outputs:
+          anyOf:
+          - additionalProperties:
+              $ref: '#/components/schemas/OutputSpec'
+            type: object
+          - type: 'null'
+          title: Outputs
+          description: 'Outputs to return (default: all).'
+        response:
+          type: string
+          enum:
+          - document
+          - raw
+          title: Response
+          description: A results document, or the one requested output as is.
+          default: document
+        subscriber:
+          anyOf:
+          - $ref: '#/components/schemas/Subscriber'
+          - type: 'null'
+      additionalProperties: false
+      type: object
+      required:
+      - inputs
+      title: Execute[EvaluationInputs]
+    Execute_RoadExtractionInputs_:
+      properties:
+        inputs:
+          $ref: '#/components/schemas/RoadExtractionInputs'
+        outputs:
+          anyOf:
+          - additionalProperties:
+              $ref: '#/components/schemas/OutputSpec'
+            type: object
+          - type: 'null'
+          title: Outputs
+          description: 'Outputs to return (default: all).'
+        response:
+          type: string
+          enum:
+          - document
+          - raw
+          title: Response
+          description: A results document, or the one requested output as is.
+          default: document
+        subscriber:
+          anyOf:
+          - $ref: '#/components/schemas/Subscriber'
+          - type: 'null'
+      additionalProperties: false
+      type: object
+      required:
+      - inputs
+      title: Execute[RoadExtractionInputs]
+    Execute_StereoMatchingInputs_:
+      properties:
+        inputs:
+          $ref: '#/components/schemas/StereoMatchingInputs'
+        outputs:
+          anyOf:
+          - additionalProperties:
+              $ref: '#/components/schemas/OutputSpec'
+            type: object
+          - type: 'null'
+          title: Outputs
+          description: 'Outputs to return (default: all).'
+        response:
+          type: string
+          enum:
+          - document
+          - raw
+          title: Response
+          description: A results document, or the one requested output as is.
+          default: document
+        subscriber:
+          anyOf:
+          - $ref: '#/components/schemas/Subscriber'
+          - type: 'null'
+      additionalProperties: false
+      type: object
+      required:
+      - inputs
+      title: Execute[StereoMatchingInputs]
+    HTTPValidationError:
+      properties:
+        detail:
+          items:
+            $ref: '#/components/schemas/ValidationError'
+          type: array
+          title: Detail
+      type: object
+      title: HTTPValidationError
+    Href:
+      properties:
+        href:
+          type: string
+          maxLength: 4096
+          minLength: 1
+          title: Href
+          description: A path or file:// URL under a data root, or an upload's href.
+        type:
+          anyOf:
+          - type: string
+            maxLength: 200
+          - type: 'null'
+          title: Type
+          description: Media type (informative).
+      additionalProperties: false
+      type: object
+      required:
+      - href
+      title: Href
+      description: 'A file by reference (OGC qualified input value ``{"href": ..., "type": ...}``).'
+    InputDescription:
+      properties:
+        title:
+          type: string
+          title: Title
+        description:
+          type: string
+          title: Description
+        minOccurs:
+          type: integer
+          title: Minoccurs
+          default: 1
+        maxOccurs:
+          anyOf:
+          - type: integer
+          - type: string
+            const: unbounded
+          title: Maxoccurs
+          default: 1
+        schema:
+          additionalProperties: true
+          type: object
+          title: Schema
+      type: object
+      required:
+      - title
+      - description
+      - schema
+      title: InputDescription
+      description: One input of a process (OGC ``inputDescription.yaml``).
+    JobList:
+      properties:
+        jobs:
+          items:
+            $ref: '#/components/schemas/StatusInfo'
+          type: array
+          title: Jobs
+        numberMatched:
+          type: integer
+          title: Numbermatched
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+      type: object
+      required:
+      - jobs
+      - numberMatched
+      - links
+      title: JobList
+      description: A page of jobs, newest first.
+    LandingPage:
+      properties:
+        title:
+          type: string
+          title: Title
+        description:
+          type: string
+          title: Description
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+      type: object
+      required:
+      - title
+      - description
+      - links
+      title: LandingPage
+      description: The landing page.
+    Link:
+      properties:
+        href:
+          type: string
+          title: Href
+        rel:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Rel
+        type:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Type
+        title:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Title
+      type: object
+      required:
+      - href
+      title: Link
+      description: A web link (OGC ``link.yaml``).
+    OutputDescription:
+      properties:
+        title:
+          type: string
+          title: Title
+        description:
+          type: string
+          title: Description
+        schema:
+          additionalProperties: true
+          type: object
+          title: Schema
+      type: object
+      required:
+      - title
+      - description
+      - schema
+      title: OutputDescription
+      description: One output of a process (OGC ``outputDescription.yaml``).
+    OutputSpec:
+      properties:
+        transmissionMode:
+          anyOf:
+          - type: string
+            enum:
+            - value
+            - reference
+          - type: 'null'
+          title: Transmissionmode
+          description: 'Inline value or a link (default: JSON inline, pictures by link).'
+      additionalProperties: false
+      type: object
+      title: OutputSpec
+      description: How one output is returned.
+    ProcessDescription:
+      properties:
+        id:
+          type: string
+          title: Id
+        title:
+          type: string
+          title: Title
+        description:
+          type: string
+          title: Description
+        version:
+          type: string
+          title: Version
+        keywords:
+          items:
+            type: string
+          type: array
+          title: Keywords
+        jobControlOptions:
+          items:
+            type: string
+          type: array
+          title: Jobcontroloptions
+        outputTransmission:
+          items:
+            type: string
+          type: array
+          title: Outputtransmission
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+        inputs:
+          additionalProperties:
+            $ref: '#/components/schemas/InputDescription'
+          type: object
+          title: Inputs
+        outputs:
+          additionalProperties:
+            $ref: '#/components/schemas/OutputDescription'
+          type: object
+          title: Outputs
+      type: object
+      required:
+      - id
+      - title
+      - description
+      - version
+      - jobControlOptions
+      - outputTransmission
+      - links
+      - inputs
+      - outputs
+      title: ProcessDescription
+      description: A process with its inputs and outputs.
+    ProcessList:
+      properties:
+        processes:
+          items:
+            $ref: '#/components/schemas/ProcessSummary'
+          type: array
+          title: Processes
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+      type: object
+      required:
+      - processes
+      - links
+      title: ProcessList
+      description: Every process.
+    ProcessSummary:
+      properties:
+        id:
+          type: string
+          title: Id
+        title:
+          type: string
+          title: Title
+        description:
+          type: string
+          title: Description
+        version:
+          type: string
+          title: Version
+        keywords:
+          items:
+            type: string
+          type: array
+          title: Keywords
+        jobControlOptions:
+          items:
+            type: string
+          type: array
+          title: Jobcontroloptions
+        outputTransmission:
+          items:
+            type: string
+          type: array
+          title: Outputtransmission
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+      type: object
+      required:
+      - id
+      - title
+      - description
+      - version
+      - jobControlOptions
+      - outputTransmission
+      - links
+      title: ProcessSummary
+      description: A process in the list.
+    RoadExtractionInputs:
+      properties:
+        image:
+          $ref: '#/components/schemas/Href'
+          description: The orthophoto (GeoTIFF/COG with a CRS, 1–4 bands).
+          x-media-type: image/tiff; application=geotiff
+        images:
+          items:
+            $ref: '#/components/schemas/Href'
+          type: array
+          maxItems: 16
+          title: Images
+          description: More orthophotos of the same ground (used by the 3-D refinement; needs dem).
+          x-media-type: image/tiff; application=geotiff
+        dem:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: 'Digital elevation model: adds the 3-D refinement (HRA).'
+          x-media-type: image/tiff; application=geotiff
+        dsm:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: Digital surface model (canopy and buildings; needs dem).
+          x-media-type: image/tiff; application=geotiff
+        reference:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: 'Reference road lines: the report gets the scores.'
+          x-media-type: application/geo+json
+        resolution:
+          type: number
+          maximum: 8.0
+          minimum: 2.0
+          title: Resolution
+          description: LD ground resolution, metres per pixel.
+          default: 4.0
+        operating_point:
+          type: string
+          enum:
+          - conservative
+          - balanced
+          - complete
+          title: Operating Point
+          description: Trade completeness for correctness.
+          default: balanced
+        augmented:
+          type: boolean
+          title: Augmented
+          description: The augmented linker (focused search along dead ends).
+          default: true
+        second_resolution:
+          anyOf:
+          - type: number
+            maximum: 8.0
+            minimum: 2.0
+          - type: 'null'
+          title: Second Resolution
+          description: Also delineate at this resolution (conservative) and superimpose.
+      additionalProperties: false
+      type: object
+      required:
+      - image
+      title: RoadExtractionInputs
+      description: 'Inputs of ``road-extraction``: LD → SF → SNL, plus HRA when a DEM is given.'
+    RoadsRequest:
+      properties:
+        image:
+          type: string
+          maxLength: 4096
+          minLength: 1
+          title: Image
+          description: Path under a data root, or an upload href.
+        images:
+          items:
+            type: string
+          type: array
+          maxItems: 16
+          title: Images
+        dem:
+          anyOf:
+          - type: string
+            maxLength: 4096
+            minLength: 1
+          - type: 'null'
+          title: Dem
+        dsm:
+          anyOf:
+          - type: string
+            maxLength: 4096
+            minLength: 1
+          - type: 'null'
+          title: Dsm
+        reference:
+          anyOf:
+          - type: string
+            maxLength: 4096
+            minLength: 1
+          - type: 'null'
+          title: Reference
+        resolution:
+          type: number
+          maximum: 8.0
+          minimum: 2.0
+          title: Resolution
+          default: 4.0
+        operating_point:
+          type: string
+          enum:
+          - conservative
+          - balanced
+          - complete
+          title: Operating Point
+          default: balanced
+      additionalProperties: false
+      type: object
+      required:
+      - image
+      title: RoadsRequest
+      description: '``POST /v1/roads``: the road-extraction inputs with files as plain strings.'
+    StageInfo:
+      properties:
+        stage:
+          type: string
+          title: Stage
+        progress:
+          type: integer
+          maximum: 100.0
+          minimum: 0.0
+          title: Progress
+        message:
+          type: string
+          title: Message
+          default: ''
+      type: object
+      required:
+      - stage
+      - progress
+      title: StageInfo
+      description: Progress of one stage of a job.
+    StatusInfo:
+      properties:
+        jobID:
+          type: string
+          title: Jobid
+        processID:
+          type: string
+          title: Processid
+        type:
+          type: string
+          const: process
+          title: Type
+          default: process
+        status:
+          type: string
+          enum:
+          - accepted
+          - running
+          - successful
+          - failed
+          - dismissed
+          title: Status
+        message:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Message
+        created:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Created
+        started:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Started
+        finished:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Finished
+        updated:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Updated
+        progress:
+          anyOf:
+          - type: integer
+            maximum: 100.0
+            minimum: 0.0
+          - type: 'null'
+          title: Progress
+        attempts:
+          type: integer
+          title: Attempts
+          default: 0
+        stages:
+          items:
+            $ref: '#/components/schemas/StageInfo'
+          type: array
+          title: Stages
+        links:
+          items:
+            $ref: '#/components/schemas/Link'
+          type: array
+          title: Links
+      type: object
+      required:
+      - jobID
+      - processID
+      - status
+      title: StatusInfo
+      description: A job's status (OGC ``statusInfo.yaml``), with the stages it went through.
+    StereoMatchingInputs:
+      properties:
+        left:
+          $ref: '#/components/schemas/Href'
+          description: Left image of the pair (a CRS is not needed).
+          x-crs: false
+          x-media-type: image/tiff; application=geotiff
+        right:
+          $ref: '#/components/schemas/Href'
+          description: Right image of the pair.
+          x-crs: false
+          x-media-type: image/tiff; application=geotiff
+        fundamental:
+          anyOf:
+          - items:
+              type: number
+            type: array
+            maxItems: 9
+            minItems: 9
+          - type: 'null'
+          title: Fundamental
+          description: Fundamental matrix, row by row (9 numbers); estimated when absent.
+        dense:
+          type: boolean
+          title: Dense
+          description: Also compute the dense disparity.
+          default: true
+      additionalProperties: false
+      type: object
+      required:
+      - left
+      - right
+      title: StereoMatchingInputs
+      description: 'Inputs of ``stereo-matching``: certified correspondences and a dense disparity.'
+    Subscriber:
+      properties:
+        successUri:
+          anyOf:
+          - type: string
+            maxLength: 2083
+            minLength: 1
+            format: uri
+          - type: 'null'
+          title: Successuri
+          description: Gets the results document.
+        inProgressUri:
+          anyOf:
+          - type: string
+            maxLength: 2083
+            minLength: 1
+            format: uri
+          - type: 'null'
+          title: Inprogressuri
+          description: Gets the status when the job starts.
+        failedUri:
+          anyOf:
+          - type: string
+            maxLength: 2083
+            minLength: 1
+            format: uri
+          - type: 'null'
+          title: Faileduri
+          description: Gets the status when the job fails.
+      additionalProperties: false
+      type: object
+      title: Subscriber
+      description: 'Completion callbacks (OGC ``subscriber``): POSTed, retried with back-off.'
+    UploadInfo:
+      properties:
+        id:
+          type: string
+          title: Id
+        href:
+          type: string
+          title: Href
+        filename:
+          type: string
+          title: Filename
+        size:
+          type: integer
+          title: Size
+        created:
+          type: string
+          title: Created
+      type: object
+      required:
+      - id
+      - href
+      - filename
+      - size
+      - created
+      title: UploadInfo
+      description: 'A stored upload: give its ``href`` as a file input.'
+    ValidationError:
+      properties:
+        loc:
+          items:
+            anyOf:
+            - type: string
+            - type: integer
+          type: array
+          title: Location
+        msg:
+          type: string
+          title: Message
+        type:
+          type: string
+          title: Error Type
+        input:
+          title: Input
+        ctx:
+          type: object
+          title: Context
+      type: object
+      required:
+      - loc
+      - msg
+      - type
+      title: ValidationError
+  securitySchemes:
+    APIKeyHeader:
+      type: apiKey
+      description: An API key from DELINEATE_API_KEYS (not needed when none is set).
+      in: header
+      name: X-API-Key

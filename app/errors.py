@@ -14,6 +14,7 @@ from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from core.errors import (
+    CancelledError,
     CoreError,
     CRSError,
     EmptyInputError,
@@ -25,9 +26,78 @@ from core.errors import (
 )
 
 PROBLEM_JSON = "application/problem+json"
+OGC_EXCEPTIONS = "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
+
+
+class ServiceError(Exception):
+    """An error of the service itself (not of core); its status comes from :data:`STATUS_CODES`.
+
+    ``problem_type`` is the problem's ``type`` URI (OGC's exception URIs where
+    the standard names one); ``headers`` go on the response.
+    """
+
+    problem_type = "about:blank"
+
+    def __init__(self, detail: str, *, headers: dict[str, str] | None = None) -> None:
+        super().__init__(detail)
+        self.headers = headers or {}
+
+
+class BadRequestError(ServiceError):
+    """A request the service cannot read (a refused URL scheme, inputs that do not go together)."""
+
+
+class InputRefusedError(ServiceError):
+    """An input names a file the service may not read (outside the data roots, a link pointing out)."""
+
+
+class UnauthorizedError(ServiceError):
+    """No API key, or an unknown one."""
+
+
+class NotFoundError(ServiceError):
+    """No such resource (or one that belongs to another key)."""
+
+
+class NoSuchProcessError(NotFoundError):
+    """An unknown process id."""
+
+    problem_type = OGC_EXCEPTIONS + "no-such-process"
+
+
+class NoSuchJobError(NotFoundError):
+    """An unknown (or dismissed, or another key's) job."""
+
+    problem_type = OGC_EXCEPTIONS + "no-such-job"
+
+
+class ResultNotReadyError(NotFoundError):
+    """The job has not finished yet."""
+
+    problem_type = OGC_EXCEPTIONS + "result-not-ready"
+
+
+class ConflictError(ServiceError):
+    """The request conflicts with the state (an Idempotency-Key reused with another request)."""
+
+
+class PayloadTooLargeError(ServiceError):
+    """An upload above the size limit."""
+
+
+class QueueFullError(ServiceError):
+    """Too many jobs waiting; try again later."""
 
 #: Exception type → HTTP status, most specific first.
 STATUS_CODES: tuple[tuple[type[Exception], int], ...] = (
+    (UnauthorizedError, 401),
+    (InputRefusedError, 403),
+    (NotFoundError, 404),
+    (ConflictError, 409),
+    (PayloadTooLargeError, 413),
+    (QueueFullError, 429),
+    (BadRequestError, 400),
+    (CancelledError, 409),
     (ResourceLimitError, 413),
     (CRSError, 422),
     (EmptyInputError, 422),
@@ -60,7 +130,9 @@ def add_exception_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
-        return problem(exc.status_code, str(exc.detail))
+        response = problem(exc.status_code, str(exc.detail))
+        response.headers.update(exc.headers or {})
+        return response
 
     @app.exception_handler(RequestValidationError)
     async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
@@ -68,6 +140,12 @@ def add_exception_handlers(app: FastAPI) -> None:
         first = errors[0] if errors else {"loc": [], "msg": "invalid request"}
         where = ".".join(str(p) for p in first["loc"])
         return problem(422, f"{where}: {first['msg']}", errors=errors)
+
+    @app.exception_handler(ServiceError)
+    async def _service(_: Request, exc: ServiceError) -> JSONResponse:
+        response = problem(status_for(exc), str(exc), type_=exc.problem_type)
+        response.headers.update(exc.headers)
+        return response
 
     @app.exception_handler(CoreError)
     async def _core(_: Request, exc: CoreError) -> JSONResponse:

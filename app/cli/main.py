@@ -24,6 +24,8 @@ COMMANDS: dict[str, str] = {
     "roads": "app.cli.roads:roads",
     "synth": "app.cli.synth:synth",
     "evaluate": "app.cli.evaluate:evaluate",
+    "serve": "app.cli.serve:serve",
+    "submit": "app.cli.submit:submit",
 }
 
 EXIT_USER_ERROR = 2

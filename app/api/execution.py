@@ -1,0 +1,127 @@
+"""Executing a process: check the inputs, queue the job, answer sync or async.
+
+Every input file is resolved and checked *before* the job is created, so a
+bad input is answered with its 4xx and leaves neither a job nor a file. The
+job runs in a worker process, never here: a synchronous request waits for it
+(polling the store) up to ``sync_timeout_s`` and answers 201 with the job's
+Location if it is not done by then; a large input (``sync_max_pixels``) or
+``Prefer: respond-async`` is answered 201 at once.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hashlib
+import json
+import re
+import time
+from typing import Any
+
+from fastapi import Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import FileResponse, JSONResponse
+
+from app.api.deps import base_url
+from app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError, problem
+from app.jobs.documents import job_dir, results_document, status_info
+from app.jobs.inputs import check_inputs
+from app.jobs.store import ACTIVE, Job, JobStore
+from app.settings import Settings
+from schemas.processes import PROCESSES, Execute
+
+_ASYNC = re.compile(r"(^|[,;\s])respond-async($|[,;\s])")
+
+
+def wants_async(prefer: str | None) -> bool:
+    """Whether a ``Prefer`` header asks for asynchronous execution."""
+    return bool(prefer and _ASYNC.search(prefer))
+
+
+def accepted(job: Job, base: str, *, applied: bool) -> JSONResponse:
+    """201 Created with the job's status and Location."""
+    headers = {"Location": f"{base}/jobs/{job.id}"}
+    if applied:
+        headers["Preference-Applied"] = "respond-async"
+    return JSONResponse(status_info(job, base), status_code=201, headers=headers)
+
+
+def finished_response(job: Job, base: str, settings: Settings) -> Response:
+    """The results of a finished job (document or raw), or its failure as problem+json."""
+    if job.status in ACTIVE:
+        raise ResultNotReadyError(f"job {job.id} is {job.status}; its results are not ready")
+    if job.status == "dismissed":
+        raise NoSuchJobError(f"no job {job.id}")
+    if job.status == "failed":
+        return problem(
+            job.error_status or 500,
+            job.message,
+            title="Job failed",
+            type_="http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/job-failed",
+            jobID=job.id,
+        )
+    if job.options.get("response") == "raw":
+        name = next(iter(job.options.get("outputs") or {}), None)
+        entry = (job.results or {}).get(name or "")
+        if entry is not None:
+            return FileResponse(
+                job_dir(settings.data_dir, job.id) / entry["file"], media_type=entry["mediaType"]
+            )
+    return JSONResponse(results_document(job, base, settings.data_dir))
+
+
+def _check_outputs(process_id: str, body: Execute[Any]) -> None:
+    known = PROCESSES[process_id].outputs
+    unknown = sorted(set(body.outputs or {}) - set(known))
+    if unknown:
+        raise BadRequestError(f"unknown output(s) {', '.join(unknown)}; {process_id} has {', '.join(known)}")
+    if body.response == "raw" and len(body.outputs or {}) != 1:
+        raise BadRequestError("response 'raw' needs exactly one output in 'outputs'")
+
+
+async def execute(
+    process_id: str,
+    body: Execute[Any],
+    request: Request,
+    *,
+    settings: Settings,
+    store: JobStore,
+    owner: str,
+    prefer: str | None,
+    idempotency_key: str | None,
+) -> Response:
+    """Queue a job for `body` and answer as the module text says."""
+    _check_outputs(process_id, body)
+    checked = await run_in_threadpool(check_inputs, body.inputs, settings=settings, owner=owner, store=store)
+    base = base_url(request)
+    doc = body.model_dump(mode="json", exclude_none=True)
+    options = {
+        "outputs": doc.get("outputs"),
+        "response": body.response,
+        "subscriber": doc.get("subscriber"),
+        "base_url": base,
+    }
+    digest = hashlib.sha256(json.dumps([process_id, doc], sort_keys=True).encode()).hexdigest()
+    job, _ = await run_in_threadpool(
+        store.create,
+        process=process_id,
+        owner=owner,
+        inputs=checked.values,
+        options=options,
+        max_attempts=settings.max_attempts,
+        timeout_s=settings.job_timeout_s,
+        max_queue=settings.max_queue,
+        idempotency_key=idempotency_key,
+        request_hash=digest,
+    )
+    if wants_async(prefer) or checked.pixels > settings.sync_max_pixels:
+        return accepted(job, base, applied=wants_async(prefer))
+    deadline = time.monotonic() + settings.sync_timeout_s
+    delay = 0.02
+    while job.status in ACTIVE and time.monotonic() < deadline:
+        await asyncio.sleep(delay)
+        delay = min(delay * 1.5, 0.25)
+        latest: Job | None = await run_in_threadpool(store.get, job.id)
+        job = latest or job
+    if job.status in ACTIVE:
+        return accepted(job, base, applied=False)
+    return finished_response(job, base, settings)

@@ -1,0 +1,1 @@
+"""Jobs: the store (SQLite or PostgreSQL), the workers that run them, the Dask executor, callbacks."""

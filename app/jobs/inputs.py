@@ -1,0 +1,174 @@
+"""Inputs by reference: which files a job may read, checked before the job is accepted.
+
+An ``href`` is one of
+
+* a path, or a ``file://`` URL, of a regular file under one of the data
+  roots (``DELINEATE_DATA_ROOTS``); relative paths are looked up under each
+  root in turn. The path is resolved with every link followed, so ``..`` and
+  symbolic links that point out of the roots are refused (403);
+* the ``href`` of an upload of the same API key (``http(s)://…/uploads/ID``).
+
+Other URLs (remote ``http``, ``ftp``, ``s3``, GDAL's ``/vsi…`` paths) are
+refused (400): the service never fetches anything.
+
+Rasters must open with an allowed driver (no VRT, which may name other
+files), declare no more pixels than the limit (read from the header, so a
+decompression bomb is refused without decoding it) and, for the road job,
+have a CRS. Vector files must be of an allowed kind, below the size limit,
+and hold lines (or polygons, for ``dont_evaluate``).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote, urlsplit
+
+from app.errors import BadRequestError, InputRefusedError
+from core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
+from schemas.processes import GEOJSON, Href
+
+#: GDAL raster drivers an input may use: none of them reads other files or URLs.
+RASTER_DRIVERS = ("GTiff", "COG", "PNG", "JPEG", "JP2OpenJPEG", "GPKG")
+VECTOR_SUFFIXES = frozenset({".geojson", ".json", ".gpkg", ".shp", ".fgb"})
+_UPLOAD_PATH = re.compile(r"(?:.*/)?uploads/([0-9a-f]{32})")
+
+
+@dataclass(frozen=True)
+class CheckedInputs:
+    """The job's inputs with every href replaced by its resolved path."""
+
+    values: dict[str, Any]
+    pixels: int
+    uploads: tuple[str, ...] = ()
+
+
+def _under(path: Path, roots: list[Path]) -> bool:
+    return any(path == root or path.is_relative_to(root) for root in roots)
+
+
+def resolve_href(href: str, *, roots: list[Path], owner: str, store: Any) -> Path:
+    """The local file an href names.
+
+    Raises
+    ------
+    BadRequestError
+        A URL scheme other than file, or a remote URL (400).
+    InputRefusedError
+        A file outside the data roots, once links are followed (403).
+    InvalidInputError
+        No such file or upload (422).
+    """
+    text = href.strip()
+    if not text or "\x00" in text:
+        raise BadRequestError(f"not a usable href: {href!r}")
+    parts = urlsplit(text)
+    scheme = parts.scheme.lower()
+    if scheme in ("http", "https"):
+        match = _UPLOAD_PATH.fullmatch(parts.path)
+        if match is None:
+            raise BadRequestError(
+                f"{text}: remote files are not fetched; upload the file (POST /uploads) "
+                "or name it under a data root"
+            )
+        upload = store.get_upload(match.group(1))
+        if upload is None or upload.owner != owner:
+            raise InvalidInputError(f"{text}: no such upload")
+        return Path(upload.path)
+    if scheme == "file":
+        if parts.netloc not in ("", "localhost"):
+            raise BadRequestError(f"{text}: file URLs must be local (file:///path)")
+        text = unquote(parts.path)
+    elif scheme and not (len(scheme) == 1 and os.name == "nt"):
+        raise BadRequestError(
+            f"{text}: the URL scheme {scheme!r} is not accepted; give a path under a "
+            "data root, or an upload's href"
+        )
+    if text.startswith("/vsi"):
+        raise BadRequestError(f"{text}: GDAL virtual file systems are not accepted")
+    if not roots:
+        raise InputRefusedError(
+            f"{text}: this server has no data roots (DELINEATE_DATA_ROOTS); upload the "
+            "file instead (POST /uploads)"
+        )
+    real_roots = [Path(os.path.realpath(r)) for r in roots]
+    candidates = [Path(text)] if os.path.isabs(text) else [r / text for r in real_roots]
+    for candidate in candidates:
+        real = Path(os.path.realpath(candidate))
+        if not _under(real, real_roots):
+            raise InputRefusedError(f"{text} is outside the data roots (links are followed)")
+        if real.is_file():
+            return real
+    raise InvalidInputError(f"{text}: no such file under the data roots")
+
+
+def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> int:
+    """Open a raster's header and return its declared pixel count (see the module text)."""
+    import rasterio
+
+    from core.raster import inspect_raster
+
+    with open(path, "rb") as fh:
+        head = fh.read(64).lstrip()
+    if head.startswith(b"<"):  # VRT, WMS and other XML descriptions name other files or URLs
+        raise RasterIOError(f"{name}: XML raster descriptions (VRT, WMS) are not accepted")
+    try:
+        with rasterio.Env(GDAL_DISABLE_READDIR_ON_OPEN="EMPTY_DIR"), rasterio.open(path) as ds:
+            driver = ds.driver
+    except rasterio.errors.RasterioIOError as err:
+        raise RasterIOError(f"{name}: not a raster this service reads ({', '.join(RASTER_DRIVERS)})") from err
+    if driver not in RASTER_DRIVERS:
+        raise RasterIOError(f"{name}: {driver} rasters are not accepted ({', '.join(RASTER_DRIVERS)} are)")
+    info = inspect_raster(path, max_pixels=max_pixels)
+    if need_crs and info.grid.crs is None:
+        raise CRSError(f"{name}: the raster has no CRS")
+    height, width = info.grid.shape
+    return int(height) * int(width)
+
+
+def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> None:
+    """Check that a vector file is of an allowed kind and size and holds lines (or polygons)."""
+    from core.vector import read_lines, read_polygons
+
+    if path.suffix.lower() not in VECTOR_SUFFIXES:
+        raise InvalidInputError(f"{name}: a vector file must be one of {', '.join(sorted(VECTOR_SUFFIXES))}")
+    size = path.stat().st_size
+    if size > max_bytes:
+        raise ResourceLimitError(f"{name}: {size} bytes is above the limit of {max_bytes}")
+    if polygons:
+        if not read_polygons(path).features:
+            raise InvalidInputError(f"{name}: no polygon features")
+    else:
+        read_lines(path)
+
+
+def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> CheckedInputs:
+    """Resolve and check every file input of a process's inputs model."""
+    values = inputs.model_dump(mode="json")
+    fields = type(inputs).model_fields
+    pixels = 0
+    uploads = []
+    for label, href in inputs.hrefs():
+        assert isinstance(href, Href)
+        field_name = label.split("[")[0]
+        extra = fields[field_name].json_schema_extra or {}
+        assert isinstance(extra, dict)
+        path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
+        if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
+            uploads.append(str(path))
+        if extra.get("x-media-type") == GEOJSON:
+            check_vector(
+                path, name=label, max_bytes=settings.max_vector_bytes, polygons=bool(extra.get("x-polygons"))
+            )
+        else:
+            pixels += check_raster(
+                path, name=label, max_pixels=settings.max_pixels, need_crs=bool(extra.get("x-crs", True))
+            )
+        if "[" in label:
+            values[field_name][int(label.split("[")[1].rstrip("]"))] = str(path)
+        else:
+            values[field_name] = str(path)
+    return CheckedInputs(values, pixels, tuple(uploads))

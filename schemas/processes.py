@@ -1,0 +1,267 @@
+"""The inputs of the service's processes, with the bounds of core's parameter dataclasses.
+
+Each process has one pydantic model of its inputs; the OGC process
+description (``GET /processes/{id}``) and the OpenAPI request bodies are made
+from these models, and the job functions receive them validated. Files are
+given by reference, ``{"href": "..."}``: a path (or ``file://`` URL) under
+one of the server's data roots, or the ``href`` an upload returned.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Generic, Literal, TypeVar
+
+from pydantic import BaseModel, ConfigDict, Field, HttpUrl, model_validator
+
+#: core's bounds, repeated here so that the API process does not import the algorithms
+#: (tests/app/service/test_service_api.py checks that they agree with core.roads)
+RESOLUTION_RANGE_M = (2.0, 8.0)
+OPERATING_POINTS = ("conservative", "balanced", "complete")
+
+#: Media types of the files the processes read and write.
+GEOTIFF = "image/tiff; application=geotiff"
+GEOJSON = "application/geo+json"
+JSON = "application/json"
+PNG = "image/png"
+
+OperatingPoint = Literal["conservative", "balanced", "complete"]
+
+
+class Href(BaseModel):
+    """A file by reference (OGC qualified input value ``{"href": ..., "type": ...}``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    href: str = Field(
+        min_length=1,
+        max_length=4096,
+        description="A path or file:// URL under a data root, or an upload's href.",
+    )
+    type: str | None = Field(None, max_length=200, description="Media type (informative).")
+
+
+class _Inputs(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+    def hrefs(self) -> list[tuple[str, Href]]:
+        """Every file input as ``(name, href)`` (``images[2]`` for list items)."""
+        out: list[tuple[str, Href]] = []
+        for name in type(self).model_fields:
+            value = getattr(self, name)
+            if isinstance(value, Href):
+                out.append((name, value))
+            elif isinstance(value, list):
+                out.extend((f"{name}[{i}]", v) for i, v in enumerate(value) if isinstance(v, Href))
+        return out
+
+
+Resolution = Annotated[float, Field(ge=RESOLUTION_RANGE_M[0], le=RESOLUTION_RANGE_M[1])]
+
+
+class RoadExtractionInputs(_Inputs):
+    """Inputs of ``road-extraction``: LD → SF → SNL, plus HRA when a DEM is given."""
+
+    image: Href = Field(
+        description="The orthophoto (GeoTIFF/COG with a CRS, 1–4 bands).",
+        json_schema_extra={"x-media-type": GEOTIFF},
+    )
+    images: list[Href] = Field(
+        default_factory=list,
+        max_length=16,
+        description="More orthophotos of the same ground (used by the 3-D refinement; needs dem).",
+        json_schema_extra={"x-media-type": GEOTIFF},
+    )
+    dem: Href | None = Field(
+        None,
+        description="Digital elevation model: adds the 3-D refinement (HRA).",
+        json_schema_extra={"x-media-type": GEOTIFF},
+    )
+    dsm: Href | None = Field(
+        None,
+        description="Digital surface model (canopy and buildings; needs dem).",
+        json_schema_extra={"x-media-type": GEOTIFF},
+    )
+    reference: Href | None = Field(
+        None,
+        description="Reference road lines: the report gets the scores.",
+        json_schema_extra={"x-media-type": GEOJSON},
+    )
+    resolution: Resolution = Field(4.0, description="LD ground resolution, metres per pixel.")
+    operating_point: OperatingPoint = Field("balanced", description="Trade completeness for correctness.")
+    augmented: bool = Field(True, description="The augmented linker (focused search along dead ends).")
+    second_resolution: Resolution | None = Field(
+        None, description="Also delineate at this resolution (conservative) and superimpose."
+    )
+
+    @model_validator(mode="after")
+    def _together(self) -> RoadExtractionInputs:
+        if self.dem is None and (self.dsm is not None or self.images):
+            raise ValueError("dsm and images are used by the 3-D refinement: give dem too")
+        if self.second_resolution is not None and self.second_resolution == self.resolution:
+            raise ValueError("second_resolution must differ from resolution")
+        return self
+
+
+class StereoMatchingInputs(_Inputs):
+    """Inputs of ``stereo-matching``: certified correspondences and a dense disparity."""
+
+    left: Href = Field(
+        description="Left image of the pair (a CRS is not needed).",
+        json_schema_extra={"x-media-type": GEOTIFF, "x-crs": False},
+    )
+    right: Href = Field(
+        description="Right image of the pair.", json_schema_extra={"x-media-type": GEOTIFF, "x-crs": False}
+    )
+    fundamental: list[float] | None = Field(
+        None,
+        min_length=9,
+        max_length=9,
+        description="Fundamental matrix, row by row (9 numbers); estimated when absent.",
+    )
+    dense: bool = Field(True, description="Also compute the dense disparity.")
+
+
+class EvaluationInputs(_Inputs):
+    """Inputs of ``evaluation``: a derived road network scored against a reference."""
+
+    derived: Href = Field(description="Derived road lines.", json_schema_extra={"x-media-type": GEOJSON})
+    reference: Href = Field(description="Reference road lines.", json_schema_extra={"x-media-type": GEOJSON})
+    dont_evaluate: Href | None = Field(
+        None,
+        description="Polygons left out of the evaluation.",
+        json_schema_extra={"x-media-type": GEOJSON, "x-polygons": True},
+    )
+    tolerance: float = Field(8.0, gt=0, le=1000, description="Buffer half-width in metres.")
+    apls_snap: float = Field(4.0, gt=0, le=1000, description="APLS control-point snap distance, metres.")
+
+
+class OutputSpec(BaseModel):
+    """How one output is returned."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    transmissionMode: Literal["value", "reference"] | None = Field(
+        None, description="Inline value or a link (default: JSON inline, pictures by link)."
+    )
+
+
+class Subscriber(BaseModel):
+    """Completion callbacks (OGC ``subscriber``): POSTed, retried with back-off."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    successUri: HttpUrl | None = Field(None, description="Gets the results document.")
+    inProgressUri: HttpUrl | None = Field(None, description="Gets the status when the job starts.")
+    failedUri: HttpUrl | None = Field(None, description="Gets the status when the job fails.")
+
+
+I = TypeVar("I", bound=_Inputs)  # noqa: E741
+
+
+class Execute(BaseModel, Generic[I]):
+    """An execute request (OGC API – Processes Part 1, ``execute.yaml``)."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    inputs: I
+    outputs: dict[str, OutputSpec] | None = Field(None, description="Outputs to return (default: all).")
+    response: Literal["document", "raw"] = Field(
+        "document", description="A results document, or the one requested output as is."
+    )
+    subscriber: Subscriber | None = None
+
+
+class ProcessSpec(BaseModel):
+    """What the service knows of a process: its inputs model and its outputs."""
+
+    model_config = ConfigDict(arbitrary_types_allowed=True)
+
+    id: str
+    title: str
+    description: str
+    inputs: type[_Inputs]
+    outputs: dict[str, dict[str, Any]]
+    keywords: list[str] = Field(default_factory=list)
+
+
+PROCESSES: dict[str, ProcessSpec] = {
+    p.id: p
+    for p in (
+        ProcessSpec(
+            id="road-extraction",
+            title="Road extraction",
+            description="The road network of an orthophoto as a topological graph: linear delineation (MASK, "
+            "minimum spanning forest, RPATHS), the semantic filter and the semantic network "
+            "linker; with a DEM, the high-resolution 3-D analysis.",
+            inputs=RoadExtractionInputs,
+            keywords=["roads", "orthophoto", "LD", "SNL", "HRA"],
+            outputs={
+                "roads": {
+                    "title": "Road graph",
+                    "mediaType": GEOJSON,
+                    "description": "RFC 7946 GeoJSON: a LineString per edge, a Point per vertex.",
+                },
+                "report": {
+                    "title": "Report",
+                    "mediaType": JSON,
+                    "description": "Counts, timings, parameters, and scores with a reference.",
+                },
+                "overlay": {
+                    "title": "Overlay picture",
+                    "mediaType": PNG,
+                    "description": "The roads drawn on the image.",
+                },
+                "ribbons": {
+                    "title": "Road ribbons",
+                    "mediaType": GEOJSON,
+                    "description": "With a DEM: the 3-D road ribbons (position and width).",
+                },
+            },
+        ),
+        ProcessSpec(
+            id="stereo-matching",
+            title="Stereo matching",
+            description="Certified correspondences between two images (wavelet features, uniqueness, "
+            "mutual matches, scene overlay, epipolar and Mahalanobis filters) and a dense "
+            "disparity.",
+            inputs=StereoMatchingInputs,
+            keywords=["stereo", "matching", "disparity"],
+            outputs={
+                "matches": {
+                    "title": "Matches",
+                    "mediaType": JSON,
+                    "description": "The matches.json document.",
+                },
+                "disparity": {
+                    "title": "Disparity",
+                    "mediaType": GEOTIFF,
+                    "description": "Dense disparity (when dense).",
+                },
+                "overlay": {
+                    "title": "Overlay picture",
+                    "mediaType": PNG,
+                    "description": "The matches drawn on the pair.",
+                },
+            },
+        ),
+        ProcessSpec(
+            id="evaluation",
+            title="Evaluation",
+            description="Completeness, correctness, quality, APLS, junctions and centre-line offset of a "
+            "derived road network against a reference.",
+            inputs=EvaluationInputs,
+            keywords=["evaluation", "APLS", "completeness", "correctness"],
+            outputs={
+                "report": {"title": "Report", "mediaType": JSON, "description": "The evaluation report."},
+                "overlay": {
+                    "title": "Overlay picture",
+                    "mediaType": PNG,
+                    "description": "TP green, FP red, FN blue.",
+                },
+            },
+        ),
+    )
+}
+
+#: Outputs returned inline (as values) unless a request asks for a link.
+INLINE_BY_DEFAULT = frozenset({JSON, GEOJSON})

@@ -1,0 +1,63 @@
+"""The plain-REST road shortcut (``POST /v1/roads``) and the road graph document."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from schemas.processes import Href, OperatingPoint, Resolution, RoadExtractionInputs
+
+if TYPE_CHECKING:
+    from core.graph import RoadGraph
+
+
+class RoadsRequest(BaseModel):
+    """``POST /v1/roads``: the road-extraction inputs with files as plain strings."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    image: str = Field(
+        min_length=1, max_length=4096, description="Path under a data root, or an upload href."
+    )
+    images: list[str] = Field(default_factory=list, max_length=16)
+    dem: str | None = Field(None, min_length=1, max_length=4096)
+    dsm: str | None = Field(None, min_length=1, max_length=4096)
+    reference: str | None = Field(None, min_length=1, max_length=4096)
+    resolution: Resolution = 4.0
+    operating_point: OperatingPoint = "balanced"
+
+    def to_inputs(self) -> RoadExtractionInputs:
+        """The equivalent road-extraction inputs (raises ``ValidationError`` as they do)."""
+
+        def ref(value: str | None) -> Href | None:
+            return None if value is None else Href(href=value)
+
+        return RoadExtractionInputs(
+            image=Href(href=self.image),
+            images=[Href(href=v) for v in self.images],
+            dem=ref(self.dem),
+            dsm=ref(self.dsm),
+            reference=ref(self.reference),
+            resolution=self.resolution,
+            operating_point=self.operating_point,
+        )
+
+
+class RoadGraphOut(BaseModel):
+    """The road graph as RFC 7946 GeoJSON with the ``delineate`` foreign member."""
+
+    type: Literal["FeatureCollection"] = "FeatureCollection"
+    features: list[dict[str, Any]]
+    delineate: dict[str, Any] = Field(default_factory=dict)
+
+    @classmethod
+    def from_core(cls, graph: RoadGraph) -> RoadGraphOut:
+        """The document :meth:`core.graph.RoadGraph.write_geojson` writes, as a model."""
+        import json
+        import tempfile
+        from pathlib import Path
+
+        with tempfile.TemporaryDirectory() as tmp:
+            path = graph.write_geojson(Path(tmp) / "roads.geojson")
+            return cls.model_validate(json.loads(path.read_text()))

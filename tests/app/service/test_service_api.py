@@ -1,0 +1,123 @@
+"""The OGC API – Processes Part 1 surface (the CITE suite's checks, mirrored), and the CLI client."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import httpx
+from conftest import KEYS
+from servicekit import submit, wait_job
+
+from core.roads.job import OPERATING_POINTS
+from core.roads.pipeline import RESOLUTION_RANGE_M
+from schemas import processes as edge
+
+OGC = "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
+
+
+def test_landing_page_and_conformance(server):
+    landing = httpx.get(f"{server.base}/").json()
+    rels = {link["rel"] for link in landing["links"]}
+    assert {
+        "self",
+        "service-desc",
+        "service-doc",
+        "http://www.opengis.net/def/rel/ogc/1.0/conformance",
+        "http://www.opengis.net/def/rel/ogc/1.0/processes",
+        "http://www.opengis.net/def/rel/ogc/1.0/job-list",
+    } <= rels
+    conforms = httpx.get(f"{server.base}/conformance").json()["conformsTo"]
+    for cls in ("core", "json", "oas30", "job-list", "dismiss", "ogc-process-description"):
+        assert OGC + cls in conforms
+
+
+def test_process_list_and_descriptions(server):
+    listing = httpx.get(f"{server.base}/processes").json()
+    assert [p["id"] for p in listing["processes"]] == ["road-extraction", "stereo-matching", "evaluation"]
+    for p in listing["processes"]:
+        assert {"sync-execute", "async-execute", "dismiss"} <= set(p["jobControlOptions"])
+        desc = httpx.get(next(link["href"] for link in p["links"] if link["rel"] == "self")).json()
+        assert desc["inputs"] and desc["outputs"]
+    roads = httpx.get(f"{server.base}/processes/road-extraction").json()
+    assert set(roads["inputs"]) >= {
+        "image",
+        "images",
+        "dem",
+        "dsm",
+        "reference",
+        "resolution",
+        "operating_point",
+    }
+    assert set(roads["outputs"]) >= {"roads", "report", "overlay"}
+    res = roads["inputs"]["resolution"]
+    assert (res["schema"]["minimum"], res["schema"]["maximum"], res["schema"]["default"]) == (2.0, 8.0, 4.0)
+    assert roads["inputs"]["image"]["minOccurs"] == 1 and roads["inputs"]["dem"]["minOccurs"] == 0
+    assert roads["inputs"]["images"]["maxOccurs"] == 16
+    assert roads["inputs"]["image"]["schema"]["contentMediaType"] == edge.GEOTIFF
+    assert roads["inputs"]["operating_point"]["schema"]["enum"] == list(OPERATING_POINTS)
+
+
+def test_edge_bounds_agree_with_core():
+    assert edge.RESOLUTION_RANGE_M == RESOLUTION_RANGE_M
+    assert edge.OPERATING_POINTS == OPERATING_POINTS
+    assert edge.OperatingPoint.__args__ == OPERATING_POINTS
+
+
+def submit_cli(server, *args: str, key: str | None = KEYS[0]) -> subprocess.CompletedProcess[str]:
+    """``delineate submit road-extraction --server … [--api-key …] ARGS``."""
+    auth = ["--api-key", key] if key else []
+    cmd = [sys.executable, "-m", "app.cli", "submit", "road-extraction", "--server", server.base]
+    cmd += [*auth, *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+
+
+def test_submit_command_waits_and_downloads(server, small, tmp_path):
+    out = tmp_path / "results"
+    run = submit_cli(
+        server,
+        "-i",
+        f"image={small / 'image.tif'}",
+        "-i",
+        "resolution=4",
+        "-i",
+        f"reference={small / 'reference.geojson'}",
+        "-o",
+        str(out),
+        "--upload",
+    )
+    assert run.returncode == 0, run.stderr
+    status = json.loads(run.stdout)
+    assert status["status"] == "successful"
+    assert sorted(p.name for p in out.iterdir()) == ["overlay.png", "report.json", "roads.geojson"]
+    with server.client(KEYS[0]) as c:
+        served = c.get(f"/jobs/{status['jobID']}/results").json()["roads"]
+    assert json.loads((out / "roads.geojson").read_text())["features"] == served["features"]
+
+
+def test_submit_command_errors(server, small):
+    bad = submit_cli(server, "-i", "image=/etc/hostname")
+    assert bad.returncode == 2 and "outside the data roots" in bad.stderr and "Traceback" not in bad.stderr
+    nokey = submit_cli(server, "-i", f"image={small / 'image.tif'}", key=None)
+    assert nokey.returncode == 2 and "401" in nokey.stderr
+
+
+def test_evaluation_process(server, small):
+    with server.client(KEYS[0]) as c:
+        r = submit(
+            c,
+            {
+                "derived": {"href": str(small / "reference.geojson")},
+                "reference": {"href": str(small / "reference.geojson")},
+                "dont_evaluate": {"href": str(small / "dont_evaluate.geojson")},
+                "tolerance": 5,
+            },
+            process="evaluation",
+        )
+        assert r.status_code == 201, r.text
+        status = wait_job(c, r.json()["jobID"])
+        assert status["status"] == "successful", status
+        results = c.get(f"/jobs/{status['jobID']}/results").json()
+        assert results["report"]["completeness"] == 1.0
+        assert c.get(results["overlay"]["href"]).content[:4] == b"\x89PNG"
