@@ -4,8 +4,9 @@ Every picture Delineate writes (the evaluation's TP/FP/FN, the road graph
 on its image, the LD stages) is built from these parts, so they look alike:
 
 * :func:`image_grid` / :func:`background` — the orthophoto on a grid whose
-  longest side is at most ``max_side`` pixels (read through overviews),
-  grey, blended toward white so coloured lines stand out;
+  longest side is at most ``max_side`` pixels (read through overviews) and,
+  for the pictures, at least :data:`READABLE_SIDE` (a small image is
+  enlarged), grey, blended toward white so coloured lines stand out;
 * :func:`canvas_grid` — a white page over some geometries' extent when
   there is no image;
 * :func:`draw_lines` / :func:`draw_points` — geometries in any CRS drawn
@@ -34,19 +35,32 @@ from core.raster import Grid, inspect_raster, read_raster, stretch_to_unit, targ
 from core.vector import reproject
 
 __all__ = [
-    "FAINT", "LegendRow", "background", "canvas_grid", "confidence_colour", "draw_legend", "draw_lines",
-    "draw_points", "image_grid", "line_width", "png_bytes",
+    "FAINT", "READABLE_SIDE", "LegendRow", "background", "canvas_grid", "confidence_colour", "draw_legend",
+    "draw_lines", "draw_points", "image_grid", "line_width", "png_bytes",
 ]
 
 #: How much of the orthophoto's contrast is kept (0: white page, 1: the image).
 FAINT = 0.45
 
+#: The smallest longest side of a picture over an image: a smaller image is enlarged to it.
+READABLE_SIDE = 800
+
 #: A legend row: (BGR colour or None for a text-only row, label, value, style "line"|"dash"|"dot").
 LegendRow = tuple[tuple[int, int, int] | None, str, str, str]
 
 
-def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048) -> Grid:
+def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: int = 0) -> Grid:
     """The grid an orthophoto is drawn on: its extent, longest side at most `max_side` pixels.
+
+    Parameters
+    ----------
+    path : path-like
+        The orthophoto.
+    max_side : int
+        Longest side at most this many pixels (a larger image is read coarser).
+    min_side : int
+        Longest side at least this many pixels (a smaller image is enlarged, so that
+        lines and the legend stay readable; :data:`READABLE_SIDE` for a picture).
 
     Raises
     ------
@@ -60,9 +74,12 @@ def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048) -> Grid:
     grid = target_grid(info, res)
     for _ in range(4):  # reprojection changes the size a little: refine until it fits
         side = max(grid.width, grid.height)
-        if side <= max_side:
+        if side > max_side:
+            res *= side / max_side * 1.0001
+        elif side < min(min_side, max_side):
+            res *= side / min(min_side, max_side) * 0.9999
+        else:
             break
-        res *= side / max_side * 1.0001
         grid = target_grid(info, res)
     return grid
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import click
 
-from app.cli.options import echo_json, input_file, overwrite_opt, quiet_opt
+from app.cli.options import StageProgress, echo_json, input_file, overwrite_opt, quiet_opt
 from core import __version__
 from core.fileio import atomic_write_bytes, atomic_write_json, check_output
 
@@ -87,6 +87,8 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
     if image is not None:
         from core.evaluation.overlay import image_grid
         image_grid(image)  # fail on a bad image before the evaluation runs
+    progress = StageProgress(quiet)
+    progress("evaluation", 0, 1)
     report = evaluate_files(derived, reference, tolerance_m=tolerance_m,
                             dont_evaluate=dont_evaluate, apls_snap_m=apls_snap_m)
     # everything is computed before anything is written: an error leaves no output behind
@@ -94,8 +96,10 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
     png = None
     if overlay is not None and piece_set is not None:
         from core.evaluation.overlay import overlay_png, render_overlay
+        progress("overlay picture", 0, 1)
         png = overlay_png(render_overlay(piece_set, crs=report.inputs.metric_crs, report=report,
                                          image=image))
+    progress.close()
     doc = report.to_dict()
     if output is not None:
         atomic_write_json(output, doc, overwrite=overwrite)

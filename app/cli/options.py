@@ -40,3 +40,46 @@ def progress(items: Iterable[T], *, label: str, quiet: bool,
         return
     with click.progressbar(items, label=label, length=length, file=sys.stderr) as bar:
         yield from bar
+
+
+class StageProgress:
+    """``progress(stage, done, total)`` for core's long work: a bar per stage on stderr.
+
+    On a terminal each stage of more than one step gets a click progress bar
+    (per tile, per strip) and a one-step stage a line (``stage ...``). When
+    stderr is not a terminal nothing is written, so that a user error stays
+    the one line on stderr, unless `lines` asks for the stage lines (for a
+    command whose errors all come before its work). Nothing with ``-q``.
+    Call :meth:`close` at the end (also after an error).
+    """
+
+    def __init__(self, quiet: bool, *, lines: bool = False) -> None:
+        self.tty = sys.stderr.isatty()
+        self.quiet = quiet or not (self.tty or lines)
+        self.bar: Any = None
+        self.stage = ""
+        self.done = 0
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        """Report that `done` of `total` steps of `stage` are finished."""
+        if self.quiet:
+            return
+        if stage != self.stage:
+            self.close()
+            self.stage, self.done = stage, 0
+            if self.tty and total > 1:
+                self.bar = click.progressbar(length=total, label=stage, file=sys.stderr)
+                self.bar.__enter__()
+            else:
+                note(f"{stage} ...", quiet=False)
+        if self.bar is not None and done > self.done:
+            self.bar.update(done - self.done)
+        self.done = max(self.done, done)
+        if total and done >= total:
+            self.close()
+
+    def close(self) -> None:
+        """Finish the current bar."""
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+            self.bar = None

@@ -9,13 +9,12 @@ optionally the ribbon polygons (``--ribbons``).
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import click
 
-from app.cli.options import input_file, note, overwrite_opt, quiet_opt
+from app.cli.options import StageProgress, input_file, note, overwrite_opt, quiet_opt
 from core.fileio import atomic_write_json, check_output
 from core.parallel import default_workers
 from core.raster import inspect_raster
@@ -24,31 +23,6 @@ from core.roads.outputs import metadata, write_debug, write_roads_overlay, write
 from core.roads.pipeline import RESOLUTION_RANGE_M, delineate_segments
 
 _out = click.Path(dir_okay=False)
-
-
-class _Bars:
-    """A progress bar per stage on stderr (only on a terminal, never with -q)."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.on = not quiet and sys.stderr.isatty()
-        self.bar: Any = None
-        self.stage = ""
-
-    def __call__(self, stage: str, done: int, total: int) -> None:
-        if not self.on:
-            return
-        if stage != self.stage:
-            self.close()
-            self.stage = stage
-            self.bar = click.progressbar(length=max(total, 1), label=stage, file=sys.stderr)
-            self.bar.__enter__()
-        if done:
-            self.bar.update(1)
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-            self.bar = None
 
 
 @click.command(short_help="Extract the road network from an orthophoto (LD → SF → SNL [→ HRA]).")
@@ -164,7 +138,7 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
     params = operating_point(operating_point_name, resolution_m=resolution, augmented=not basic,
                              second_resolution_m=second_resolution)
     params = replace(params, ld=replace(params.ld, tile_px=tile_px))
-    bars = _Bars(quiet)
+    bars = StageProgress(quiet)
     n_workers = workers or default_workers()
     refined = None
     try:

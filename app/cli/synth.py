@@ -2,47 +2,13 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
-from typing import Any
 
 import click
 
-from app.cli.options import echo_json, note, overwrite_opt
+from app.cli.options import StageProgress, echo_json, overwrite_opt
 
 _KINDS = ("rural", "grid", "mountain")
-
-
-class _Progress:
-    """Stage lines (and a bar when stderr is a terminal) on stderr, nothing when quiet."""
-
-    def __init__(self, quiet: bool) -> None:
-        self.quiet = quiet
-        self.tty = sys.stderr.isatty()
-        self.bar: Any = None
-        self.stage = ""
-
-    def __call__(self, stage: str, done: int, total: int) -> None:
-        if self.quiet:
-            return
-        if stage != self.stage:
-            self.close()
-            self.stage = stage
-            if self.tty and total > 1:
-                self.bar = click.progressbar(length=total, label=stage, file=sys.stderr)
-                self.bar.__enter__()
-            else:
-                note(f"{stage} ...", quiet=False)
-        if self.bar is not None:
-            self.bar.update(1)
-        if done >= total:
-            self.close()
-
-    def close(self) -> None:
-        """Finish the current bar."""
-        if self.bar is not None:
-            self.bar.__exit__(None, None, None)
-            self.bar = None
 
 
 def _check_outdir(ctx: click.Context, param: click.Parameter, value: str) -> Path:
@@ -82,7 +48,7 @@ def synth(outdir: Path, seed: int, kind: str, size: int, resolution: float, rgb:
     if erase > 0 and kind != "grid":
         raise click.BadParameter(f"--erase applies to --kind grid only, not {kind}",
                                  param_hint="'--erase'")
-    progress = _Progress(quiet)
+    progress = StageProgress(quiet, lines=True)  # its errors come before the work
     try:
         files = generate_scene(outdir, seed=seed, kind=kind, size=size, resolution=resolution,
                                rgb=rgb, erase=erase, overwrite=overwrite, progress=progress)

@@ -30,6 +30,7 @@ from core.evaluation.buffer import BufferPieces
 from core.fileio import atomic_write_bytes
 from core.raster import Grid
 from core.render import (
+    READABLE_SIDE,
     LegendRow,
     background,
     canvas_grid,
@@ -111,7 +112,8 @@ def render_overlay(pieces: BufferPieces, *, crs: CRS | None, report: Any = None,
     image : path-like, optional
         Orthophoto drawn faint behind the lines; its grid is the picture's.
     max_side : int
-        Longest side of the picture over an image, in pixels.
+        Longest side of the picture over an image, in pixels (a small image is
+        enlarged to :data:`core.render.READABLE_SIDE`).
     canvas_side : int
         Longest side of the white canvas used without an image.
 
@@ -129,7 +131,7 @@ def render_overlay(pieces: BufferPieces, *, crs: CRS | None, report: Any = None,
     if min(max_side, canvas_side) < 16:
         raise InvalidParameterError(f"picture sizes must be >= 16 px, got {max_side}, {canvas_side}")
     if image is not None:
-        grid = image_grid(image, max_side=max_side)
+        grid = image_grid(image, max_side=max_side, min_side=READABLE_SIDE)
         img = background(image, grid)
     else:
         geoms = np.concatenate([pieces.tp, pieces.fp, pieces.fn, pieces.tp_reference])

@@ -28,7 +28,8 @@ from core.roads.pipeline import LDResult, RoadSeg
 from core.vector import Feature, write_geojson
 
 __all__ = [
-    "metadata", "roads_picture", "seg_features", "write_debug", "write_roads_overlay", "write_segments",
+    "metadata", "roads_picture", "seg_features", "write_debug", "write_mask", "write_roads_overlay",
+    "write_segments",
 ]
 
 
@@ -88,7 +89,7 @@ def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrit
     crs = result.grid.crs
     assert crs is not None
     written = []
-    written.append(_write_mask(folder / "mask.tif", result, overwrite=overwrite))
+    written.append(write_mask(folder / "mask.tif", result, overwrite=overwrite))
     member = {"delineate": metadata(result, stage="debug")}
     rpath_feats = [Feature(_line(rc, result), {"kind": "rpath", "rpath_id": i, "points": len(rc)})
                    for i, rc in enumerate(result.rpaths) if len(rc) >= 2]
@@ -154,14 +155,14 @@ def _mask_points(result: LDResult, limit: int) -> list[tuple[int, int]]:
     return list(zip(r[::step].tolist(), c[::step].tolist(), strict=True))
 
 
-def _write_mask(path: Path, result: LDResult, *, overwrite: bool) -> Path:
+def write_mask(path: str | os.PathLike[str], result: LDResult, *, overwrite: bool = False) -> Path:
     """The MASK as a uint8 0/1 GeoTIFF on the LD grid, written in strips (bounded memory)."""
     h, w = result.mask.shape
     with RasterWriter(path, result.grid, count=1, dtype="uint8", overwrite=overwrite) as writer:
         for r0 in range(0, h, 1024):
             r1 = min(h, r0 + 1024)
             writer.write(result.mask.window(r0, r1, 0, w).astype(np.uint8), Window(0, r0, w, r1 - r0))
-    return path
+    return Path(path)
 
 
 def _line(rc: np.ndarray, result: LDResult) -> LineString:
@@ -182,6 +183,7 @@ def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: A
     from shapely import Point
 
     from core.render import (
+        READABLE_SIDE,
         background,
         confidence_colour,
         draw_legend,
@@ -191,7 +193,7 @@ def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: A
         line_width,
     )
 
-    grid = image_grid(image, max_side=max_side)
+    grid = image_grid(image, max_side=max_side, min_side=READABLE_SIDE)
     img = background(image, grid)
     width = line_width(img)
     rows: list[Any] = []

@@ -79,7 +79,7 @@ def test_outputs_summary_and_quiet(files):
     img = cv2.imread(str(overlay))
     assert img is not None and max(img.shape[:2]) == 1600
     quiet = _run(der, ref, "-o", out, "--overwrite", "-q")
-    assert quiet.exit_code == 0 and quiet.stdout == ""
+    assert quiet.exit_code == 0 and quiet.stdout == "" and quiet.stderr == ""
 
 
 def test_overlay_over_an_image(files):

@@ -46,9 +46,34 @@ def test_graph_job_writes_geojson_gpkg_report_and_picture(tmp_path, scene):
     report = json.loads((tmp_path / "report.json").read_text())
     assert report["evaluation"]["completeness"] > 0.3 and "counts" in report
     assert (tmp_path / "roads.gpkg").stat().st_size > 0
+    assert r.stderr == ""  # -q: no progress, no summary
+    _check_picture(tmp_path / "roads.png", scene / "image.tif", g)
+
+
+def _check_picture(png: Path, image: Path, g: RoadGraph) -> None:
+    """A readable size, and coloured (not grey) pixels along most of the graph's edges."""
     import cv2
 
-    assert cv2.imread(str(tmp_path / "roads.png")).shape[0] >= 512
+    from core.render import READABLE_SIDE, image_grid
+    from core.vector import reproject
+
+    img = cv2.imread(str(png))
+    grid = image_grid(image, min_side=READABLE_SIDE)
+    assert img.shape[:2] == grid.shape and max(img.shape[:2]) >= READABLE_SIDE
+    lines = reproject([d["geometry"] for *_, d in g.edges()], g.crs, grid.crs)
+    hits = total = 0
+    for line in lines:
+        for f in np.linspace(0.05, 0.95, 10):
+            p = line.interpolate(f, normalized=True)
+            row, col = (int(v) for v in grid.rowcol(p.x, p.y))
+            if not (0 <= row < img.shape[0] and 0 <= col < img.shape[1]):
+                continue
+            patch = img[max(0, row - 1):row + 2, max(0, col - 1):col + 2].astype(int)
+            total += 1
+            hits += bool(((patch.max(axis=2) - patch.min(axis=2)) > 60).any())  # coloured, not grey
+    assert total > 20 and hits >= 0.7 * total, (hits, total)  # dubious edges are dashed
+    grey = img.astype(int)
+    assert ((grey.max(axis=2) - grey.min(axis=2)) > 60).mean() < 0.2  # the image stays visible
 
 
 def test_segments_stage_and_debug_dir(tmp_path, scene):
@@ -121,3 +146,36 @@ def test_existing_output_needs_overwrite(tmp_path, scene):
     out.write_text("{}")
     _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(out)), "exists")
     assert out.read_text() == "{}"
+
+
+def _run_on_a_terminal(*args: str) -> tuple[int, str]:
+    """Run ``delineate roads`` with stderr on a pseudo-terminal; its exit code and what it drew there."""
+    import os
+    import pty
+
+    master, slave = pty.openpty()
+    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "roads", *args], stdout=subprocess.DEVNULL,
+                            stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:  # EIO: the child closed the terminal
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(timeout=300), b"".join(chunks).decode(errors="replace")
+
+
+def test_progress_bars_on_a_terminal_per_stage_and_tile_silenced_by_q(tmp_path, scene):
+    image = str(scene / "image.tif")
+    code, shown = _run_on_a_terminal(image, "-o", str(tmp_path / "a.geojson"), "--tile-px", "128",
+                                     "--workers", "1")
+    assert code == 0, shown
+    assert "LD tiles" in shown and "100%" in shown and "linking ..." in shown  # a bar per tile, then lines
+    code, shown = _run_on_a_terminal(image, "-o", str(tmp_path / "b.geojson"), "--tile-px", "128",
+                                     "--workers", "1", "-q")
+    assert code == 0 and shown == "", shown

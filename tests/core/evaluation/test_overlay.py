@@ -120,3 +120,18 @@ def test_real_overlay_on_the_spacenet_chip(data_path, tmp_path):
     _check_colours(img, ov.grid, pieces.fp, 2, ov.legend_box, crs=fc.crs)
     _check_colours(img, ov.grid, pieces.fn, 0, ov.legend_box, crs=fc.crs)
     assert evaluate_files(path, path).completeness == 1.0
+
+
+def test_a_small_image_is_enlarged_to_a_readable_size(tmp_path):
+    from core.render import READABLE_SIDE
+
+    grid = Grid(UTM11, Affine(2.0, 0, X0 - 100, 0, -2.0, Y0 + 250), 300, 250)  # 300 × 250 at 2 m
+    tif = tmp_path / "small.tif"
+    write_raster(tif, np.full(grid.shape, 120, np.uint8), grid)
+    der, ref = _scene()
+    report = evaluate(der, ref, metric_crs=UTM11)
+    pieces = report.match.pieces()
+    ov = render_overlay(pieces, crs=UTM11, report=report, image=tif)
+    assert max(ov.image.shape[:2]) == READABLE_SIDE and ov.grid.resolution[0] == pytest.approx(0.75, rel=0.01)
+    _check_colours(ov.image, ov.grid, pieces.tp, 1, ov.legend_box)
+    _check_colours(ov.image, ov.grid, pieces.fn, 0, ov.legend_box)
