@@ -1543,6 +1543,198 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/HTTPValidationError'
+  /jobs/{jobId}/products:
+    get:
+      tags:
+      - Jobs
+      summary: A job's display products
+      description: 'What a map page draws: pictures in EPSG:3857 with their lon/lat bbox, layers as GeoJSON.'
+      operationId: list_products_jobs__jobId__products_get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProductList'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /jobs/{jobId}/products/{name}:
+    get:
+      tags:
+      - Jobs
+      summary: One display product
+      description: A product of a successful job as a file.
+      operationId: get_product_jobs__jobId__products__name__get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      - name: name
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          title: Name
+      responses:
+        '200':
+          description: The file
+          content:
+            image/png: {}
+            application/geo+json: {}
+            image/tiff; application=geotiff: {}
+            application/geopackage+sqlite3: {}
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
   /uploads:
     post:
       tags:
@@ -2504,6 +2696,46 @@ components:
       - links
       title: ProcessSummary
       description: A process in the list.
+    Product:
+      properties:
+        href:
+          type: string
+          title: Href
+        type:
+          type: string
+          title: Type
+        title:
+          type: string
+          title: Title
+        bbox:
+          anyOf:
+          - items:
+              type: number
+            type: array
+            maxItems: 4
+            minItems: 4
+          - type: 'null'
+          title: Bbox
+          description: west, south, east, north (degrees) of a picture
+      type: object
+      required:
+      - href
+      - type
+      - title
+      title: Product
+      description: A display product of a job (a picture or a layer the viewer draws).
+    ProductList:
+      properties:
+        products:
+          additionalProperties:
+            $ref: '#/components/schemas/Product'
+          type: object
+          title: Products
+      type: object
+      required:
+      - products
+      title: ProductList
+      description: A job's display products by name (image, mask, segs, reference, evaluation, gpkg, ...).
     RoadExtractionInputs:
       properties:
         image:

@@ -125,3 +125,20 @@ class UploadInfo(BaseModel):
     filename: str
     size: int
     created: str
+
+
+class Product(BaseModel):
+    """A display product of a job (a picture or a layer the viewer draws)."""
+
+    href: str
+    type: str
+    title: str
+    bbox: list[float] | None = Field(
+        None, min_length=4, max_length=4, description="west, south, east, north (degrees) of a picture"
+    )
+
+
+class ProductList(BaseModel):
+    """A job's display products by name (image, mask, segs, reference, evaluation, gpkg, ...)."""
+
+    products: dict[str, Product]

@@ -2,7 +2,8 @@
 
 Routers: capabilities (landing page, conformance, health), processes (list,
 descriptions, execution), jobs (list, status, results, dismiss), uploads,
-and the plain-REST ``/v1/roads`` shortcut. Jobs never run here: the API
+the plain-REST ``/v1/roads`` shortcut, a road job's display products, and
+the viewer page (``/viewer``). Jobs never run here: the API
 writes them to the store and worker processes run them (``app.jobs``).
 """
 
@@ -10,9 +11,10 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
-from app.api import capabilities, jobs, processes, uploads, v1
+from app.api import capabilities, jobs, processes, products, uploads, v1
 from app.api.deps import problems
 from app.errors import add_exception_handlers
+from app.viewer import add_viewer
 from core import __version__
 
 
@@ -26,6 +28,8 @@ def create_app() -> FastAPI:
         responses={**problems(500)},
     )
     add_exception_handlers(app)
-    for router in (capabilities.router, processes.router, jobs.router, uploads.router, v1.router):
+    routers = (capabilities.router, processes.router, jobs.router, products.router, uploads.router, v1.router)
+    for router in routers:
         app.include_router(router)
+    add_viewer(app)
     return app

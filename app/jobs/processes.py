@@ -21,6 +21,7 @@ Runner = Callable[[dict[str, Any], "JobContext"], dict[str, str]]
 
 def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     """LD → SF → SNL (+ HRA with a DEM); roads, report, overlay (+ ribbons)."""
+    from app.jobs.products import write_road_products
     from core.fileio import atomic_write_json
     from core.roads.job import extract_roads, operating_point
     from core.roads.outputs import write_roads_overlay
@@ -54,14 +55,22 @@ def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
 
         ref = read_lines(inputs["reference"])
         evaluation = evaluate(
-            graph.lines(), reproject(ref.geometries, ref.crs, graph.crs), tolerance_m=8.0
-        ).to_dict()
+            graph.lines(),
+            reproject(ref.geometries, ref.crs, graph.crs),
+            tolerance_m=8.0,
+            metric_crs=graph.crs,
+        )
         ctx.progress("evaluation", 1, 1)
-    ctx.progress("writing outputs", 0, 1)
+    ctx.progress("writing outputs", 0, 2)
     graph.write_geojson(ctx.outdir / "roads.geojson")
     write_roads_overlay(ctx.outdir / "overlay.png", image, graph.lines(), result.ld.grid.crs, graph=graph)
-    atomic_write_json(ctx.outdir / "report.json", {**graph.member(), "evaluation": evaluation})
-    ctx.progress("writing outputs", 1, 1)
+    report = {**graph.member(), "evaluation": evaluation.to_dict() if evaluation is not None else None}
+    atomic_write_json(ctx.outdir / "report.json", report)
+    ctx.progress("writing outputs", 1, 2)
+    write_road_products(
+        ctx.outdir, image, result, graph, reference=inputs.get("reference"), evaluation=evaluation
+    )
+    ctx.progress("writing outputs", 2, 2)
     return {"roads": "roads.geojson", "report": "report.json", "overlay": "overlay.png", **files}
 
 

@@ -1,0 +1,128 @@
+"""A road job's display products: what the viewer draws, written by the worker beside the outputs.
+
+The outputs of a job (``roads``, ``report``, ``overlay``) are what the
+process promises; the products are what a map page needs on top of them, in
+a form it can draw without GDAL:
+
+=============  ====================  ===========================================================
+name           file                  what
+=============  ====================  ===========================================================
+image          image.png             the orthophoto warped to EPSG:3857 (grey, RGBA), with bbox
+mask           mask.png              the MASK warped to EPSG:3857 (coloured on transparent)
+mask-raster    mask.tif              the MASK on the LD grid (0/1 GeoTIFF), for GIS
+segs           segs.geojson          the road-segs (LD → SF), lon/lat
+gpkg           roads.gpkg            the road graph as a GeoPackage (``edges``, ``vertices``)
+reference      reference.geojson     the reference lines (with a reference input)
+evaluation     evaluation.geojson    the TP/FP/FN pieces, property ``class`` (with a reference)
+=============  ====================  ===========================================================
+
+``products/products.json`` lists them: ``{name: {"file", "mediaType",
+"title", "bbox"?}}``; ``bbox`` is ``[west, south, east, north]`` in degrees,
+the corners an image overlay is stretched between. The API serves them at
+``/jobs/{id}/products[/{name}]`` (:mod:`app.api.products`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from core.fileio import atomic_write_bytes, atomic_write_json
+from schemas.processes import GEOJSON, GEOTIFF, PNG
+
+if TYPE_CHECKING:
+    from core.evaluation.report import EvaluationReport
+    from core.graph import RoadGraph
+    from core.roads.job import RoadsResult
+
+PRODUCTS_DIR = "products"
+MANIFEST = "products.json"
+GPKG = "application/geopackage+sqlite3"
+
+#: BGR colour of the MASK on the map (as in the LD debug pictures).
+MASK_COLOUR = (0, 190, 230)
+
+
+def products_dir(outdir: str | Path) -> Path:
+    """The products folder of a job's output folder."""
+    return Path(outdir) / PRODUCTS_DIR
+
+
+def read_manifest(outdir: str | Path) -> dict[str, Any]:
+    """The products of a job (empty when it wrote none)."""
+    import json
+
+    path = products_dir(outdir) / MANIFEST
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def write_road_products(
+    outdir: str | Path,
+    image: str | Path,
+    result: RoadsResult,
+    graph: RoadGraph,
+    *,
+    reference: str | Path | None = None,
+    evaluation: EvaluationReport | None = None,
+    max_side: int = 2048,
+) -> dict[str, Any]:
+    """Write the products of a road job into ``outdir/products`` and its manifest.
+
+    Parameters
+    ----------
+    outdir : path-like
+        The job's output folder.
+    image : path-like
+        The orthophoto the job read.
+    result : RoadsResult
+        The job's result (the MASK and road-segs are taken from ``result.ld``).
+    graph : RoadGraph
+        The final graph (after the 3-D refinement, if any).
+    reference : path-like, optional
+        The reference lines the job was evaluated against.
+    evaluation : EvaluationReport, optional
+        That evaluation (its TP/FP/FN pieces become a product).
+    max_side : int
+        Longest side of the pictures in pixels.
+
+    Returns
+    -------
+    dict
+        The manifest.
+    """
+    from core.roads.outputs import seg_features, write_mask
+    from core.vector import read_lines, write_geojson
+    from core.webmap import image_picture, mask_picture, picture_png
+
+    folder = products_dir(outdir)
+    folder.mkdir(parents=True, exist_ok=True)
+    ld = result.ld
+    assert ld.grid.crs is not None
+    manifest: dict[str, Any] = {}
+
+    def add(name: str, file: str, media_type: str, title: str, **extra: Any) -> None:
+        manifest[name] = {"file": file, "mediaType": media_type, "title": title, **extra}
+
+    ortho = image_picture(image, max_side=max_side)
+    atomic_write_bytes(folder / "image.png", picture_png(ortho), overwrite=True)
+    add("image", "image.png", PNG, "the orthophoto in EPSG:3857", bbox=list(ortho.bounds_lonlat))
+    write_mask(folder / "mask.tif", ld, overwrite=True)
+    add("mask-raster", "mask.tif", GEOTIFF, "the MASK on the LD grid (0/1)")
+    mask = mask_picture(folder / "mask.tif", colour=MASK_COLOUR, max_side=max_side)
+    atomic_write_bytes(folder / "mask.png", picture_png(mask), overwrite=True)
+    add("mask", "mask.png", PNG, "the MASK in EPSG:3857", bbox=list(mask.bounds_lonlat))
+    write_geojson(folder / "segs.geojson", seg_features(ld.segments, ld.params.resolution_m),
+                  crs=ld.grid.crs, overwrite=True)
+    add("segs", "segs.geojson", GEOJSON, "the road-segs (LD → SF)")
+    graph.write_gpkg(folder / "roads.gpkg", overwrite=True)
+    add("gpkg", "roads.gpkg", GPKG, "the road graph as a GeoPackage")
+    if reference is not None:
+        ref = read_lines(reference)
+        write_geojson(folder / "reference.geojson", ref.features, crs=ref.crs, overwrite=True)
+        add("reference", "reference.geojson", GEOJSON, "the reference lines")
+    if evaluation is not None and evaluation.match is not None:
+        write_geojson(folder / "evaluation.geojson", evaluation.match.pieces().features(),
+                      crs=graph.crs, overwrite=True)
+        add("evaluation", "evaluation.geojson", GEOJSON, "the evaluation's TP/FP/FN pieces")
+    atomic_write_json(folder / MANIFEST, manifest, overwrite=True)
+    return manifest
