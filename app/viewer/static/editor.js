@@ -168,16 +168,26 @@
 
   // ------------------------------------------------------------------ clicks and keys
 
-  viewer.map.on("click", (ev) => {
-    if (editor.mode !== "add" || editor.busy) return;
-    editor.points.push([ev.latlng.lng, ev.latlng.lat]);
-    mark(ev.latlng);
-    if (editor.points.length === 2) edit({ action: "add_edge", points: editor.points, trace: true }, "adding a road");
-    else say("Now click the other end of the road. Esc cancels.");
-  });
+  /** A click of the add tool: one end of the road (on a vertex: exactly there). */
+  function addPoint(latlng) {
+    if (editor.busy) return;
+    editor.points.push([latlng.lng, latlng.lat]);
+    mark(latlng);
+    if (editor.points.length === 2) {
+      edit({ action: "add_edge", points: editor.points, trace: true }, "adding a road");
+    } else {
+      say("Now click the other end of the road. Esc cancels.");
+    }
+  }
 
-  viewer.onFeatureClick = (feature) => {
+  viewer.map.on("click", (ev) => { if (editor.mode === "add") addPoint(ev.latlng); });
+
+  viewer.onFeatureClick = (feature, layer, ev) => {
     const p = feature.properties || {};
+    if (editor.mode === "add") {
+      addPoint(p.kind === "vertex" ? layer.getLatLng() : ev.latlng);
+      return true;
+    }
     if (editor.mode === "delete" && p.kind === "road") {
       edit({ action: "delete_edge", edge_id: p.edge_id }, `deleting edge ${p.edge_id}`);
       return true;

@@ -288,6 +288,7 @@
     state.jobs.clear();
     clearJob();
     $("job-section").hidden = true;
+    $("edit-section").hidden = true;
     poll();
   });
 
