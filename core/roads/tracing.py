@@ -56,26 +56,37 @@ class TraceParams:
         Cost of a pixel with no line response, relative to 1 on a clear line.
     sigmas_px : tuple of float
         Scales of the line response (pixels of the window).
+    resolution_m : float, optional
+        Read the window at this ground resolution (never finer than the
+        image's own); default: the image's.
     """
 
     margin_m: float = 120.0
     max_window_px: int = 1200
     off_road_cost: float = 25.0
     sigmas_px: tuple[float, ...] = (1.0, 1.6, 2.5, 4.0)
+    resolution_m: float | None = None
 
     def __post_init__(self) -> None:
         if self.margin_m < 0 or self.max_window_px < 64 or self.off_road_cost <= 0:
             raise InvalidParameterError("margin_m >= 0, max_window_px >= 64 and off_road_cost > 0 needed")
+        if self.resolution_m is not None and not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
+            raise InvalidParameterError(f"resolution_m must be a positive number, got {self.resolution_m}")
 
 
 @dataclass(frozen=True)
 class TraceResult:
-    """A traced road: its centre line in the image's CRS, and how well the image supports it."""
+    """A traced road: its centre line in the image's CRS, and how well the image supports it.
+
+    ``cost`` is the path's accumulated F* cost (1 per pixel of step on a
+    clear line, up to ``1 + off_road_cost`` off the road).
+    """
 
     line: LineString
     crs: CRS
     support: float
     resolution_m: float
+    cost: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -86,13 +97,13 @@ class _Window:
     resolution_m: float
 
 
-def _window(image: str, xy: np.ndarray, radius_m: float, max_px: int) -> _Window:
+def _window(image: str, xy: np.ndarray, radius_m: float, max_px: int, min_res_m: float = 0.0) -> _Window:
     """The panchromatic image around the points, on the image's grid (coarser if too large)."""
     info = inspect_raster(image)
     if info.grid.crs is None or info.ground_resolution_m is None:
         raise InvalidInputError(f"{image}: tracing needs an image with a CRS")
-    res = info.ground_resolution_m
-    unit = res / max(info.grid.resolution)  # metres per CRS unit
+    res = max(info.ground_resolution_m, min_res_m)
+    unit = info.ground_resolution_m / max(info.grid.resolution)  # metres per CRS unit
     (x0, y0), (x1, y1) = xy.min(axis=0), xy.max(axis=0)
     pad = radius_m / unit
     span_px = max(x1 - x0 + 2 * pad, y1 - y0 + 2 * pad) * unit / res
@@ -191,7 +202,7 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
 
         x, y = Transformer.from_crs(crs, info_crs, always_xy=True).transform(xy[:, 0], xy[:, 1])
         xy = np.column_stack([x, y])
-    w = _window(str(image), xy, p.margin_m, p.max_window_px)
+    w = _window(str(image), xy, p.margin_m, p.max_window_px, p.resolution_m or 0.0)
     resp = line_response(w.pan, w.valid, params=LineMaskParams(sigmas_px=p.sigmas_px))
     rc = _pixel(w.grid, xy)
     h, wd = w.pan.shape
@@ -220,13 +231,14 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
             break
     if best is None:
         raise InvalidInputError("no path between the points through valid pixels")
-    _, path_rc, snr, road = best
+    cost, path_rc, snr, road = best
     refined = _refine(path_rc, snr)
     support = float(np.mean(road[path_rc[:, 0], path_rc[:, 1]] > 0.3))
     x, y = w.grid.xy(refined[:, 0], refined[:, 1])
     line = LineString(np.column_stack([x, y])).simplify(0.25 * max(w.grid.resolution))
     assert w.grid.crs is not None
-    return TraceResult(line=line, crs=w.grid.crs, support=support, resolution_m=w.resolution_m)
+    return TraceResult(line=line, crs=w.grid.crs, support=support, resolution_m=w.resolution_m,
+                       cost=float(cost))
 
 
 @dataclass(frozen=True)

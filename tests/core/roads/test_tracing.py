@@ -8,11 +8,11 @@ from affine import Affine
 from scenes import UTM, write_drawn
 from shapely import LineString
 
-from core.errors import InvalidInputError
+from core.errors import InvalidInputError, InvalidParameterError
 from core.graph import RoadGraph
 from core.raster import Grid
 from core.roads.editing import EditSession
-from core.roads.tracing import FollowParams, follow, trace
+from core.roads.tracing import FollowParams, TraceParams, follow, trace
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +35,20 @@ def test_trace_stays_within_a_pixel_of_a_clear_curving_road(drawn):
         assert np.median(dev) < 1.0  # metres: half a pixel at 2 m
         assert np.percentile(dev, 95) < 2.0  # within a pixel nearly everywhere
         assert result.support > 0.8
+
+
+def test_trace_reports_its_cost_and_reads_coarser_when_asked(drawn):
+    path, roads = drawn
+    truth = roads[0]
+    a, b = (truth.interpolate(f, normalized=True) for f in (0.2, 0.8))
+    fine = trace(str(path), [(a.x, a.y), (b.x, b.y)])
+    coarse = trace(str(path), [(a.x, a.y), (b.x, b.y)], params=TraceParams(resolution_m=4.0))
+    assert fine.resolution_m == 2.0 and coarse.resolution_m == 4.0
+    # on a clear road the cost is close to one per pixel of path (more for the diagonal steps)
+    assert fine.line.length / 2.0 <= fine.cost < 2.0 * fine.line.length / 2.0
+    assert np.median(_deviation(coarse.line, truth)) < 2.0
+    with pytest.raises(InvalidParameterError):
+        TraceParams(resolution_m=0.0)
 
 
 def test_trace_needs_two_points_on_the_image(drawn):
