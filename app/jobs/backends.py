@@ -74,6 +74,9 @@ class PostgresStore(JobStore):
     def _lock_queue(self, run: Any) -> None:
         run("SELECT pg_advisory_xact_lock(7340167)", ())
 
+    def _lock_graph(self, run: Any, job_id: str, owner: str) -> None:
+        run("SELECT pg_advisory_xact_lock(7340169, hashtext(?))", (f"{job_id}/{owner}",))
+
     @contextmanager
     def _tx(self) -> Iterator[Any]:
         conn = self._conn()

@@ -37,8 +37,9 @@ from pathlib import Path
 from typing import Any
 
 from app.errors import ConflictError, QueueFullError
+from app.jobs.versions import GRAPH_SCHEMA, GraphVersion, GraphVersionStore
 
-__all__ = ["ACTIVE", "Callback", "Job", "JobStore", "Upload"]
+__all__ = ["ACTIVE", "Callback", "GraphVersion", "Job", "JobStore", "Upload"]
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS jobs (
@@ -89,7 +90,7 @@ CREATE TABLE IF NOT EXISTS uploads (
     size BIGINT NOT NULL,
     created DOUBLE PRECISION NOT NULL
 );
-"""
+""" + GRAPH_SCHEMA
 
 ACTIVE = ("accepted", "running")
 
@@ -176,8 +177,8 @@ def _pid_alive(pid: int | None) -> bool:
     return state not in ("Z", "X")
 
 
-class JobStore:
-    """Jobs, callbacks and uploads in a SQL database (the dialect is a subclass's).
+class JobStore(GraphVersionStore):
+    """Jobs, callbacks, uploads and edited graphs in a SQL database (the dialect is a subclass's).
 
     Subclasses provide :meth:`_connect`, :meth:`_begin` and the few
     statements that differ between dialects; SQL here uses ``?`` placeholders.

@@ -90,7 +90,7 @@ def store(request, tmp_path):
         s = PostgresStore(request.getfixturevalue("postgres_url"))
         s.create_schema()
         with s._tx() as run:
-            for table in ("jobs", "callbacks", "uploads"):
+            for table in ("jobs", "callbacks", "uploads", "graph_versions"):
                 run(f"DELETE FROM {table}", ())
     s.create_schema()
     yield s

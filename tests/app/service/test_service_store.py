@@ -167,3 +167,61 @@ def test_concurrent_claims_take_each_job_once(store):
     for t in threads:
         t.join()
     assert sorted(taken) == sorted(ids)
+
+
+def add_version(store, job_id, owner, based_on, action="delete_edge", previous=None):
+    return store.add_graph_version(
+        job_id,
+        owner,
+        based_on=based_on,
+        previous=based_on if previous is None else previous,
+        action=action,
+        detail={"edge_id": based_on},
+        edges=10 - based_on,
+        graph=f'{{"v": {based_on + 1}}}',
+    )
+
+
+def test_graph_versions_per_owner(store):
+    job, _ = new(store, owner="a")
+    assert store.graph_version(job.id, "a") is None and store.graph_versions(job.id, "a") == []
+    first = add_version(store, job.id, "a", 0)
+    second = add_version(store, job.id, "a", 1)
+    assert (first.version, second.version, second.previous, second.detail) == (1, 2, 1, {"edge_id": 1})
+    assert second.graph is None  # listings leave the graph out
+    latest = store.graph_version(job.id, "a")
+    assert (latest.version, latest.graph, latest.edges) == (2, '{"v": 2}', 9)
+    assert store.graph_version(job.id, "a", 1).graph == '{"v": 1}'
+    assert store.graph_version(job.id, "a", 3) is None
+    assert [v.version for v in store.graph_versions(job.id, "a")] == [1, 2]
+    # another owner's edits of the same job are a history of their own
+    assert store.graph_version(job.id, "b") is None and store.graph_versions(job.id, "b") == []
+    assert add_version(store, job.id, "b", 0).version == 1
+    assert [v.version for v in store.graph_versions(job.id, "a")] == [1, 2]
+    with pytest.raises(ConflictError, match="version 2, not 1"):
+        add_version(store, job.id, "a", 1)  # stale: made from version 1
+    assert store.delete_graph_versions(job.id) == 3
+    assert store.graph_versions(job.id, "a") == [] and store.graph_versions(job.id, "b") == []
+
+
+def test_concurrent_edits_of_one_version_store_one(store):
+    job, _ = new(store)
+    outcomes: list[str] = []
+    lock = threading.Lock()
+
+    def edit() -> None:
+        try:
+            add_version(store, job.id, "o", 0)
+            result = "stored"
+        except ConflictError:
+            result = "conflict"
+        with lock:
+            outcomes.append(result)
+
+    threads = [threading.Thread(target=edit) for _ in range(6)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sorted(outcomes) == ["conflict"] * 5 + ["stored"]
+    assert [v.version for v in store.graph_versions(job.id, "o")] == [1]
