@@ -198,6 +198,8 @@ class RoadGraph:
         unit = self._unit_m()
         out: list[Feature] = []
         for u, v, _, d in sorted(self.edges(), key=lambda e: (e[3].get("edge_id", 0), e[0], e[1], e[2])):
+            if self._runs_from(d["geometry"], v, u):  # networkx lists an undirected edge either way round
+                u, v = v, u
             props: dict[str, Any] = {"kind": "road", "edge_id": d.get("edge_id"), "from": u, "to": v,
                                      "length_m": round(d["geometry"].length * unit, 3)}
             for key in ("width_m", "confidence", "dubious", "flags"):
@@ -210,6 +212,11 @@ class RoadGraph:
             out.append(Feature(Point(xy), {"kind": "vertex", "vertex_id": int(vid),
                                            "degree": int(self.graph.degree(vid))}))
         return out
+
+    def _runs_from(self, geometry: LineString, a: int, b: int) -> bool:
+        """Whether `geometry` starts at vertex `a` rather than at `b`."""
+        start = np.asarray(geometry.coords[0][:2])
+        return bool(np.hypot(*(start - self.xy(a)[:2])) < np.hypot(*(start - self.xy(b)[:2])))
 
     def member(self) -> dict[str, Any]:
         """The ``delineate`` foreign member."""

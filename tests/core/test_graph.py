@@ -37,6 +37,15 @@ def test_edge_geometry_runs_from_u_to_v_even_if_given_reversed():
     assert d["geometry"].coords[0] == (0.0, 0.0) and d["geometry"].coords[-1] == (10.0, 0.0)
 
 
+def test_geojson_from_and_to_are_where_the_geometry_starts_and_ends():
+    g = RoadGraph(crs=UTM)
+    a, b = g.add_vertex((420000, 4510000)), g.add_vertex((420010, 4510000))
+    g.add_edge(b, a, LineString([(420010, 4510000), (420005, 4510001), (420000, 4510000)]))
+    (road,) = [f for f in g.features() if f.properties["kind"] == "road"]
+    assert (road.properties["from"], road.properties["to"]) == (b, a)  # networkx lists it as (a, b)
+    assert road.geometry.coords[0] == g.xy(b) and road.geometry.coords[-1] == g.xy(a)
+
+
 def test_geojson_roundtrip_is_lossless(tmp_path):
     g = _cross()
     g.add_edge(0, 0, LineString([(420000, 4510000), (419950, 4510050), (420000, 4510100),
