@@ -1249,8 +1249,8 @@ paths:
       tags:
       - Jobs
       summary: Dismiss a job
-      description: Stop a queued or running job (its worker stops at its next heartbeat) and delete its
-        files.
+      description: Stop a queued or running job (its worker stops at its next heartbeat); delete its files
+        and edits.
       operationId: dismiss_job_jobs__jobId__delete
       security:
       - APIKeyHeader: []
@@ -1543,6 +1543,1245 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/HTTPValidationError'
+  /v1/trace:
+    post:
+      tags:
+      - Editing
+      summary: Trace a road through points
+      description: The least-cost road through two or more `[lon, lat]` points on the image (F*, then
+        onto the ridge).
+      operationId: trace_v1_trace_post
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/TraceRequest'
+        required: true
+      responses:
+        '200':
+          description: A GeoJSON Feature (LineString, lon/lat)
+          content:
+            application/geo+json:
+              schema:
+                $defs:
+                  LineGeometry:
+                    properties:
+                      type:
+                        type: string
+                        const: LineString
+                        title: Type
+                      coordinates:
+                        items:
+                          items:
+                            type: number
+                          type: array
+                        type: array
+                        title: Coordinates
+                    type: object
+                    required:
+                    - type
+                    - coordinates
+                    title: LineGeometry
+                    description: A GeoJSON LineString (lon/lat).
+                properties:
+                  type:
+                    type: string
+                    const: Feature
+                    title: Type
+                  geometry:
+                    $ref: '#/$defs/LineGeometry'
+                  properties:
+                    additionalProperties: true
+                    type: object
+                    title: Properties
+                type: object
+                required:
+                - type
+                - geometry
+                - properties
+                title: LineFeature
+                description: 'A GeoJSON Feature with a LineString: what ``/v1/trace`` and ``/v1/follow``
+                  answer.'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+      security:
+      - APIKeyHeader: []
+  /v1/follow:
+    post:
+      tags:
+      - Editing
+      summary: Follow a road from a seed
+      description: Follow the road from `seed` (towards a point, or along an azimuth) until the road is
+        lost.
+      operationId: follow_v1_follow_post
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/FollowRequest'
+        required: true
+      responses:
+        '200':
+          description: A GeoJSON Feature (LineString, lon/lat)
+          content:
+            application/geo+json:
+              schema:
+                $defs:
+                  LineGeometry:
+                    properties:
+                      type:
+                        type: string
+                        const: LineString
+                        title: Type
+                      coordinates:
+                        items:
+                          items:
+                            type: number
+                          type: array
+                        type: array
+                        title: Coordinates
+                    type: object
+                    required:
+                    - type
+                    - coordinates
+                    title: LineGeometry
+                    description: A GeoJSON LineString (lon/lat).
+                properties:
+                  type:
+                    type: string
+                    const: Feature
+                    title: Type
+                  geometry:
+                    $ref: '#/$defs/LineGeometry'
+                  properties:
+                    additionalProperties: true
+                    type: object
+                    title: Properties
+                type: object
+                required:
+                - type
+                - geometry
+                - properties
+                title: LineFeature
+                description: 'A GeoJSON Feature with a LineString: what ``/v1/trace`` and ``/v1/follow``
+                  answer.'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+      security:
+      - APIKeyHeader: []
+  /jobs/{jobId}/graph:
+    get:
+      tags:
+      - Editing
+      summary: A road job's graph
+      description: The caller's current version of the graph (or the one asked for); version 0 is the
+        job's output.
+      operationId: get_graph_jobs__jobId__graph_get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      - name: version
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            maximum: 1000000000
+            minimum: 0
+          - type: 'null'
+          description: 'default: current'
+          title: Version
+        description: 'default: current'
+      - name: f
+        in: query
+        required: false
+        schema:
+          enum:
+          - geojson
+          - gpkg
+          type: string
+          description: the format
+          default: geojson
+          title: F
+        description: the format
+      responses:
+        '200':
+          description: The road graph (GeoJSON, or a GeoPackage with `f=gpkg`)
+          headers:
+            X-Graph-Version:
+              description: the graph's version
+              schema:
+                type: integer
+          content:
+            application/geo+json:
+              schema:
+                type: object
+            application/geopackage+sqlite3:
+              schema:
+                type: string
+                format: binary
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /jobs/{jobId}/graph/versions:
+    get:
+      tags:
+      - Editing
+      summary: The versions of a road job's graph
+      description: Every version the caller made (oldest first), version 0 being the job's output.
+      operationId: graph_versions_jobs__jobId__graph_versions_get
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/GraphVersions'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
+  /jobs/{jobId}/graph/edits:
+    post:
+      tags:
+      - Editing
+      summary: Edit a road job's graph
+      description: 'Add (traced or straight), delete, move, join or split: a new version of the caller''s
+        graph.'
+      operationId: edit_graph_jobs__jobId__graph_edits_post
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      requestBody:
+        required: true
+        content:
+          application/json:
+            schema:
+              oneOf:
+              - $ref: '#/components/schemas/AddEdge'
+              - $ref: '#/components/schemas/DeleteEdge'
+              - $ref: '#/components/schemas/MoveVertex'
+              - $ref: '#/components/schemas/Join'
+              - $ref: '#/components/schemas/SplitEdge'
+              discriminator:
+                propertyName: action
+                mapping:
+                  add_edge: '#/components/schemas/AddEdge'
+                  delete_edge: '#/components/schemas/DeleteEdge'
+                  move_vertex: '#/components/schemas/MoveVertex'
+                  join: '#/components/schemas/Join'
+                  split_edge: '#/components/schemas/SplitEdge'
+              title: Body
+      responses:
+        '201':
+          description: The new version and the graph at it
+          headers:
+            X-Graph-Version:
+              description: the graph's version
+              schema:
+                type: integer
+            Location:
+              description: this version of the graph
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EditResult'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /jobs/{jobId}/graph/undo:
+    post:
+      tags:
+      - Editing
+      summary: Undo the last edit
+      description: A new version with the graph as it was before the last edit (409 when there is none
+        to undo).
+      operationId: undo_jobs__jobId__graph_undo_post
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      requestBody:
+        content:
+          application/json:
+            schema:
+              anyOf:
+              - $ref: '#/components/schemas/UndoRequest'
+              - type: 'null'
+              title: Body
+      responses:
+        '201':
+          description: The new version and the graph at it
+          headers:
+            X-Graph-Version:
+              description: the graph's version
+              schema:
+                type: integer
+            Location:
+              description: this version of the graph
+              schema:
+                type: string
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EditResult'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+  /jobs/{jobId}/graph/evaluate:
+    post:
+      tags:
+      - Editing
+      summary: Evaluate the edited graph
+      description: 'Completeness, correctness, quality, APLS… of the current version (or `version`) against
+        a reference.
+
+
+        The reference is the job''s own `reference` input unless the body names one.'
+      operationId: evaluate_jobs__jobId__graph_evaluate_post
+      security:
+      - APIKeyHeader: []
+      parameters:
+      - name: jobId
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          description: the job's id
+          title: Jobid
+        description: the job's id
+      requestBody:
+        content:
+          application/json:
+            schema:
+              anyOf:
+              - $ref: '#/components/schemas/EvaluateRequest'
+              - type: 'null'
+              title: Body
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                type: object
+                additionalProperties: true
+                title: Response Evaluate Jobs  Jobid  Graph Evaluate Post
+          headers:
+            X-Graph-Version:
+              description: the graph's version
+              schema:
+                type: integer
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '400':
+          description: Bad request
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '401':
+          description: No or unknown API key
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '403':
+          description: Input refused
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '409':
+          description: Conflict
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '413':
+          description: Too large
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Unprocessable input
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
   /uploads:
     post:
       tags:
@@ -2086,6 +3325,50 @@ paths:
                     type: string
 components:
   schemas:
+    AddEdge:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+        action:
+          type: string
+          const: add_edge
+          title: Action
+        points:
+          items:
+            prefixItems:
+            - type: number
+              maximum: 180.0
+              minimum: -180.0
+            - type: number
+              maximum: 90.0
+              minimum: -90.0
+            type: array
+            maxItems: 2
+            minItems: 2
+            description: '[lon, lat] in WGS 84'
+          type: array
+          maxItems: 200
+          minItems: 2
+          title: Points
+        trace:
+          type: boolean
+          title: Trace
+          description: Trace the road between the points on the image (else straight).
+          default: true
+      additionalProperties: false
+      type: object
+      required:
+      - action
+      - points
+      title: AddEdge
+      description: A new road through the points (traced on the job's image, or straight), noded into
+        the graph.
     Conformance:
       properties:
         conformsTo:
@@ -2098,6 +3381,86 @@ components:
       - conformsTo
       title: Conformance
       description: The conformance classes the service implements.
+    DeleteEdge:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+        action:
+          type: string
+          const: delete_edge
+          title: Action
+        edge_id:
+          type: integer
+          maximum: 9007199254740992.0
+          minimum: 0.0
+          title: Edge Id
+          description: an edge_id or vertex_id of the graph
+      additionalProperties: false
+      type: object
+      required:
+      - action
+      - edge_id
+      title: DeleteEdge
+      description: Delete an edge (and vertices left without an edge).
+    EditResult:
+      properties:
+        version:
+          type: integer
+          title: Version
+        graph:
+          additionalProperties: true
+          type: object
+          title: Graph
+      type: object
+      required:
+      - version
+      - graph
+      title: EditResult
+      description: The version an edit (or undo) made, and the graph at it.
+    EvaluateRequest:
+      properties:
+        reference:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: 'Reference road lines (default: the job''s reference).'
+        dont_evaluate:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: Polygons left out of the evaluation.
+        version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Version
+          description: 'Default: the current version.'
+        tolerance:
+          type: number
+          maximum: 1000.0
+          exclusiveMinimum: 0.0
+          title: Tolerance
+          description: Buffer half-width in metres.
+          default: 8.0
+        apls_snap:
+          type: number
+          maximum: 1000.0
+          exclusiveMinimum: 0.0
+          title: Apls Snap
+          description: APLS control-point snap distance, metres.
+          default: 4.0
+      additionalProperties: false
+      type: object
+      title: EvaluateRequest
+      description: '``POST /jobs/{id}/graph/evaluate`` (the body is optional).'
     EvaluationInputs:
       properties:
         derived:
@@ -2223,6 +3586,87 @@ components:
       required:
       - inputs
       title: Execute[StereoMatchingInputs]
+    FollowRequest:
+      properties:
+        image:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: The orthophoto (a path under a data root, or an upload).
+        job:
+          anyOf:
+          - type: string
+            maxLength: 64
+            minLength: 1
+          - type: 'null'
+          title: Job
+          description: 'A finished road-extraction job: its input image.'
+        seed:
+          prefixItems:
+          - type: number
+            maximum: 180.0
+            minimum: -180.0
+          - type: number
+            maximum: 90.0
+            minimum: -90.0
+          type: array
+          maxItems: 2
+          minItems: 2
+          title: Seed
+          description: A point on the road.
+        towards:
+          anyOf:
+          - prefixItems:
+            - type: number
+              maximum: 180.0
+              minimum: -180.0
+            - type: number
+              maximum: 90.0
+              minimum: -90.0
+            type: array
+            maxItems: 2
+            minItems: 2
+            description: '[lon, lat] in WGS 84'
+          - type: 'null'
+          title: Towards
+          description: A point ahead along the road (gives the direction).
+        direction_deg:
+          anyOf:
+          - type: number
+            maximum: 360.0
+            minimum: -360.0
+          - type: 'null'
+          title: Direction Deg
+          description: Or the direction as an azimuth, degrees clockwise from north.
+        max_length:
+          type: number
+          maximum: 5000.0
+          minimum: 10.0
+          title: Max Length
+          description: Stop after this many metres.
+          default: 2000.0
+      additionalProperties: false
+      type: object
+      required:
+      - seed
+      title: FollowRequest
+      description: '``POST /v1/follow``: follow a road from a seed until the road is lost.'
+    GraphVersions:
+      properties:
+        versions:
+          items:
+            $ref: '#/components/schemas/VersionInfo'
+          type: array
+          title: Versions
+        current:
+          type: integer
+          title: Current
+      type: object
+      required:
+      - versions
+      - current
+      title: GraphVersions
+      description: The caller's versions of a job's graph; ``current`` is the one ``GET /graph`` returns.
     HTTPValidationError:
       properties:
         detail:
@@ -2305,6 +3749,45 @@ components:
       - links
       title: JobList
       description: A page of jobs, newest first.
+    Join:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+        action:
+          type: string
+          const: join
+          title: Action
+        a:
+          type: integer
+          maximum: 9007199254740992.0
+          minimum: 0.0
+          title: A
+          description: an edge_id or vertex_id of the graph
+        b:
+          type: integer
+          maximum: 9007199254740992.0
+          minimum: 0.0
+          title: B
+          description: an edge_id or vertex_id of the graph
+        trace:
+          type: boolean
+          title: Trace
+          description: Trace the road between the two vertices (else straight).
+          default: false
+      additionalProperties: false
+      type: object
+      required:
+      - action
+      - a
+      - b
+      title: Join
+      description: Join two vertices with a new edge (straight, or traced on the image).
     LandingPage:
       properties:
         title:
@@ -2350,6 +3833,47 @@ components:
       - href
       title: Link
       description: A web link (OGC ``link.yaml``).
+    MoveVertex:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+        action:
+          type: string
+          const: move_vertex
+          title: Action
+        vertex_id:
+          type: integer
+          maximum: 9007199254740992.0
+          minimum: 0.0
+          title: Vertex Id
+          description: an edge_id or vertex_id of the graph
+        to:
+          prefixItems:
+          - type: number
+            maximum: 180.0
+            minimum: -180.0
+          - type: number
+            maximum: 90.0
+            minimum: -90.0
+          type: array
+          maxItems: 2
+          minItems: 2
+          title: To
+          description: '[lon, lat] in WGS 84'
+      additionalProperties: false
+      type: object
+      required:
+      - action
+      - vertex_id
+      - to
+      title: MoveVertex
+      description: Move a vertex; its edges' ends follow.
     OutputDescription:
       properties:
         title:
@@ -2626,6 +4150,47 @@ components:
       - image
       title: RoadsRequest
       description: '``POST /v1/roads``: the road-extraction inputs with files as plain strings.'
+    SplitEdge:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+        action:
+          type: string
+          const: split_edge
+          title: Action
+        edge_id:
+          type: integer
+          maximum: 9007199254740992.0
+          minimum: 0.0
+          title: Edge Id
+          description: an edge_id or vertex_id of the graph
+        at:
+          prefixItems:
+          - type: number
+            maximum: 180.0
+            minimum: -180.0
+          - type: number
+            maximum: 90.0
+            minimum: -90.0
+          type: array
+          maxItems: 2
+          minItems: 2
+          title: At
+          description: '[lon, lat] in WGS 84'
+      additionalProperties: false
+      type: object
+      required:
+      - action
+      - edge_id
+      - at
+      title: SplitEdge
+      description: Split an edge at its point nearest to `at` (a new vertex there).
     StageInfo:
       properties:
         stage:
@@ -2788,6 +4353,67 @@ components:
       type: object
       title: Subscriber
       description: 'Completion callbacks (OGC ``subscriber``): POSTed, retried with back-off.'
+    TraceRequest:
+      properties:
+        image:
+          anyOf:
+          - $ref: '#/components/schemas/Href'
+          - type: 'null'
+          description: The orthophoto (a path under a data root, or an upload).
+        job:
+          anyOf:
+          - type: string
+            maxLength: 64
+            minLength: 1
+          - type: 'null'
+          title: Job
+          description: 'A finished road-extraction job: its input image.'
+        points:
+          items:
+            prefixItems:
+            - type: number
+              maximum: 180.0
+              minimum: -180.0
+            - type: number
+              maximum: 90.0
+              minimum: -90.0
+            type: array
+            maxItems: 2
+            minItems: 2
+            description: '[lon, lat] in WGS 84'
+          type: array
+          maxItems: 100
+          minItems: 2
+          title: Points
+          description: Clicked points, in order.
+        resolution:
+          anyOf:
+          - type: number
+            maximum: 100.0
+            minimum: 0.1
+          - type: 'null'
+          title: Resolution
+          description: 'Trace at this ground resolution, metres (default: the image''s).'
+      additionalProperties: false
+      type: object
+      required:
+      - points
+      title: TraceRequest
+      description: '``POST /v1/trace``: the least-cost road through two or more points.'
+    UndoRequest:
+      properties:
+        base_version:
+          anyOf:
+          - type: integer
+            maximum: 1000000000.0
+            minimum: 0.0
+          - type: 'null'
+          title: Base Version
+          description: The version this edit was made on; 409 when the graph has moved on since.
+      additionalProperties: false
+      type: object
+      title: UndoRequest
+      description: '``POST /jobs/{id}/graph/undo`` (the body is optional).'
     UploadInfo:
       properties:
         id:
@@ -2840,6 +4466,35 @@ components:
       - msg
       - type
       title: ValidationError
+    VersionInfo:
+      properties:
+        version:
+          type: integer
+          title: Version
+        action:
+          type: string
+          title: Action
+          description: original, add_edge, delete_edge, move_vertex, join, split_edge, undo
+        created:
+          anyOf:
+          - type: string
+          - type: 'null'
+          title: Created
+        edges:
+          type: integer
+          title: Edges
+        detail:
+          additionalProperties: true
+          type: object
+          title: Detail
+      type: object
+      required:
+      - version
+      - action
+      - created
+      - edges
+      title: VersionInfo
+      description: One version of a job's graph.
   securitySchemes:
     APIKeyHeader:
       type: apiKey

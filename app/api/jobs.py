@@ -129,10 +129,11 @@ def get_output(
 def dismiss_job(
     jobId: JobId, request: Request, settings: SettingsDep, store: StoreDep, owner: OwnerDep
 ) -> dict[str, Any]:
-    """Stop a queued or running job (its worker stops at its next heartbeat) and delete its files."""
+    """Stop a queued or running job (its worker stops at its next heartbeat); delete its files and edits."""
     owned_job(store, jobId, owner)
     job = store.dismiss(jobId)
     if job is None:
         raise NoSuchJobError(f"no job {jobId}")
     remove_job_files(settings.data_dir, job.id)
+    store.delete_graph_versions(job.id)
     return status_info(job, base_url(request))

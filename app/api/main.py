@@ -1,8 +1,9 @@
 """The FastAPI application factory: OGC API – Processes Part 1 over Delineate's core.
 
 Routers: capabilities (landing page, conformance, health), processes (list,
-descriptions, execution), jobs (list, status, results, dismiss), uploads,
-and the plain-REST ``/v1/roads`` shortcut. Jobs never run here: the API
+descriptions, execution), jobs (list, status, results, dismiss), editing
+(``/v1/trace``, ``/v1/follow``, versioned edits of a road job's graph),
+uploads, and the plain-REST ``/v1/roads`` shortcut. Jobs never run here: the API
 writes them to the store and worker processes run them (``app.jobs``).
 """
 
@@ -10,7 +11,7 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
-from app.api import capabilities, jobs, processes, uploads, v1
+from app.api import capabilities, editing, jobs, processes, uploads, v1
 from app.api.deps import problems
 from app.errors import add_exception_handlers
 from core import __version__
@@ -26,6 +27,7 @@ def create_app() -> FastAPI:
         responses={**problems(500)},
     )
     add_exception_handlers(app)
-    for router in (capabilities.router, processes.router, jobs.router, uploads.router, v1.router):
+    routers = (capabilities.router, processes.router, jobs.router, editing.router, uploads.router, v1.router)
+    for router in routers:
         app.include_router(router)
     return app
