@@ -42,3 +42,23 @@ def test_jobs_with_the_postgres_store(make_server, database, small, large):
     srv.start()
     with srv.client() as c:
         assert [wait_job(c, i, timeout=120)["status"] for i in more] == ["successful"] * 2
+
+
+def test_graph_edits_with_the_postgres_store(make_server, database, small):
+    from app.jobs.backends import PostgresStore
+
+    srv = make_server(workers=1, env={"DELINEATE_DATABASE_URL": database}).start()
+    with srv.client() as c:
+        job = wait_job(c, submit(c, {"image": {"href": str(small / "image.tif")}}).json()["jobID"])["jobID"]
+        graph = c.get(f"/jobs/{job}/graph").json()
+        first = min(f["properties"].get("edge_id", 1e9) for f in graph["features"])
+        r = c.post(f"/jobs/{job}/graph/edits", json={"action": "delete_edge", "edge_id": first})
+        assert r.status_code == 201, r.text
+        assert c.post(f"/jobs/{job}/graph/undo").json()["version"] == 2
+        rows = PostgresStore(database).graph_versions(job, "anonymous")
+        assert [(r.version, r.action, r.previous) for r in rows] == [(1, "delete_edge", 0), (2, "undo", None)]
+        assert c.get(f"/jobs/{job}/graph").json()["features"] == graph["features"]
+    srv.stop()
+    srv.start()  # the edits outlive the server
+    with srv.client() as c:
+        assert c.get(f"/jobs/{job}/graph/versions").json()["current"] == 2
