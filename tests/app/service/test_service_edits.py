@@ -261,6 +261,39 @@ def test_evaluate_follows_the_edits(server, job, reference):
         assert r.json()["completeness"] < first[0]  # a tighter buffer, the original graph
 
 
+def test_a_traced_join_follows_the_road_and_undone_ids_stay_used(server, job, reference):
+    lines, utm = reference
+    network = shapely.union_all(lines)
+    with server.client(ALPHA) as c:
+        graph = c.get(f"/jobs/{job}/graph").json()
+        degree = {i: v["properties"]["degree"] for i, v in vertices(graph).items()}
+
+        def on_road(f):
+            line = to_utm(shape(f["geometry"]), utm)
+            ends = (f["properties"]["from"], f["properties"]["to"])
+            return (80 < line.length < 400 and ends[0] != ends[1] and min(degree[e] for e in ends) >= 2
+                    and np.percentile(deviation(line, network), 90) < 2.0)
+
+        edge = next(f for f in roads(graph).values() if on_road(f))
+        a, b = edge["properties"]["from"], edge["properties"]["to"]
+        assert edit(c, job, action="delete_edge", edge_id=edge["properties"]["edge_id"]).status_code == 201
+        r = edit(c, job, action="join", a=a, b=b, trace=True)
+        assert r.status_code == 201, r.text
+        joined = r.json()["graph"]
+        (new_id,) = set(roads(joined)) - set(roads(graph))
+        props = roads(joined)[new_id]["properties"]
+        assert {props["from"], props["to"]} == {a, b}
+        traced = to_utm(shape(roads(joined)[new_id]["geometry"]), utm)
+        assert np.median(deviation(traced, to_utm(shape(edge["geometry"]), utm))) < 2.0
+        for _ in range(2):
+            assert c.post(f"/jobs/{job}/graph/undo").status_code == 201
+        assert roads(c.get(f"/jobs/{job}/graph").json()).keys() == roads(graph).keys()
+        again = edit(c, job, action="join", a=a, b=b).json()["graph"]
+        (another,) = set(roads(again)) - set(roads(graph))
+        assert another > new_id  # the undone edge's id is not handed out again
+        assert c.post(f"/jobs/{job}/graph/undo").status_code == 201
+
+
 def test_edits_belong_to_their_key(server, small, job):
     theirs = road_job(server, BETA, small)
     with server.client(BETA) as b, server.client(ALPHA) as a:
