@@ -48,6 +48,9 @@ VERSION_HEADER = "X-Graph-Version"
 _VERSION_DOC = {VERSION_HEADER: {"description": "the graph's version", "schema": {"type": "integer"}}}
 _FEATURE_200 = {"description": "A GeoJSON Feature (LineString, lon/lat)", "content": {GEOJSON: {
     "schema": LineFeature.model_json_schema()}}}
+_TOOL_RESPONSES: dict[int | str, dict[str, Any]] = {
+    200: _FEATURE_200, **problems(400, 401, 403, 404, 409, 413, 422)
+}
 _EDIT_201 = {"description": "The new version and the graph at it", "model": EditResult, "headers": {
     **_VERSION_DOC, "Location": {"description": "this version of the graph", "schema": {"type": "string"}}}}
 
@@ -145,7 +148,7 @@ def _stale(base_version: int | None, version: int) -> None:
     "/v1/trace",
     summary="Trace a road through points",
     response_class=Response,
-    responses={200: _FEATURE_200, **problems(400, 401, 403, 404, 409, 413, 422)},
+    responses=_TOOL_RESPONSES,
 )
 async def trace(body: TraceRequest, settings: SettingsDep, store: StoreDep, owner: OwnerDep) -> Response:
     """The least-cost road through two or more `[lon, lat]` points on the image (F*, then onto the ridge)."""
@@ -158,7 +161,7 @@ async def trace(body: TraceRequest, settings: SettingsDep, store: StoreDep, owne
     "/v1/follow",
     summary="Follow a road from a seed",
     response_class=Response,
-    responses={200: _FEATURE_200, **problems(400, 401, 403, 404, 409, 413, 422)},
+    responses=_TOOL_RESPONSES,
 )
 async def follow(body: FollowRequest, settings: SettingsDep, store: StoreDep, owner: OwnerDep) -> Response:
     """Follow the road from `seed` (towards a point, or along an azimuth) until the road is lost."""
