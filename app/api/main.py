@@ -1,9 +1,10 @@
 """The FastAPI application factory: OGC API – Processes Part 1 over Delineate's core.
 
 Routers: capabilities (landing page, conformance, health), processes (list,
-descriptions, execution), jobs (list, status, results, dismiss), uploads,
-the plain-REST ``/v1/roads`` shortcut, a road job's display products, and
-the viewer page (``/viewer``). Jobs never run here: the API
+descriptions, execution), jobs (list, status, results, dismiss), a road
+job's display products, editing (``/v1/trace``, ``/v1/follow``, versioned
+edits of a road job's graph), uploads, the plain-REST ``/v1/roads``
+shortcut, and the viewer page (``/viewer``). Jobs never run here: the API
 writes them to the store and worker processes run them (``app.jobs``).
 """
 
@@ -11,7 +12,7 @@ from __future__ import annotations
 
 from fastapi import FastAPI
 
-from app.api import capabilities, jobs, processes, products, uploads, v1
+from app.api import capabilities, editing, jobs, processes, products, uploads, v1
 from app.api.deps import problems
 from app.errors import add_exception_handlers
 from app.viewer import add_viewer
@@ -28,7 +29,15 @@ def create_app() -> FastAPI:
         responses={**problems(500)},
     )
     add_exception_handlers(app)
-    routers = (capabilities.router, processes.router, jobs.router, products.router, uploads.router, v1.router)
+    routers = (
+        capabilities.router,
+        processes.router,
+        jobs.router,
+        products.router,
+        editing.router,
+        uploads.router,
+        v1.router,
+    )
     for router in routers:
         app.include_router(router)
     add_viewer(app)
