@@ -1,7 +1,9 @@
 /* Delineate viewer: editing a road job's graph with the service's editing API.
  *
  * Tools: add a road traced between two clicked points (a), delete an edge by clicking it (d),
- * join two vertices (j), undo (u or Ctrl+Z), the next dubious edge (n), cancel (Esc). Each edit
+ * join two vertices (j), move a vertex (m: the vertex, then its place), follow a road from a
+ * click towards a second click (f: POST /v1/follow, added as a road), undo (u or Ctrl+Z), the
+ * next dubious edge (n), cancel (Esc). Each edit
  * is a new version of the caller's graph (POST /jobs/{id}/graph/edits, /graph/undo, made on the
  * version shown: base_version); the layer is redrawn from the answer and, when the job had a
  * reference, the scores are computed again (POST /jobs/{id}/graph/evaluate).
@@ -14,11 +16,17 @@
   const viewer = window.delineate;
   const $ = (id) => document.getElementById(id);
   const HINTS = {
-    idle: "a: add a road · d: delete an edge · j: join two vertices · u: undo · n: next dubious",
+    idle: "a: add a road · d: delete an edge · j: join · m: move a vertex · f: follow a road · " +
+          "u: undo · n: next dubious",
     add: "Click the two ends of the road to add (it is traced on the image). Esc cancels.",
     delete: "Click an edge to delete it. Esc cancels.",
     join: "Click two vertices to join them. Esc cancels.",
+    move: "Click a vertex, then where it should be. Esc cancels.",
+    follow: "Click a point on a road, then a point ahead along it. Esc cancels.",
   };
+  const TOOLS = [["add", "edit-add"], ["delete", "edit-delete"], ["join", "edit-join"], ["move", "edit-move"],
+                 ["follow", "edit-follow"]];
+  const MAX_POINTS = 200;  // of an added road (the API's limit)
   const editor = { available: null, job: null, version: null, mode: "idle", points: [], marks: null,
                    dubious: [], next: 0, busy: false, hasReference: false };
 
@@ -50,7 +58,7 @@
   function setMode(mode) {
     clearMarks();
     editor.mode = editor.mode === mode ? "idle" : mode;  // the same key again leaves the tool
-    for (const [name, id] of [["add", "edit-add"], ["delete", "edit-delete"], ["join", "edit-join"]]) {
+    for (const [name, id] of TOOLS) {
       if ($(id)) $(id).classList.toggle("active", editor.mode === name);
     }
     viewer.map.getContainer().style.cursor = editor.mode === "idle" ? "" : "crosshair";
@@ -180,7 +188,41 @@
     }
   }
 
-  viewer.map.on("click", (ev) => { if (editor.mode === "add") addPoint(ev.latlng); });
+  /** The follow tool: a seed, then a point ahead; the road found is added as an edge. */
+  async function followPoint(latlng) {
+    if (editor.busy) return;
+    editor.points.push([latlng.lng, latlng.lat]);
+    mark(latlng);
+    if (editor.points.length < 2) { say("Now click a point ahead along the road. Esc cancels."); return; }
+    const [seed, towards] = editor.points;
+    let line;
+    try {
+      say("following the road…");
+      line = await (await viewer.api("v1/follow", {
+        method: "POST", headers: { "Content-Type": "application/json" },
+        body: JSON.stringify({ job: editor.job, seed, towards }) })).json();
+    } catch (err) {
+      say(`following failed: ${err.message}`, true);
+      clearMarks();
+      return;
+    }
+    const coords = line.geometry.coordinates.map((c) => [c[0], c[1]]);
+    const step = Math.max(1, Math.ceil(coords.length / MAX_POINTS));
+    const points = coords.filter((c, i) => i % step === 0 || i === coords.length - 1);
+    if (points.length < 2) { say("no road found there", true); clearMarks(); return; }
+    await edit({ action: "add_edge", points, trace: false },
+               `adding the followed road (${Math.round(line.properties.length_m || 0)} m)`);
+  }
+
+  viewer.map.on("click", (ev) => {
+    if (editor.mode === "add") addPoint(ev.latlng);
+    else if (editor.mode === "follow") followPoint(ev.latlng);
+    else if (editor.mode === "move" && editor.points.length === 1) {
+      const vertex = editor.points[0];
+      edit({ action: "move_vertex", vertex_id: vertex, to: [ev.latlng.lng, ev.latlng.lat] },
+           `moving vertex ${vertex}`);
+    }
+  });
 
   viewer.onFeatureClick = (feature, layer, ev) => {
     const p = feature.properties || {};
@@ -192,6 +234,17 @@
       edit({ action: "delete_edge", edge_id: p.edge_id }, `deleting edge ${p.edge_id}`);
       return true;
     }
+    if (editor.mode === "follow") {
+      followPoint(ev.latlng);
+      return true;
+    }
+    if (editor.mode === "move" && p.kind === "vertex" && editor.points.length === 0) {
+      editor.points.push(p.vertex_id);
+      mark(layer.getLatLng());
+      say(`vertex ${p.vertex_id}: now click where it should be. Esc cancels.`);
+      return true;
+    }
+    if (editor.mode === "move" && editor.points.length === 1) return false;  // the map click moves it
     if (editor.mode === "join" && p.kind === "vertex") {
       editor.points.push(p.vertex_id);
       if (editor.points.length === 2) {
@@ -212,6 +265,7 @@
     if ((ev.ctrlKey || ev.metaKey) && key === "z") { ev.preventDefault(); edit(null, "undoing"); return; }
     if (ev.ctrlKey || ev.metaKey || ev.altKey) return;
     const actions = { a: () => setMode("add"), d: () => setMode("delete"), j: () => setMode("join"),
+                      m: () => setMode("move"), f: () => setMode("follow"),
                       u: () => edit(null, "undoing"), n: () => review(editor.next),
                       escape: () => { editor.mode = "idle"; setMode("idle"); } };
     if (actions[key]) { ev.preventDefault(); actions[key](); }
@@ -220,6 +274,8 @@
   $("edit-add").addEventListener("click", () => setMode("add"));
   $("edit-delete").addEventListener("click", () => setMode("delete"));
   $("edit-join").addEventListener("click", () => setMode("join"));
+  $("edit-move").addEventListener("click", () => setMode("move"));
+  $("edit-follow").addEventListener("click", () => setMode("follow"));
   $("edit-undo").addEventListener("click", () => edit(null, "undoing"));
   $("edit-next").addEventListener("click", () => review(editor.next));
   $("edit-evaluate").addEventListener("click", () => evaluate());

@@ -173,6 +173,7 @@
     $("download-gpkg").disabled = !products.gpkg;
     $("job-title").textContent = jobId.slice(0, 8);
     $("job-section").hidden = false;
+    $("report-section").hidden = false;
     renderReport(report);
     markCurrent();
     if (viewer.onJobLoaded) await viewer.onJobLoaded(jobId, roads, report);
@@ -201,7 +202,7 @@
   function renderReport(report) {
     const el = $("report");
     if (!report) { el.innerHTML = '<p class="muted">No report.</p>'; return; }
-    el.innerHTML = `<h3>Scores</h3>${scoresTable(report.evaluation)}` +
+    el.innerHTML = `<h3>Scores of the job</h3>${scoresTable(report.evaluation)}` +
       `<h3>Counts per stage</h3><table class="report counts">${rows(report.counts, 0)}</table>` +
       `<h3>Timings</h3><table class="report timings">${rows(report.timings_s, 2, " s")}</table>`;
   }
@@ -287,8 +288,7 @@
     for (const li of state.jobs.values()) li.remove();
     state.jobs.clear();
     clearJob();
-    $("job-section").hidden = true;
-    $("edit-section").hidden = true;
+    for (const id of ["job-section", "edit-section", "report-section"]) $(id).hidden = true;
     poll();
   });
 

@@ -95,3 +95,20 @@ def store(request, tmp_path):
     s.create_schema()
     yield s
     s.close()
+
+
+@pytest.fixture(scope="module")
+def viewer_scene(tmp_path_factory) -> Path:
+    """A 512² scene at 2 m in a data root of its own, for each viewer test module."""
+    return generate_scene(tmp_path_factory.mktemp("viewer-root") / "scene", seed=3, size=512,
+                          resolution=2.0).outdir
+
+
+@pytest.fixture(scope="module")
+def viewer_server(tmp_path_factory, viewer_scene) -> Iterator[Server]:
+    """A server of the module's own (both API keys, one worker) over `viewer_scene`."""
+    srv = Server(tmp_path_factory.mktemp("viewer-served") / "data", roots=[viewer_scene.parent], keys=KEYS,
+                 workers=1)
+    srv.start()
+    yield srv
+    srv.stop()

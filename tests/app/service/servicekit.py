@@ -159,6 +159,15 @@ def submit(
     )
 
 
+def finished_road_job(client: httpx.Client, scene: Path) -> str:
+    """The id of a successful road-extraction job on a synthetic scene's image, with its reference."""
+    inputs = {"image": {"href": str(scene / "image.tif")},
+              "reference": {"href": str(scene / "reference.geojson")}}
+    job_id = str(submit(client, inputs).json()["jobID"])
+    assert wait_job(client, job_id)["status"] == "successful"
+    return job_id
+
+
 def files_under(folder: Path) -> set[str]:
     """Every file below `folder` except the store's own (SQLite, WAL, locks, logs)."""
     skip = ("jobs.sqlite", "serve-")

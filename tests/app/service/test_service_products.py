@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from conftest import KEYS
 from pyproj import Transformer
-from servicekit import submit, wait_job
+from servicekit import finished_road_job, submit, wait_job
 
 from core.raster import inspect_raster
 
@@ -17,11 +17,7 @@ ALPHA, BETA = KEYS
 @pytest.fixture(scope="module")
 def road_job(server, small) -> str:
     with server.client(ALPHA) as client:
-        inputs = {"image": {"href": str(small / "image.tif")},
-                  "reference": {"href": str(small / "reference.geojson")}}
-        job_id = submit(client, inputs).json()["jobID"]
-        assert wait_job(client, job_id)["status"] == "successful"
-    return job_id
+        return finished_road_job(client, small)
 
 
 def test_a_road_job_lists_its_products_with_the_pictures_bounds(server, small, road_job):

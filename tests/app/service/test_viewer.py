@@ -9,28 +9,11 @@ from pathlib import Path
 import pytest
 from browserkit import KEY_STORE, console_errors, open_job, open_viewer, start_chromium, until
 from conftest import KEYS
-from servicekit import Server, submit, wait_job
-
-from core.synth import generate_scene
+from servicekit import submit, wait_job
 
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 LAYERS = ["Orthophoto", "MASK", "Road-segs", "Road graph", "Reference", "TP", "FP", "FN"]
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory) -> Path:
-    return generate_scene(tmp_path_factory.mktemp("viewer-root") / "scene", seed=3, size=512,
-                          resolution=2.0).outdir
-
-
-@pytest.fixture(scope="module")
-def server(tmp_path_factory, scene):
-    data = tmp_path_factory.mktemp("viewer-served") / "data"
-    srv = Server(data, roots=[scene.parent], keys=KEYS, workers=1)
-    srv.start()
-    yield srv
-    srv.stop()
 
 
 @pytest.fixture(scope="module")
@@ -46,26 +29,26 @@ def chrome(downloads):
 
 
 @pytest.fixture(scope="module")
-def submitted(chrome, server, scene) -> str:
+def submitted(chrome, viewer_server, viewer_scene) -> str:
     """A road job submitted through the page's form (upload, then execution) with key A."""
-    open_viewer(chrome, server.base, KEYS[0])
-    chrome.find_element("id", "submit-image").send_keys(str(scene / "image.tif"))
-    chrome.find_element("id", "submit-reference").send_keys(str(scene / "reference.geojson"))
+    open_viewer(chrome, viewer_server.base, KEYS[0])
+    chrome.find_element("id", "submit-image").send_keys(str(viewer_scene / "image.tif"))
+    chrome.find_element("id", "submit-reference").send_keys(str(viewer_scene / "reference.geojson"))
     chrome.find_element("id", "submit-button").click()
     return until(lambda: chrome.find_element("id", "submit-state").get_attribute("data-job-id"),
                  what="the job submitted")
 
 
-def test_the_page_loads_offline_without_console_errors(chrome, server):
-    open_viewer(chrome, server.base, KEYS[0])
+def test_the_page_loads_offline_without_console_errors(chrome, viewer_server):
+    open_viewer(chrome, viewer_server.base, KEYS[0])
     assert chrome.title == "Delineate viewer"
     assert chrome.execute_script("return L.version") == "1.9.4"
     resources = chrome.execute_script("return performance.getEntriesByType('resource').map(r => r.name)")
-    assert resources and all(r.startswith(server.base) for r in resources), resources  # no CDN
+    assert resources and all(r.startswith(viewer_server.base) for r in resources), resources  # no CDN
     assert console_errors(chrome) == []
 
 
-def test_a_submitted_job_appears_and_reaches_100_percent(chrome, server, submitted):
+def test_a_submitted_job_appears_and_reaches_100_percent(chrome, viewer_server, submitted):
     item = f"li[data-job-id='{submitted}']"
     until(lambda: chrome.find_elements("css selector", item), what="the job in the list")
     seen = set()
@@ -79,18 +62,18 @@ def test_a_submitted_job_appears_and_reaches_100_percent(chrome, server, submitt
 
     until(finished, timeout=120, what="the job at 100 %")
     assert "100 %" in chrome.find_element("css selector", f"{item} .job-status").text
-    with server.client(KEYS[0]) as client:
+    with viewer_server.client(KEYS[0]) as client:
         doc = client.get(f"/jobs/{submitted}").json()
         assert doc["status"] == "successful" and doc["progress"] == 100
-        inputs = server.store().get(submitted).inputs
+        inputs = viewer_server.store().get(submitted).inputs
         assert "/uploads/" in inputs["image"] and "/uploads/" in inputs["reference"]  # the form uploaded them
     assert console_errors(chrome) == []
 
 
-def test_the_road_layer_holds_every_feature_of_the_job(chrome, server, submitted):
-    wait_job(server.client(KEYS[0]), submitted)
+def test_the_road_layer_holds_every_feature_of_the_job(chrome, viewer_server, submitted):
+    wait_job(viewer_server.client(KEYS[0]), submitted)
     open_job(chrome, submitted)
-    with server.client(KEYS[0]) as client:
+    with viewer_server.client(KEYS[0]) as client:
         roads = client.get(f"/jobs/{submitted}/results/roads").json()
         products = client.get(f"/jobs/{submitted}/products").json()["products"]
         report = client.get(f"/jobs/{submitted}/results/report").json()
@@ -112,7 +95,7 @@ def test_the_road_layer_holds_every_feature_of_the_job(chrome, server, submitted
     assert console_errors(chrome) == []
 
 
-def test_the_layer_toggles_show_and_hide_each_layer(chrome, server, submitted):
+def test_the_layer_toggles_show_and_hide_each_layer(chrome, viewer_server, submitted):
     open_job(chrome, submitted)
     labels = chrome.find_elements("css selector", ".leaflet-control-layers-overlays label")
     assert [label.text.strip() for label in labels] == LAYERS
@@ -130,7 +113,7 @@ def test_the_layer_toggles_show_and_hide_each_layer(chrome, server, submitted):
     assert console_errors(chrome) == []
 
 
-def test_downloads_of_geojson_and_geopackage(chrome, server, submitted, downloads):
+def test_downloads_of_geojson_and_geopackage(chrome, viewer_server, submitted, downloads):
     open_job(chrome, submitted)
     chrome.find_element("id", "download-geojson").click()
     chrome.find_element("id", "download-gpkg").click()
@@ -138,25 +121,25 @@ def test_downloads_of_geojson_and_geopackage(chrome, server, submitted, download
     gj = until(lambda: next(downloads.glob(f"roads-{short}.geojson"), None), what="the GeoJSON download")
     gpkg = until(lambda: next(downloads.glob(f"roads-{short}.gpkg"), None), what="the GeoPackage download")
     until(lambda: not list(downloads.glob("*.crdownload")), what="the downloads to finish")
-    with server.client(KEYS[0]) as client:
+    with viewer_server.client(KEYS[0]) as client:
         assert json.loads(gj.read_text()) == client.get(f"/jobs/{submitted}/results/roads").json()
     assert gpkg.read_bytes().startswith(b"SQLite format 3")
 
 
-def test_jobs_of_another_key_are_not_shown(chrome, server, submitted, scene):
-    with server.client(KEYS[1]) as other:
-        theirs = submit(other, {"image": {"href": str(scene / "image.tif")}}).json()["jobID"]
+def test_jobs_of_another_key_are_not_shown(chrome, viewer_server, submitted, viewer_scene):
+    with viewer_server.client(KEYS[1]) as other:
+        theirs = submit(other, {"image": {"href": str(viewer_scene / "image.tif")}}).json()["jobID"]
         wait_job(other, theirs)
-    open_viewer(chrome, server.base, KEYS[0])
+    open_viewer(chrome, viewer_server.base, KEYS[0])
     time.sleep(1.5)  # a poll or two
     listed = chrome.execute_script(
         "return [...document.querySelectorAll('#jobs li')].map(li => li.dataset.jobId)")
-    with server.client(KEYS[0]) as mine:
+    with viewer_server.client(KEYS[0]) as mine:
         own = [j["jobID"] for j in mine.get("/jobs").json()["jobs"]]
     assert submitted in listed and theirs not in listed and sorted(listed) == sorted(own)
 
 
-def test_a_screenshot_of_a_job_is_saved(chrome, server, submitted, tmp_path):
+def test_a_screenshot_of_a_job_is_saved(chrome, viewer_server, submitted, tmp_path):
     import cv2
 
     open_job(chrome, submitted)
@@ -170,10 +153,10 @@ def test_a_screenshot_of_a_job_is_saved(chrome, server, submitted, tmp_path):
     assert console_errors(chrome) == []
 
 
-def test_the_page_asks_for_a_key_and_keeps_it(chrome, server, submitted):
-    chrome.get(f"{server.base}/viewer/static/viewer.css")
+def test_the_page_asks_for_a_key_and_keeps_it(chrome, viewer_server, submitted):
+    chrome.get(f"{viewer_server.base}/viewer/static/viewer.css")
     chrome.execute_script("localStorage.removeItem(arguments[0])", KEY_STORE)
-    chrome.get(f"{server.base}/viewer")
+    chrome.get(f"{viewer_server.base}/viewer")
     until(lambda: "API key is needed" in chrome.find_element("id", "key-state").text, what="the key prompt")
     assert chrome.find_elements("css selector", "#jobs li") == []
     chrome.find_element("id", "api-key").send_keys(KEYS[0])
