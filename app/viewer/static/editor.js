@@ -113,7 +113,7 @@
       scores.innerHTML = `<h3>Scores of version ${report.graph_version}</h3>${viewer.scoresTable(report)}`;
       scores.dataset.version = String(report.graph_version);
     } catch (err) {
-      scores.innerHTML = `<p class="error">evaluation failed: ${err.message}</p>`;
+      scores.innerHTML = `<p class="error">evaluation failed: ${viewer.esc(err.message)}</p>`;
     }
   }
 

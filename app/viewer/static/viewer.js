@@ -12,6 +12,9 @@
   const POLL_MS = 1000;
   const FINISHED = ["successful", "failed", "dismissed"];
   const $ = (id) => document.getElementById(id);
+  const ESCAPES = { "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&#39;" };
+  /** Text made safe to put into HTML (tooltips, tables). */
+  const esc = (text) => String(text).replace(/[&<>"']/g, (c) => ESCAPES[c]);
 
   const viewer = {};
   const state = { key: localStorage.getItem(KEY_STORE) || "", jobs: new Map(), current: null,
@@ -105,7 +108,7 @@
       style: edgeStyle,
       pointToLayer: vertexMarker,
       onEachFeature: (feature, layer) => {
-        layer.bindTooltip(describe(feature.properties || {}), { sticky: true });
+        layer.bindTooltip(esc(describe(feature.properties || {})), { sticky: true });
         layer.on("click", (ev) => {
           if (viewer.onFeatureClick && viewer.onFeatureClick(feature, layer, ev)) L.DomEvent.stop(ev);
         });
@@ -188,7 +191,8 @@
 
   function rows(obj, digits, unit) {
     return Object.entries(obj || {}).map(([k, v]) =>
-      `<tr><td>${k.replace(/_/g, " ")}</td><td class="num">${fmt(v, digits)}${unit || ""}</td></tr>`).join("");
+      `<tr><td>${esc(k.replace(/_/g, " "))}</td><td class="num">${esc(fmt(v, digits))}${unit || ""}</td></tr>`)
+      .join("");
   }
 
   /** The scores table (also used by the editor after a re-evaluation). */
@@ -342,7 +346,7 @@
 
   // ------------------------------------------------------------------ for the editor and the tests
 
-  Object.assign(viewer, { api, getJSON, map, view, state, loadJob, graphLayer, scoresTable, ready: false,
+  Object.assign(viewer, { api, getJSON, esc, map, view, state, loadJob, graphLayer, scoresTable, ready: false,
                           downloads: null, onFeatureClick: null, onJobLoaded: null, ApiError });
   window.delineate = viewer;
   poll();

@@ -66,15 +66,20 @@ def open_viewer(chrome: Any, base: str, key: str | None) -> None:
         chrome.execute_script("localStorage.removeItem(arguments[0])", KEY_STORE)
     else:
         chrome.execute_script("localStorage.setItem(arguments[0], arguments[1])", KEY_STORE, key)
-    chrome.get_log("browser")  # drop what that page logged (its favicon)
     chrome.get(f"{base}/viewer")
     until(lambda: chrome.execute_script("return document.body.dataset.started === '1'"),
           timeout=20, what="the first job list")
 
 
 def console_errors(chrome: Any) -> list[dict[str, Any]]:
-    """The browser log's errors since the last read."""
-    return [e for e in chrome.get_log("browser") if e["level"] == "SEVERE"]
+    """The browser log's errors since the last read.
+
+    The stylesheet :func:`open_viewer` sets the key on has no icon link, so Chrome asks for
+    ``/favicon.ico`` (404), at a moment of its own; the viewer's page declares its icon and
+    asks for none, so that one request is not the page's error.
+    """
+    return [e for e in chrome.get_log("browser")
+            if e["level"] == "SEVERE" and "/favicon.ico - " not in e["message"]]
 
 
 def open_job(chrome: Any, job_id: str) -> None:

@@ -43,6 +43,8 @@ def test_the_page_loads_offline_without_console_errors(chrome, viewer_server):
     open_viewer(chrome, viewer_server.base, KEYS[0])
     assert chrome.title == "Delineate viewer"
     assert chrome.execute_script("return L.version") == "1.9.4"
+    escaped = chrome.execute_script("return delineate.esc(arguments[0])", '<b a="1">&</b>')
+    assert escaped == "&lt;b a=&quot;1&quot;&gt;&amp;&lt;/b&gt;"  # what goes into tooltips and tables
     resources = chrome.execute_script("return performance.getEntriesByType('resource').map(r => r.name)")
     assert resources and all(r.startswith(viewer_server.base) for r in resources), resources  # no CDN
     assert console_errors(chrome) == []
