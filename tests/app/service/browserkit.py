@@ -66,6 +66,7 @@ def open_viewer(chrome: Any, base: str, key: str | None) -> None:
         chrome.execute_script("localStorage.removeItem(arguments[0])", KEY_STORE)
     else:
         chrome.execute_script("localStorage.setItem(arguments[0], arguments[1])", KEY_STORE, key)
+    chrome.get_log("browser")  # drop what earlier pages logged
     chrome.get(f"{base}/viewer")
     until(lambda: chrome.execute_script("return document.body.dataset.started === '1'"),
           timeout=20, what="the first job list")

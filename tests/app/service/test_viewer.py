@@ -168,3 +168,11 @@ def test_the_page_asks_for_a_key_and_keeps_it(chrome, viewer_server, submitted):
     chrome.refresh()  # the key is remembered
     until(lambda: chrome.find_elements("css selector", f"li[data-job-id='{submitted}']"),
           what="the jobs again")
+
+
+def test_without_keys_on_the_server_the_page_asks_for_none(chrome, make_server):
+    srv = make_server(keys=[], workers=1).start()
+    open_viewer(chrome, srv.base, None)  # waits for the first job list
+    assert chrome.find_element("id", "key-state").text == ""
+    assert chrome.find_element("id", "jobs-state").text == "No jobs yet."
+    assert console_errors(chrome) == []
