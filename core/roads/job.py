@@ -89,13 +89,14 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     if name == "conservative":
         sf = replace(sf, min_length_px=12.0, max_roughness=0.04, max_roughness_long=0.065,
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
-                     min_contrast_consistency=0.6, max_asymmetry=0.8)
+                     min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
-                     min_contrast_consistency=0.4, max_asymmetry=1.2, max_width_m=20.0)
+                     min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
+                     max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,

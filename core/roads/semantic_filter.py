@@ -14,9 +14,17 @@ the image across the seg:
 
 * **width** — the full width at half contrast of the cross profile; a river
   (20–40 m) is a wide line, not a road (``max_width_m``);
-* **edge asymmetry** — a line has the same background on both sides; the
-  second-derivative answer beside a step edge (field boundary, river bank,
-  forest edge) has very different ones (``max_asymmetry``);
+* **sidedness** — a line stands out from *both* of its near sides (2.5–4 px
+  out); the second-derivative answer beside a step edge (field boundary,
+  river bank, forest edge) stands out from one side only and lies between
+  the two. The score is the contrast to the weaker side over the mean
+  contrast (1 for a symmetric line, ≤ 0 for a step; ``min_sidedness``). It
+  replaced the far-background asymmetry test (``max_asymmetry``, kept as a
+  loose guard) because a road beside a field edge or a forest has very
+  different far backgrounds but still two near sides. Measured on the segs
+  (4 m, 8 m tolerance) against the old test at 1.0: six rural scenes
+  0.794/0.903 → 0.815/0.884 (completeness/correctness), three Massachusetts
+  tiles 0.20/0.44, 0.20/0.71, 0.24/0.65 → 0.21/0.39, 0.39/0.81, 0.37/0.75;
 * **contrast consistency** — the share of the seg where the centre really
   stands out from both sides with the detected polarity;
 * **repetition** — the paper's repeated structure, made concrete: the share
@@ -75,7 +83,10 @@ class SemanticFilterParams:
     min_width_m, max_width_m : float
         Width range of a road, in metres.
     max_asymmetry : float
-        Largest |left − right background| / |centre − background|.
+        Largest |left − right background| / |centre − background| (a loose
+        guard; `min_sidedness` is the edge test).
+    min_sidedness : float
+        Least contrast to the weaker near side over the mean near contrast.
     min_contrast_consistency : float
         Least share of cross profiles where the centre stands out from both
         sides with the seg's polarity.
@@ -105,7 +116,8 @@ class SemanticFilterParams:
     max_arc_rms_px: float = 0.9
     min_width_m: float = 2.0
     max_width_m: float = 18.0
-    max_asymmetry: float = 1.0
+    max_asymmetry: float = 3.0
+    min_sidedness: float = 0.5
     min_contrast_consistency: float = 0.5
     max_repetition: float = 0.5
     max_roughness: float = 0.05
@@ -138,6 +150,7 @@ class SegScores:
     contrast_consistency: float
     uniformity: float
     roughness: float
+    sidedness: float
     repetition: float
     polarity: int
     snr: float
@@ -232,6 +245,7 @@ class _Batch:
     consistency: np.ndarray
     uniformity: np.ndarray
     roughness: np.ndarray
+    sidedness: np.ndarray
     repetition: np.ndarray
     polarity: np.ndarray
     snr: np.ndarray
@@ -310,7 +324,13 @@ def _cross_section(offsets: np.ndarray, v: np.ndarray, polarity: np.ndarray) -> 
                         np.argmin(above[:, :mid + 1][:, ::-1], axis=1))
     right_run = np.where(above[:, mid:].all(axis=1), len(offsets) - mid, np.argmin(above[:, mid:], axis=1))
     width = 0.5 * (left_run + right_run - 1).clip(min=0)  # samples are 0.5 px apart
-    return {"contrast": contrast, "asym": asym, "width": width}
+    # the near sides (2.5–4 px out): a line stands out from both, a step edge lies between them
+    near_l = np.median(v[:, (offsets <= -2.5) & (offsets >= -4.0)], axis=1)
+    near_r = np.median(v[:, (offsets >= 2.5) & (offsets <= 4.0)], axis=1)
+    near_contrast = polarity * (centre - 0.5 * (near_l + near_r))
+    worst_side = np.minimum(polarity * (centre - near_l), polarity * (centre - near_r))
+    sided = worst_side / np.maximum(np.abs(near_contrast), 1e-6)
+    return {"contrast": contrast, "asym": asym, "width": width, "sided": sided}
 
 
 def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: np.ndarray) -> np.ndarray:
@@ -418,6 +438,7 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         consistency=grouped_mean(stands_out.astype(float), sid, k),
         uniformity=spread / np.maximum(np.abs(contrast), 1e-6),
         roughness=_roughness(segs, image, width_m / resolution_m, contrast, resolution_m, p.roughness_band_m),
+        sidedness=grouped_median(xs["sided"], sid, k),
         repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
@@ -442,7 +463,7 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray) -> list[tuple
         ("short", (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
         ("too wide", b.width_m > p.max_width_m),
         ("too narrow", b.width_m < p.min_width_m),
-        ("edge", b.asymmetry > p.max_asymmetry),
+        ("edge", (b.asymmetry > p.max_asymmetry) | ~(b.sidedness >= p.min_sidedness)),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
         ("rough", b.roughness > np.where(
@@ -514,7 +535,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             arc_rms_px=float(b.arc_rms[i]), width_m=float(b.width_m[i]),
             asymmetry=float(b.asymmetry[i]), contrast=float(b.contrast[i]),
             contrast_consistency=float(b.consistency[i]), uniformity=float(b.uniformity[i]),
-            roughness=float(b.roughness[i]),
+            roughness=float(b.roughness[i]), sidedness=float(b.sidedness[i]),
             repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))

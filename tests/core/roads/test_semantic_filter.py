@@ -70,6 +70,22 @@ def test_step_edge_rejected():
     assert not any(s.accepted and abs(np.median(s.rc[:, 0]) - 60) < 4 for s in segs)
 
 
+def test_road_along_a_field_edge_kept():
+    """A light road 6 px from a step (forest to field): unequal far sides, but two near sides.
+
+    The far-background asymmetry test alone (the filter before sidedness) loses it."""
+    img = _background((120, 300), seed=3)
+    yy = np.arange(120)[:, None]
+    img += np.where(yy >= 46, 0.3, 0.0).astype(np.float32)  # the field is brighter than the forest
+    img += 0.3 * (np.abs(yy - 40) < 1.25)  # the road, in the forest, beside its edge
+    segs, _ = _run(img)
+    road = [s for s in segs if abs(np.median(s.rc[:, 0]) - 40) < 1.5]
+    assert sum(s.scores.length_px for s in road if s.accepted) > 250
+    assert all(s.scores.sidedness > 0.5 for s in road if s.accepted)
+    old, _ = _run(img, max_asymmetry=1.0, min_sidedness=-np.inf)
+    assert sum(s.scores.length_px for s in old if s.accepted and abs(np.median(s.rc[:, 0]) - 40) < 1.5) < 100
+
+
 def test_short_and_rough_segs_rejected():
     rng = np.random.default_rng(4)
     img = _background((100, 100))
