@@ -74,6 +74,16 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         Also run LD at this resolution (finer, for narrow roads, or coarser,
         for wide ones) at the conservative point and superimpose (Appendix 2 §5).
 
+    Notes
+    -----
+    The one-sided-and-rough test of the semantic filter (tree rows along field
+    boundaries) is on at ``balanced`` (roughness 0.08) and ``conservative``
+    (0.05) and off at ``complete``. Measured over ten rural scenes at 4 m
+    (graph, 8 m tolerance), balanced went 0.815/0.831 → 0.814/0.901
+    (completeness/correctness); on the Massachusetts tiles at 4 m, where
+    suburban roads with cars and trees are rough, quality went 0.13/0.23/0.20
+    → 0.09/0.20/0.12 — use ``complete`` at 2 m there.
+
     Raises
     ------
     InvalidParameterError
@@ -89,9 +99,12 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     if name == "conservative":
         sf = replace(sf, min_length_px=12.0, max_roughness=0.04, max_roughness_long=0.065,
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
-                     min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0)
+                     min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
+                     max_roughness_one_sided=0.05)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
+    elif name == "balanced":
+        sf = replace(sf, max_roughness_one_sided=0.08)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,

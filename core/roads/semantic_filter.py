@@ -87,6 +87,10 @@ class SemanticFilterParams:
         guard; `min_sidedness` is the edge test).
     min_sidedness : float
         Least contrast to the weaker near side over the mean near contrast.
+    clear_sidedness, max_roughness_one_sided : float
+        A seg less two-sided than `clear_sidedness` must also be smoother
+        than `max_roughness_one_sided`: a tree row or hedge along a field
+        boundary is both (off by default; the conservative point sets it).
     min_contrast_consistency : float
         Least share of cross profiles where the centre stands out from both
         sides with the seg's polarity.
@@ -118,6 +122,8 @@ class SemanticFilterParams:
     max_width_m: float = 18.0
     max_asymmetry: float = 3.0
     min_sidedness: float = 0.5
+    clear_sidedness: float = 0.85
+    max_roughness_one_sided: float = float("inf")
     min_contrast_consistency: float = 0.5
     max_repetition: float = 0.5
     max_roughness: float = 0.05
@@ -466,6 +472,8 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray) -> list[tuple
         ("edge", (b.asymmetry > p.max_asymmetry) | ~(b.sidedness >= p.min_sidedness)),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
+        ("one-sided and rough",
+         (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided)),
         ("rough", b.roughness > np.where(
             b.polarity > 0, np.where(short_ok, p.max_roughness_light_long, p.max_roughness_light),
             np.where(short_ok, p.max_roughness_long, p.max_roughness))),

@@ -86,6 +86,31 @@ def test_road_along_a_field_edge_kept():
     assert sum(s.scores.length_px for s in old if s.accepted and abs(np.median(s.rc[:, 0]) - 40) < 1.5) < 100
 
 
+def test_rough_line_along_a_field_boundary_rejected_when_asked():
+    """A chain of light crowns (a hedge) on a field boundary: rough and not clearly two-sided.
+
+    Light lines may be rougher than dark ones (cars, patches), so only the
+    one-sided-and-rough test catches it; a clean road beside it is kept."""
+    img = _background((160, 300), seed=5)
+    yy, xx = np.mgrid[:160, :300]
+    img += np.where(yy >= 61, 0.08, 0.0).astype(np.float32)
+    rng = np.random.default_rng(1)
+    for c in np.arange(10, 290, 1.3):
+        c, d = c + rng.uniform(-0.6, 0.6), rng.uniform(0.2, 0.28)
+        img += (d * np.exp(-((yy - 59.5) ** 2 + (xx - c) ** 2) / (2 * 0.7 ** 2))).astype(np.float32)
+    img += 0.3 * (np.abs(yy - 120) < 1.25)  # a road in the field
+
+    def on(segs, row):
+        return [s for s in segs if abs(np.median(s.rc[:, 0]) - row) < 3 and s.scores.length_px > 20]
+    loose, _ = _run(img)
+    assert any(s.accepted for s in on(loose, 59.5))
+    strict, _ = _run(img, max_roughness_one_sided=0.08)
+    hedge = on(strict, 59.5)
+    assert hedge and not any(s.accepted for s in hedge)
+    assert all("one-sided and rough" in s.reasons for s in hedge)
+    assert sum(s.scores.length_px for s in on(strict, 120) if s.accepted) > 250
+
+
 def test_short_and_rough_segs_rejected():
     rng = np.random.default_rng(4)
     img = _background((100, 100))
