@@ -16,7 +16,9 @@ throw out what cannot be road. This module follows its design:
   the least-cost path search F*, :mod:`core.roads.costpath`), or without
   evidence when both are dead ends that continue each other well; the
   tangent's straight extrapolation (``tangent_search_px``) hitting exactly
-  one other seg: a T-intersection; and, in the *augmented* linker, a
+  one other seg: a T-intersection (we also accept a first hit when any
+  other seg is hit at least three times farther: near a second road or the
+  image corner the first stays the obvious one); and, in the *augmented* linker, a
   focused search for a vertex in a narrow strip along the tangent of a dead
   end (30–60 px), confirmed in the MASK;
 * **vertex clustering**: the ends that meet form a vertex only if it is at
@@ -201,13 +203,18 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _End
     h, w = shape
     at_border = ((pos[:, 0] < p.border_px) | (pos[:, 1] < p.border_px)
                  | (pos[:, 0] > h - 1 - p.border_px) | (pos[:, 1] > w - 1 - p.border_px))
-    # an end is dead when no other end or seg interior is within the vertex tolerance
+    # an end is dead when no other end is within the vertex tolerance (the clustering joins
+    # those) and no other seg's interior within the touch distance (the touch search joins
+    # those); an end between the two is dead, so the T and focused searches look from it
     lines = [LineString(s.rc) for s in segs]
     tree = shapely.STRtree(lines)
     pts = shapely.points(pos)
-    near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.vertex_px / 2)
+    near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     others = np.zeros(len(pos), int)
     np.add.at(others, near_e[near_l != seg[near_e]], 1)
+    pairs = cKDTree(pos).query_pairs(p.vertex_px / 2, output_type="ndarray")
+    pairs = pairs[seg[pairs[:, 0]] != seg[pairs[:, 1]]]
+    np.add.at(others, pairs.ravel(), 1)
     # an end near the border may continue outside: it is still searched from (the deletion
     # rules are what spare it), so crossings near the border are completed too
     return _Ends(pos, dirs, seg, others == 0, at_border)
@@ -332,10 +339,13 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
         if int(e) in taken:
             continue
         hits = _ray_hits(ends.pos[e], ends.dirs[e], p.tangent_search_px, tree, lines, int(ends.seg[e]))
-        segs_hit = {j for _, j, _ in hits}
-        if len(segs_hit) != 1:
-            continue  # none, or more than one: not obvious
-        _, _, pt = hits[0]
+        if not hits:
+            continue
+        first, j0, pt = hits[0]
+        # the paper asks for exactly one hit; a second seg far beyond the first (a T near
+        # another road, or the image corner) leaves the first as obvious as a single hit
+        if any(j != j0 and d < 3 * first + p.vertex_px for d, j, _ in hits[1:]):
+            continue  # more than one about as near: not obvious
         out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))
         taken.add(int(e))
     return out
@@ -498,12 +508,14 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]
+    made: list[tuple[str, np.ndarray]] = []
     for r in range(p.rounds):
         rounds += 1
         segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px)
         links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
+            made.append((link.kind, link.rc))
         segs += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]
         if r > 0 and not links:
             break
@@ -524,7 +536,7 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     counts["rounds"] = rounds
     counts["vertices"] = len({e.u for e in net.edges} | {e.v for e in net.edges})
     counts["edges"] = len(net.edges)
-    return LinkerResult(net.nodes, net.edges, counts)
+    return LinkerResult(net.nodes, net.edges, counts, tuple(made))
 
 
 def _segs_of(net: LinkerResult) -> list[Seg2]:

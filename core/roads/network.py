@@ -88,11 +88,15 @@ class LinkerResult:
     edges : tuple of PixelEdge
     counts : dict
         Links added by kind, spurs and components deleted, rounds run.
+    links : tuple of (str, (n, 2) ndarray)
+        Every link decision the linker made, as (kind, pixel path), in order,
+        including links whose edge was later deleted with a spur or component.
     """
 
     nodes: np.ndarray
     edges: tuple[PixelEdge, ...]
     counts: dict[str, int] = field(default_factory=dict)
+    links: tuple[tuple[str, np.ndarray], ...] = ()
 
     def to_networkx(self) -> nx.MultiGraph:
         """The graph: node attribute ``rc``, edge attribute ``edge`` (the PixelEdge)."""

@@ -1,0 +1,132 @@
+"""The road job end to end on synthetic scenes (issue 4's tests): the SNL grid pattern, erasures, T-junctions,
+operating points."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import shapely
+from scipy.spatial import cKDTree
+
+from core.evaluation import evaluate
+from core.graph import RoadGraph
+from core.roads.job import extract_roads, operating_point
+from core.synth import generate_scene
+from core.vector import read_lines, read_polygons, reproject
+
+TOL_M = 8.0  # 2 LD pixels at 4 m
+
+
+@pytest.fixture(scope="module")
+def scenes(tmp_path_factory):
+    root = tmp_path_factory.mktemp("job-scenes")
+    out = {}
+    for name, kw in {"grid": {"kind": "grid"}, "erased": {"kind": "grid", "erase": 0.3},
+                     "rural": {"kind": "rural"}}.items():
+        out[name] = root / name
+        generate_scene(out[name], seed=1, size=1024, resolution=2.0, **kw)
+    return out
+
+
+def _reference(scene, crs):
+    ref = read_lines(scene / "reference.geojson")
+    return reproject(ref.geometries, ref.crs, crs)
+
+
+def _crossings(scene, extent, inset_m):
+    """Reference vertices of degree `deg` at least `inset_m` inside the image (an arm shorter is not seen)."""
+    ref = RoadGraph.read_geojson(scene / "reference.geojson")
+    x0, y0, x1, y1 = extent
+    out = {3: [], 4: []}
+    for n in ref.graph.nodes:
+        deg = ref.graph.degree(n)
+        x, y = ref.xy(n)[:2]
+        if deg in out and x0 + inset_m < x < x1 - inset_m and y0 + inset_m < y < y1 - inset_m:
+            out[deg].append((x, y))
+    return {k: np.array(v).reshape(-1, 2) for k, v in out.items()}, ref.crs
+
+
+def _vertices(graph):
+    nodes = list(graph.graph.nodes)
+    xy = np.array([graph.xy(n)[:2] for n in nodes])
+    deg = np.array([graph.graph.degree(n) for n in nodes])
+    return xy, deg
+
+
+def _wrong_links(result, reference, tol_m):
+    """Link decisions whose middle lies farther than `tol_m` from every reference road."""
+    ref = shapely.union_all(reference)
+    wrong = 0
+    for _, rc in result.linked.links:
+        mid = rc[len(rc) // 2]
+        x, y = result.ld.grid.xy(np.array([mid[0]]), np.array([mid[1]]))
+        wrong += ref.distance(shapely.Point(float(x[0]), float(y[0]))) > tol_m
+    return wrong, len(result.linked.links)
+
+
+def _extent(scene):
+    import json
+
+    meta = json.loads((scene / "scene.json").read_text())
+    return meta["extent"]
+
+
+def test_complete_grid_recovered_exactly(scenes):
+    """Every crossing a degree-4 vertex within 2 LD px, no false link (Appendix 2, Fig. 2).
+
+    Crossings whose arm to the image border is shorter than the semantic filter's shortest seg
+    (10 LD px, 40 m) are left out: that arm cannot be seen, the crossing is a T in the image."""
+    r = extract_roads(scenes["grid"] / "image.tif", params=operating_point("balanced"))
+    crossings, crs = _crossings(scenes["grid"], _extent(scenes["grid"]), inset_m=40.0)
+    assert crs == r.graph.crs and len(crossings[4]) >= 40
+    xy, deg = _vertices(r.graph)
+    d, i = cKDTree(xy).query(crossings[4])
+    assert (d <= TOL_M).all(), d.max()
+    assert (deg[i] == 4).all(), np.bincount(deg[i])
+    reference = _reference(scenes["grid"], r.graph.crs)
+    rep = evaluate(r.graph.lines(), reference, tolerance_m=TOL_M)
+    assert rep.completeness >= 0.99 and rep.correctness >= 0.99
+    assert _wrong_links(r, reference, TOL_M)[0] == 0
+
+
+def test_erased_grid_basic_makes_no_wrong_link_augmented_makes_more_right_ones(scenes):
+    """Appendix 2, Fig. 4: the basic linker is conservative; the augmented one closes more gaps."""
+    scene = scenes["erased"]
+    basic = extract_roads(scene / "image.tif", params=operating_point("balanced", augmented=False))
+    augmented = extract_roads(scene / "image.tif", params=operating_point("balanced", augmented=True))
+    reference = _reference(scene, basic.graph.crs)
+    wrong_b, n_b = _wrong_links(basic, reference, TOL_M)
+    wrong_a, n_a = _wrong_links(augmented, reference, TOL_M)
+    assert wrong_b == 0, (wrong_b, n_b)
+    assert n_a - wrong_a > n_b - wrong_b, (n_a, wrong_a, n_b, wrong_b)
+    rep_b = evaluate(basic.graph.lines(), reference, tolerance_m=TOL_M, with_apls=False)
+    rep_a = evaluate(augmented.graph.lines(), reference, tolerance_m=TOL_M, with_apls=False)
+    assert rep_a.completeness > rep_b.completeness
+
+
+def test_t_junctions_become_degree_three_vertices(scenes):
+    """The grid's border Ts and the rural scene's Ts: a degree-3 vertex within 2 px where the T is seen."""
+    r = extract_roads(scenes["rural"] / "image.tif", params=operating_point("balanced"))
+    ts, _ = _crossings(scenes["rural"], _extent(scenes["rural"]), inset_m=3 * TOL_M)
+    xy, deg = _vertices(r.graph)
+    tree = cKDTree(xy[deg >= 3])
+    reference = shapely.union_all(_reference(scenes["rural"], r.graph.crs))
+    graph_lines = shapely.union_all(r.graph.lines())
+    # a T whose three arms were all found (each arm covered near the junction) must be a vertex
+    seen = [p for p in ts[3]
+            if graph_lines.buffer(TOL_M).contains(reference.intersection(shapely.Point(p).buffer(5 * TOL_M)))]
+    assert len(seen) >= 3
+    d, _ = tree.query(np.array(seen))
+    assert (d <= TOL_M).mean() >= 0.9, d
+
+
+def test_conservative_more_correct_than_complete(scenes):
+    scene = scenes["rural"]
+    reps = {}
+    for op in ("conservative", "complete"):
+        r = extract_roads(scene / "image.tif", params=operating_point(op))
+        de = read_polygons(scene / "dont_evaluate.geojson")
+        reps[op] = evaluate(r.graph.lines(), _reference(scene, r.graph.crs), tolerance_m=TOL_M,
+                            dont_evaluate=reproject(de.geometries, de.crs, r.graph.crs), with_apls=False)
+    assert reps["conservative"].correctness > reps["complete"].correctness
+    assert reps["complete"].completeness > reps["conservative"].completeness
