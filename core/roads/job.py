@@ -77,12 +77,14 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     Notes
     -----
     The one-sided-and-rough test of the semantic filter (tree rows along field
-    boundaries) is on at ``balanced`` (roughness 0.08) and ``conservative``
-    (0.05) and off at ``complete``. Measured over ten rural scenes at 4 m
-    (graph, 8 m tolerance), balanced went 0.815/0.831 → 0.814/0.901
-    (completeness/correctness); on the Massachusetts tiles at 4 m, where
-    suburban roads with cars and trees are rough, quality went 0.13/0.23/0.20
-    → 0.09/0.20/0.12 — use ``complete`` at 2 m there.
+    boundaries) bounds roughness at 0.05 (``conservative``), 0.08
+    (``balanced``) and 0.14 (``complete``). Measured over ten rural scenes at
+    4 m (graph, 8 m tolerance; completeness/correctness), balanced went
+    0.815/0.831 → 0.814/0.901 and complete 0.874/0.601 → 0.871/0.727; on the
+    Massachusetts tiles at 4 m balanced, where suburban roads with cars and
+    trees are rough, quality went 0.13/0.23/0.20 → 0.09/0.20/0.12, while at
+    2 m complete (the setting for such imagery) it held (0.16/0.39/0.13 →
+    0.16/0.41/0.15) and APLS rose on all three tiles.
 
     Raises
     ------
@@ -109,7 +111,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
-                     max_width_m=20.0)
+                     max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
