@@ -212,7 +212,9 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
     if not all(w.valid[r, c] for r, c in ends):
         raise InvalidInputError("a point lies where the image has no data")
     best = None
-    for pol in _polarities(resp, ends):  # the road's polarity where the user clicked, then the other
+    # both polarities, the cheaper path wins: the clicks alone can mislead (a click on a junction
+    # with a wide light road, beside a narrow dark one); ties go to the polarity at the clicks
+    for pol in _polarities(resp, ends):
         snr = np.where(resp.polarity == pol, resp.snr, 0).astype(np.float32)
         ref = max(float(np.percentile(snr[snr > 0], 90)) if (snr > 0).any() else 1.0, 1e-6)
         road = np.clip(snr / ref, 0, 1)
@@ -227,8 +229,8 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
             legs.append(path.rc if not legs else path.rc[1:])
             total += path.cost
         else:
-            best = (total, np.vstack(legs), snr, road)
-            break
+            if best is None or total < best[0]:
+                best = (total, np.vstack(legs), snr, road)
     if best is None:
         raise InvalidInputError("no path between the points through valid pixels")
     cost, path_rc, snr, road = best

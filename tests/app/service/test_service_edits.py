@@ -245,14 +245,19 @@ def test_evaluate_follows_the_edits(server, job, reference):
         assert edit(c, job, action="delete_edge", edge_id=worst).status_code == 201
         deleted = scores()
         assert deleted[1] > first[1] + 0.02 and deleted[0] == pytest.approx(first[0], abs=0.01)
-        # trace the reference road the automatic result covers least: completeness goes up
+        # trace the reference road the automatic result covers least: completeness goes up (8 clicks:
+        # on the small scene that is a faint road 15-20 m beside a bright one, which a trace through
+        # 4 clicks leaves for the bright road between the clicks)
         edges = shapely.union_all([to_utm(shape(f["geometry"]), utm) for f in roads(graph).values()])
         missed = max(lines, key=lambda g: g.difference(edges.buffer(8.0)).length)
-        clicks = [lonlat(missed.interpolate(f, normalized=True), utm) for f in (0.02, 0.35, 0.65, 0.98)]
+        clicks = [lonlat(missed.interpolate(f, normalized=True), utm) for f in np.linspace(0.02, 0.98, 8)]
         r = edit(c, job, action="add_edge", points=clicks)
         assert r.status_code == 201, r.text
         traced = scores()
-        assert traced[0] > deleted[0] + 0.02 and traced[1] > first[1]
+        # the traced road should win back at least half of what was missed along it
+        share = missed.difference(edges.buffer(8.0)).length / sum(g.length for g in lines)
+        assert share > 0.01
+        assert traced[0] > deleted[0] + 0.5 * share and traced[1] > first[1]
         # undo both: the automatic result's scores again
         for _ in range(2):
             assert c.post(f"/jobs/{job}/graph/undo").status_code == 201
