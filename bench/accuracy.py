@@ -8,7 +8,8 @@ at 4 m). Prints JSON: per scene and mean completeness, correctness,
 quality, APLS and junction recall, for segments and graph; on Massachusetts
 also the plain scikit-image skeleton pipeline the issues compare against
 (sato ridges at σ 3, 5, 8 px, Otsu, small objects removed, skeleton, spurs
-pruned, ends bridged within 20 px).
+pruned, ends bridged within 20 px), scored at 8 m; so each of our settings on
+those tiles is also scored at 8 m (``graph_at_8m``) to compare like with like.
 
     .venv/bin/python bench/accuracy.py [--seeds 10] [--kinds rural grid mountain] [--no-real]
 """
@@ -38,7 +39,8 @@ def _scores(rep: Any) -> dict[str, Any]:
 
 
 def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any], *,
-                 resolution: float, operating_point_name: str, assume_crs: Any = None) -> dict[str, Any]:
+                 resolution: float, operating_point_name: str, assume_crs: Any = None,
+                 also_at_m: float | None = None) -> dict[str, Any]:
     from core.evaluation import evaluate
     from core.roads.job import extract_roads, operating_point
     from core.vector import reproject
@@ -53,8 +55,12 @@ def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any
     tol = 2 * resolution
     seg = evaluate([s.geometry for s in result.ld.segments], ref, tolerance_m=tol, dont_evaluate=dont_m)
     graph = evaluate(result.graph.lines(), ref, tolerance_m=tol, dont_evaluate=dont_m)
-    return {"segments": _scores(seg), "graph": _scores(graph), "seconds": round(seconds, 2),
-            "edges": result.graph.n_edges}
+    out = {"segments": _scores(seg), "graph": _scores(graph), "seconds": round(seconds, 2),
+           "edges": result.graph.n_edges}
+    if also_at_m is not None and also_at_m != tol:  # the baseline's tolerance, to compare like with like
+        out[f"graph_at_{also_at_m:g}m"] = _scores(
+            evaluate(result.graph.lines(), ref, tolerance_m=also_at_m, dont_evaluate=dont_m))
+    return out
 
 
 def synthetic(kind: str, seed: int) -> tuple[Path, list[Any], Any, list[Any]]:
@@ -122,7 +128,8 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
         row: dict[str, Any] = {}
         for res, op in {(resolution, operating_point_name), *REAL_SETTINGS}:
             row[f"{res:g}m_{op}"] = evaluate_job(tile.image, tile.reference, tile.reference_crs,
-                                                 tile.dont_evaluate, resolution=res, operating_point_name=op)
+                                                 tile.dont_evaluate, resolution=res, operating_point_name=op,
+                                                 also_at_m=8.0)
         row["skimage_baseline"] = skimage_baseline(tile)
         out[tile.name] = row
     vegas = realdata.spacenet_vegas()
