@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "roads": "app.cli.roads:roads",
     "synth": "app.cli.synth:synth",
     "evaluate": "app.cli.evaluate:evaluate",
+    "stereo": "app.cli.stereo:stereo",
     "serve": "app.cli.serve:serve",
     "submit": "app.cli.submit:submit",
 }
