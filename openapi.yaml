@@ -2742,7 +2742,8 @@ components:
             minItems: 9
           - type: 'null'
           title: Fundamental
-          description: Fundamental matrix, row by row (9 numbers); estimated when absent.
+          description: Fundamental matrix, row by row (9 numbers; x_rightᵀ F x_left = 0). When absent
+            the pair is taken as rectified (conjugates on the same row) and F is estimated from the matches.
         dense:
           type: boolean
           title: Dense

@@ -116,7 +116,8 @@ class StereoMatchingInputs(_Inputs):
         None,
         min_length=9,
         max_length=9,
-        description="Fundamental matrix, row by row (9 numbers); estimated when absent.",
+        description="Fundamental matrix, row by row (9 numbers; x_rightᵀ F x_left = 0). When absent the pair "
+        "is taken as rectified (conjugates on the same row) and F is estimated from the matches.",
     )
     dense: bool = Field(True, description="Also compute the dense disparity.")
 

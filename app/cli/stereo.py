@@ -3,7 +3,8 @@
 Three commands under one name::
 
     delineate stereo LEFT RIGHT -o matches.json [--fundamental F.txt] [--disparity disp.tif]
-                     [--overlay F.png] [--matches N] [--no-dense] [--overwrite] [-q]
+                     [--overlay F.png] [--matches N] [--fundamental-method lmeds|ransac]
+                     [--no-dense] [--no-semantic] [--overlay-model M] [--overwrite] [-q]
     delineate stereo train-overlay IMAGES... --labels LABELS... -o model.yml
     delineate stereo consistency IMG1 IMG2 IMG3 [...] [-o sct.json]
 
@@ -15,7 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import click
 
@@ -84,6 +85,9 @@ def _write_all(writers: list[tuple[str, Callable[[], object]]]) -> None:
 @click.option("--overlay", type=_out, default=None, help="PNG picture: matches and the scene sketch.")
 @click.option("--matches", "n_matches", type=click.IntRange(1, 100_000), default=300, show_default=True,
               help="N, the initial matches sought in order of increasing ambiguity.")
+@click.option("--fundamental-method", type=click.Choice(["lmeds", "ransac"]), default="lmeds",
+              show_default=True,
+              help="Robust estimator of F when --fundamental is not given.")
 @click.option("--no-dense", is_flag=True, default=False, help="Skip the dense disparity map.")
 @click.option("--no-semantic", is_flag=True, default=False,
               help="Skip the scene sketch (for scenes that are not natural outdoor scenes).")
@@ -92,8 +96,8 @@ def _write_all(writers: list[tuple[str, Callable[[], object]]]) -> None:
 @overwrite_opt
 @quiet_opt
 def match(left: str, right: str, output: str, fundamental: str | None, disparity: str | None,
-          overlay: str | None, n_matches: int, no_dense: bool, no_semantic: bool, overlay_model: str | None,
-          overwrite: bool, quiet: bool) -> None:
+          overlay: str | None, n_matches: int, fundamental_method: str, no_dense: bool, no_semantic: bool,
+          overlay_model: str | None, overwrite: bool, quiet: bool) -> None:
     """Certified correspondences between LEFT and RIGHT (PNG/JPEG/TIFF, grey or RGB, same size).
 
     Writes matches.json: {"matches": [{"left": [x, y], "right": [x, y],
@@ -108,7 +112,9 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
                                  param_hint="--disparity")
     inputs = [p for p in (left, right, fundamental, overlay_model) if p]
     _unique_outputs([p for p in (output, disparity, overlay) if p], inputs, overwrite)
-    params = StereoParams(n_matches=n_matches, semantic=not no_semantic, overlay_model=overlay_model)
+    method: Literal["lmeds", "ransac"] = "ransac" if fundamental_method == "ransac" else "lmeds"
+    params = StereoParams(n_matches=n_matches, semantic=not no_semantic, overlay_model=overlay_model,
+                          fundamental_method=method)
     result = run_stereo(left, right, fundamental=fundamental, params=params, dense=not no_dense)
     writers: list[tuple[str, Callable[[], object]]] = [
         (output, lambda: atomic_write_json(output, result.document(), overwrite=overwrite))]

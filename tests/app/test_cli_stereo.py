@@ -74,8 +74,9 @@ def test_png_disparity_fundamental_file_and_options(tmp_path, pair):
     stored = cv2.imread(str(disp), cv2.IMREAD_UNCHANGED) / 16.0
     assert (np.abs(stored - truth) <= 2).mean() > 0.95
     # --no-dense writes the matches only, and refuses --disparity
-    result = _run(left, right, "-o", tmp_path / "n.json", "--no-dense")
+    result = _run(left, right, "-o", tmp_path / "n.json", "--no-dense", "--fundamental-method", "ransac")
     assert result.exit_code == 0 and "dense" not in result.stderr
+    assert np.asarray(json.loads((tmp_path / "n.json").read_text())["fundamental_matrix"]).shape == (3, 3)
     _assert_user_error(_run(left, right, "-o", tmp_path / "x.json", "--no-dense", "--disparity", disp,
                             "--overwrite"), mentions="--no-dense")
 
