@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import cv2
 import numpy as np
@@ -18,9 +20,19 @@ from app.cli.main import cli
 from core.stereo.overlay import LABEL_COLOURS, load_model
 from core.stereo.scenes import synthetic_scene
 
-REPO = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(REPO / "tests" / "core" / "stereo"))
-from pairs import layered_pair, shift, texture, write_png  # noqa: E402
+
+def _load_pairs() -> ModuleType:
+    """The core tests' synthetic pairs, loaded by path (via sys.path their test names would clash)."""
+    path = Path(__file__).resolve().parents[1] / "core" / "stereo" / "pairs.py"
+    spec = importlib.util.spec_from_file_location("stereo_test_pairs", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+_pairs = _load_pairs()
+layered_pair, shift, texture, write_png = _pairs.layered_pair, _pairs.shift, _pairs.texture, _pairs.write_png
 
 
 @pytest.fixture(scope="module")
