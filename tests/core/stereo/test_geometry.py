@@ -2,6 +2,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from core.errors import InvalidInputError
 from core.stereo.geometry import RECTIFIED_F, Epipolar, epipolar_distance
@@ -32,3 +34,19 @@ def test_lines_of_a_translation_matrix():
 def test_bad_matrices_are_refused(F):
     with pytest.raises(InvalidInputError):
         Epipolar.from_fundamental(F, (60, 100))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=9, max_size=9), st.floats(0, 200), st.floats(0, 150),
+       st.floats(-20, 20), st.floats(-20, 20))
+def test_epipolar_distance_is_symmetric_and_zero_on_the_line(f, x, y, dx, dy):
+    F = np.asarray(f).reshape(3, 3)
+    if np.linalg.norm(F[:2]) < 1e-3 or np.linalg.norm(F[:, :2]) < 1e-3:
+        return
+    p, q = np.array([[x, y]]), np.array([[x + dx, y + dy]])
+    np.testing.assert_allclose(epipolar_distance(F, p, q), epipolar_distance(F.T, q, p), rtol=1e-9, atol=1e-9)
+    a, b, c = F @ [x, y, 1.0]                              # the right line of p
+    if abs(b) > 1e-3:
+        on_line = np.array([[x + dx, -(a * (x + dx) + c) / b]])
+        if np.all(np.abs(on_line) < 1e6):
+            assert epipolar_distance(F, p, on_line)[0] <= 1e-6 * max(1.0, float(np.abs(on_line).max()))
