@@ -74,6 +74,10 @@ class Settings(BaseSettings):
     callback_attempts: int = Field(6, ge=1, le=20, description="Deliveries tried per callback.")
     callback_backoff_s: float = Field(2.0, gt=0, description="First retry delay; doubles each attempt.")
     upload_ttl_s: float = Field(7 * 86400.0, gt=0, description="Unused uploads are removed after this.")
+    job_ttl_s: float = Field(
+        30 * 86400.0, gt=0,
+        description="Finished jobs (their record, files and edits) are removed this long after they ended.",
+    )
 
     @field_validator("data_roots", "api_keys", mode="before")
     @classmethod

@@ -344,6 +344,31 @@ class JobStore(GraphVersionStore):
         )
         return Job.from_row(rows[0]) if rows else None
 
+    def purge_finished(self, before: float, *, limit: int = 100) -> list[str]:
+        """Forget finished jobs (successful, failed, dismissed) that ended before `before`.
+
+        Their callbacks and edited graph versions go with them; a job with a
+        callback still to deliver is kept until it is delivered or given up.
+        Returns the ids, oldest first (the caller removes their files)."""
+        rows = self._query(
+            "SELECT id FROM jobs WHERE status NOT IN ('accepted', 'running') AND finished IS NOT NULL "
+            "AND finished < ? AND NOT EXISTS (SELECT 1 FROM callbacks c WHERE c.job_id = jobs.id "
+            "AND c.state = 'pending') ORDER BY finished LIMIT ?",
+            (before, limit),
+        )
+        gone = []
+        for row in rows:
+            with self._tx() as run:
+                deleted = run(
+                    "DELETE FROM jobs WHERE id = ? AND status NOT IN ('accepted', 'running') RETURNING id",
+                    (row["id"],),
+                )
+                if deleted:
+                    run("DELETE FROM callbacks WHERE job_id = ?", (row["id"],))
+                    run("DELETE FROM graph_versions WHERE job_id = ?", (row["id"],))
+                    gone.append(str(row["id"]))
+        return gone
+
     # ------------------------------------------------------------------ jobs: the worker side
 
     def claim(self, worker: str, *, lease_s: float, processes: Sequence[str] = ()) -> Job | None:

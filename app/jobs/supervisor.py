@@ -35,6 +35,7 @@ from typing import IO, Any
 
 from app.jobs.backends import open_store
 from app.jobs.callbacks import CallbackSender, notify_failed
+from app.jobs.documents import remove_job_files
 from app.jobs.store import JobStore
 from app.settings import Settings
 
@@ -89,6 +90,7 @@ class Supervisor:
         self.stopping = threading.Event()
         self.dispatcher: Any = None
         self._lock: IO[str] | None = None
+        self._last_purge = float("-inf")
         self.env = {**os.environ, **settings_env(self.settings)}
 
     # ------------------------------------------------------------------ children
@@ -168,6 +170,15 @@ class Supervisor:
             notify_failed(store, failed, self.settings.data_dir)
             if retried or failed:
                 self.log(f"{what}: {len(retried)} job(s) re-queued, {len(failed)} failed")
+        purged: list[str] = []
+        # once a minute is soon enough for a retention of days; a short one is kept more closely
+        if time.monotonic() - self._last_purge > min(60.0, self.settings.job_ttl_s / 4):
+            self._last_purge = time.monotonic()
+            purged = store.purge_finished(time.time() - self.settings.job_ttl_s)
+        for job_id in purged:
+            remove_job_files(self.settings.data_dir, job_id)
+        if purged:
+            self.log(f"{len(purged)} finished job(s) older than the retention removed")
         for upload in store.old_uploads(time.time() - self.settings.upload_ttl_s):
             if store.delete_upload(upload.id):
                 import shutil

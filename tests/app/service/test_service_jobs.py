@@ -337,6 +337,19 @@ def test_run_time_limit_fails_the_job(make_server, large):
     assert eventually(lambda: not (srv.data_dir / "jobs" / job_id).exists(), 30)  # the worker stopped it
 
 
+def test_finished_jobs_are_removed_after_the_retention(make_server, small):
+    """DELINEATE_JOB_TTL_S: the supervisor forgets a finished job, its files and edits."""
+    srv = make_server(workers=1, env={"DELINEATE_JOB_TTL_S": "2"}).start()
+    with srv.client() as c:
+        job_id = submit(c, {"image": {"href": str(small / "image.tif")}}).json()["jobID"]
+        assert wait_job(c, job_id, timeout=60)["status"] == "successful"
+        assert (srv.data_dir / "jobs" / job_id).is_dir()
+        assert eventually(lambda: c.get(f"/jobs/{job_id}").status_code == 404, 20)
+        assert c.get(f"/jobs/{job_id}/results").status_code == 404
+    assert not (srv.data_dir / "jobs" / job_id).exists()
+    assert "older than the retention removed" in srv.log()
+
+
 def test_without_keys_the_server_listens_on_loopback_only(make_server):
     srv = make_server(workers=0, host="0.0.0.0").start()
     assert "(DELINEATE_API_KEYS): not listening on 0.0.0.0; binding 127.0.0.1 only" in srv.log()

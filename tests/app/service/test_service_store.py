@@ -225,3 +225,31 @@ def test_concurrent_edits_of_one_version_store_one(store):
         t.join()
     assert sorted(outcomes) == ["conflict"] * 5 + ["stored"]
     assert [v.version for v in store.graph_versions(job.id, "o")] == [1]
+
+
+def test_finished_jobs_are_purged_after_the_retention(store):
+    def finished(owner, status="successful", callback=False):
+        job, _ = new(store, owner=owner, digest=owner)
+        store.claim("w", lease_s=30)
+        store.finish(job.id, "w", status=status, message="", results={},
+                     callbacks=[("http://cb/x", {})] if callback else [])
+        return job
+
+    old, failed, waiting = finished("a"), finished("b", "failed"), finished("c", callback=True)
+    add_version(store, old.id, "a", 0)
+    running, _ = new(store, owner="d", digest="d")
+    store.claim("w2", lease_s=30)
+    time.sleep(0.01)
+    cutoff = time.time()  # everything so far counts as old
+    time.sleep(0.01)
+    fresh = finished("e")
+    assert store.purge_finished(cutoff - 3600) == []  # nothing ended an hour ago
+    gone = store.purge_finished(cutoff)
+    assert sorted(gone) == sorted([old.id, failed.id])  # the pending callback holds its job
+    assert store.get(old.id) is None and store.get(failed.id) is None
+    assert store.graph_versions(old.id, "a") == []
+    assert store.get(waiting.id) is not None and store.get(running.id).status == "running"
+    (cb,) = store.due_callbacks()
+    store.callback_result(cb.id, error=None, retry_at=None)
+    assert store.purge_finished(cutoff) == [waiting.id]
+    assert store.get(fresh.id) is not None and store.purge_finished(time.time() + 1) == [fresh.id]
