@@ -349,7 +349,8 @@ class JobStore(GraphVersionStore):
 
         Their callbacks and edited graph versions go with them; a job with a
         callback still to deliver is kept until it is delivered or given up.
-        Returns the ids, oldest first (the caller removes their files)."""
+        Returns the ids, oldest first (the caller removes their files).
+        """
         rows = self._query(
             "SELECT id FROM jobs WHERE status NOT IN ('accepted', 'running') AND finished IS NOT NULL "
             "AND finished < ? AND NOT EXISTS (SELECT 1 FROM callbacks c WHERE c.job_id = jobs.id "
