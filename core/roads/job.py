@@ -74,6 +74,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         Also run LD at this resolution (finer, for narrow roads, or coarser,
         for wide ones) at the conservative point and superimpose (Appendix 2 §5).
 
+    Notes
+    -----
+    The one-sided-and-rough test of the semantic filter (tree rows along field
+    boundaries) bounds roughness at 0.05 (``conservative``), 0.08
+    (``balanced``) and 0.14 (``complete``). Measured over ten rural scenes at
+    4 m (graph, 8 m tolerance; completeness/correctness), balanced went
+    0.815/0.831 → 0.814/0.901 and complete 0.874/0.601 → 0.871/0.727; on the
+    Massachusetts tiles at 4 m balanced, where suburban roads with cars and
+    trees are rough, quality went 0.13/0.23/0.20 → 0.09/0.20/0.12, while at
+    2 m complete (the setting for such imagery) it held (0.16/0.39/0.13 →
+    0.16/0.41/0.15) and APLS rose on all three tiles.
+
     Raises
     ------
     InvalidParameterError
@@ -89,13 +101,17 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     if name == "conservative":
         sf = replace(sf, min_length_px=12.0, max_roughness=0.04, max_roughness_long=0.065,
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
-                     min_contrast_consistency=0.6, max_asymmetry=0.8)
+                     min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
+                     max_roughness_one_sided=0.05)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
+    elif name == "balanced":
+        sf = replace(sf, max_roughness_one_sided=0.08)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
-                     min_contrast_consistency=0.4, max_asymmetry=1.2, max_width_m=20.0)
+                     min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
+                     max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
