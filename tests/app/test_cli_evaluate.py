@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import shapely
 from affine import Affine
+from cliassert import assert_user_error
 from click.testing import CliRunner
 from pyproj import CRS
 from shapely import LineString
@@ -39,14 +40,6 @@ def _run(*args):
     return CliRunner().invoke(cli, ["evaluate", *map(str, args)])
 
 
-def _assert_user_error(result, *, mentions: str | None = None):
-    assert result.exit_code == 2, (result.exit_code, result.stdout, result.stderr)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("delineate: error:") and "Traceback" not in result.stderr
-    if mentions:
-        assert mentions in lines[0]
-    assert result.stdout == ""
 
 
 def test_report_goes_to_stdout_without_output(files):
@@ -133,7 +126,7 @@ def test_bad_inputs_give_one_line_and_exit_2(files, case, mentions, side):
     out = tmp / "report.json"
     args = (bad, ref) if side == "derived" else (der, bad)
     result = _run(*args, "-o", out, "--pieces", tmp / "p.geojson", "--overlay", tmp / "o.png")
-    _assert_user_error(result, mentions=mentions)
+    assert_user_error(result, mentions=mentions)
     assert not out.exists() and not (tmp / "p.geojson").exists() and not (tmp / "o.png").exists()
 
 
@@ -145,7 +138,7 @@ def test_bad_options_give_one_line_and_exit_2(files, extra, mentions):
     tmp, der, ref = files
     extra = [str(ref) if e == "IMG" else e for e in extra]
     result = _run(der, ref, "-o", tmp / "r.json", *extra)
-    _assert_user_error(result, mentions=mentions)
+    assert_user_error(result, mentions=mentions)
     assert not (tmp / "r.json").exists()
 
 
@@ -155,7 +148,7 @@ def test_existing_outputs_need_overwrite(files):
         target = tmp / name
         target.write_text("keep me")
         result = _run(der, ref, flag, target)
-        _assert_user_error(result, mentions="--overwrite")
+        assert_user_error(result, mentions="--overwrite")
         assert target.read_text() == "keep me"
     assert _run(der, ref, "-o", tmp / "r.json", "--overwrite").exit_code == 0
     assert json.loads((tmp / "r.json").read_text())["completeness"] > 0
@@ -164,13 +157,13 @@ def test_existing_outputs_need_overwrite(files):
 def test_bad_dont_evaluate_and_image_files(files):
     tmp, der, ref = files
     bad = _garbage(tmp)
-    _assert_user_error(_run(der, ref, "--dont-evaluate", ref), mentions="no polygon")
-    _assert_user_error(_run(der, ref, "--dont-evaluate", bad["not_json"]), mentions="not GeoJSON")
+    assert_user_error(_run(der, ref, "--dont-evaluate", ref), mentions="no polygon")
+    assert_user_error(_run(der, ref, "--dont-evaluate", bad["not_json"]), mentions="not GeoJSON")
     png = tmp / "o.png"
-    _assert_user_error(_run(der, ref, "-o", tmp / "r.json", "--overlay", png, "--image",
+    assert_user_error(_run(der, ref, "-o", tmp / "r.json", "--overlay", png, "--image",
                             bad["not_json"]), mentions="raster")
     assert not png.exists() and not (tmp / "r.json").exists()
-    _assert_user_error(_run(der, ref, "-o", ref, "--overwrite"), mentions="input")
+    assert_user_error(_run(der, ref, "-o", ref, "--overwrite"), mentions="input")
 
 
 def test_the_installed_command_end_to_end(files):

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 import pytest
 import rasterio
+from cliassert import assert_user_error
 from click.testing import CliRunner
 
 from app.cli.main import cli
@@ -46,13 +47,6 @@ def _run(*args):
     return CliRunner().invoke(cli, ["stereo", *map(str, args)])
 
 
-def _assert_user_error(result, *, mentions: str | None = None):
-    assert result.exit_code == 2, (result.exit_code, result.stdout, result.stderr)
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, result.stderr
-    assert lines[0].startswith("delineate: error:") and "Traceback" not in result.stderr
-    if mentions:
-        assert mentions in lines[0], lines[0]
 
 
 def test_matches_disparity_and_overlay(tmp_path, pair):
@@ -89,7 +83,7 @@ def test_png_disparity_fundamental_file_and_options(tmp_path, pair):
     result = _run(left, right, "-o", tmp_path / "n.json", "--no-dense", "--fundamental-method", "ransac")
     assert result.exit_code == 0 and "dense" not in result.stderr
     assert np.asarray(json.loads((tmp_path / "n.json").read_text())["fundamental_matrix"]).shape == (3, 3)
-    _assert_user_error(_run(left, right, "-o", tmp_path / "x.json", "--no-dense", "--disparity", disp,
+    assert_user_error(_run(left, right, "-o", tmp_path / "x.json", "--no-dense", "--disparity", disp,
                             "--overwrite"), mentions="--no-dense")
 
 
@@ -110,7 +104,7 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, pair, case, mentions, sid
     bad = _bad_inputs(tmp_path)[case]
     args = (bad, right) if side == "left" else (left, bad)
     outs = tmp_path / "m.json", tmp_path / "d.tif", tmp_path / "o.png"
-    _assert_user_error(_run(*args, "-o", outs[0], "--disparity", outs[1], "--overlay", outs[2]),
+    assert_user_error(_run(*args, "-o", outs[0], "--disparity", outs[1], "--overlay", outs[2]),
                        mentions=mentions)
     assert not any(p.exists() for p in outs)
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]       # no temporary left
@@ -119,10 +113,10 @@ def test_bad_inputs_give_one_line_and_exit_2(tmp_path, pair, case, mentions, sid
 def test_bad_fundamental_files(tmp_path, pair):
     _, left, right, _ = pair
     (tmp_path / "F.txt").write_text("1 2\n3 4\n")
-    _assert_user_error(_run(left, right, "-o", tmp_path / "m.json", "--fundamental", tmp_path / "F.txt"),
+    assert_user_error(_run(left, right, "-o", tmp_path / "m.json", "--fundamental", tmp_path / "F.txt"),
                        mentions="3×3")
     (tmp_path / "G.txt").write_text("0 0 -1\n0 0 0\n1 0 0\n")                   # vertical epipolar lines
-    _assert_user_error(_run(left, right, "-o", tmp_path / "m.json", "--fundamental", tmp_path / "G.txt"),
+    assert_user_error(_run(left, right, "-o", tmp_path / "m.json", "--fundamental", tmp_path / "G.txt"),
                        mentions="45°")
     assert not (tmp_path / "m.json").exists()
 
@@ -133,15 +127,15 @@ def test_existing_outputs_need_overwrite(tmp_path, pair):
         target = tmp_path / name
         target.write_text("keep me")
         args = ["-o", tmp_path / "other.json"] if flag != "-o" else []
-        _assert_user_error(_run(left, right, flag, target, *args), mentions="--overwrite")
+        assert_user_error(_run(left, right, flag, target, *args), mentions="--overwrite")
         assert target.read_text() == "keep me"
         target.unlink()
     assert not (tmp_path / "other.json").exists()
     (tmp_path / "m.json").write_text("old")
     assert _run(left, right, "-o", tmp_path / "m.json", "--overwrite", "--no-dense").exit_code == 0
     assert json.loads((tmp_path / "m.json").read_text())["matches"]
-    _assert_user_error(_run(left, right, "-o", left, "--overwrite"), mentions="input")
-    _assert_user_error(_run(left, right, "-o", tmp_path / "a.json", "--overlay", tmp_path / "a.json"),
+    assert_user_error(_run(left, right, "-o", left, "--overwrite"), mentions="input")
+    assert_user_error(_run(left, right, "-o", tmp_path / "a.json", "--overlay", tmp_path / "a.json"),
                        mentions="same file")
 
 
@@ -162,10 +156,10 @@ def test_train_overlay_from_labelled_images_and_use_it(tmp_path, pair):
     out = tmp_path / "m.json"
     assert _run(left, right, "-o", out, "--overlay-model", model, "--no-dense").exit_code == 0
     assert json.loads(out.read_text())["matches"]
-    _assert_user_error(_run("train-overlay", paths[0], "-o", tmp_path / "x.yml"), mentions="label")
-    _assert_user_error(_run("train-overlay", paths[0], "--labels", paths[1], "-o", model),
+    assert_user_error(_run("train-overlay", paths[0], "-o", tmp_path / "x.yml"), mentions="label")
+    assert_user_error(_run("train-overlay", paths[0], "--labels", paths[1], "-o", model),
                        mentions="--overwrite")
-    _assert_user_error(_run(left, right, "-o", tmp_path / "y.json", "--overlay-model", paths[0]),
+    assert_user_error(_run(left, right, "-o", tmp_path / "y.json", "--overlay-model", paths[0]),
                        mentions="decision-tree")
     assert not (tmp_path / "y.json").exists()
 
@@ -185,7 +179,7 @@ def test_consistency_over_three_views(tmp_path):
     assert result.exit_code == 0, result.stderr
     report = json.loads(out.read_text())
     assert report["chains"] > 30 and report["within_1px"] > 0.95
-    _assert_user_error(_run("consistency", *views[:2]), mentions="three")
+    assert_user_error(_run("consistency", *views[:2]), mentions="three")
 
 
 def test_the_installed_command_end_to_end(tmp_path, pair):
