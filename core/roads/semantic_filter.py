@@ -108,6 +108,12 @@ class SemanticFilterParams:
         markings and patches that a dark asphalt band at 4 m seldom shows.
     roughness_band_m : (float, float)
         The band (Gaussian σ, metres) of that variation.
+    narrow_px, narrow_roughness_factor : float
+        A seg narrower than `narrow_px` (LD pixels) may be this much rougher
+        (both roughness tests): its profile averages fewer pixels across,
+        so the sensor noise alone makes it look rougher. On six rural
+        scenes at 4 m this kept 0.807 → 0.827 of the reference in the segs
+        for 0.927 → 0.923 correctness; the Massachusetts tiles were unchanged.
     profile_half_px : float
         Half-length of the cross profiles.
     """
@@ -131,6 +137,8 @@ class SemanticFilterParams:
     max_roughness_light: float = 0.12
     max_roughness_light_long: float = 0.18
     roughness_band_m: tuple[float, float] = (1.0, 8.0)
+    narrow_px: float = 1.75
+    narrow_roughness_factor: float = 1.6
     profile_half_px: float = 8.0
 
     def __post_init__(self) -> None:
@@ -463,8 +471,10 @@ def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | Non
     return out
 
 
-def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray) -> list[tuple[str, ...]]:
+def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
+              resolution_m: float) -> list[tuple[str, ...]]:
     short_ok = b.length >= p.sure_length_px
+    slack = np.where(b.width_m / resolution_m < p.narrow_px, p.narrow_roughness_factor, 1.0)
     tests = [
         ("short", (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
         ("too wide", b.width_m > p.max_width_m),
@@ -473,8 +483,8 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray) -> list[tuple
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
         ("one-sided and rough",
-         (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided)),
-        ("rough", b.roughness > np.where(
+         (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided * slack)),
+        ("rough", b.roughness > slack * np.where(
             b.polarity > 0, np.where(short_ok, p.max_roughness_light_long, p.max_roughness_light),
             np.where(short_ok, p.max_roughness_long, p.max_roughness))),
         ("no consistent direction", ~short_ok & (b.direction < p.min_direction_consistency)),
@@ -535,7 +545,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     if not len(segs):
         return []
     b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
-    reasons = _verdicts(b, p, _cut_by_border(segs, image_box))
+    reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m)
     out = []
     for i, rc in enumerate(segs.to_list()):
         scores = SegScores(

@@ -111,6 +111,22 @@ def test_rough_line_along_a_field_boundary_rejected_when_asked():
     assert sum(s.scores.length_px for s in on(strict, 120) if s.accepted) > 250
 
 
+def test_narrow_noisy_road_kept_by_the_narrow_slack():
+    """A 1.2 px road in noise: its profile averages little across, so noise alone makes it rough."""
+    img = _background((120, 300), seed=7, noise=0.04)
+    yy = np.arange(120)[:, None]
+    img += 0.12 * (np.abs(yy - 60.3) < 0.6)
+
+    def road(segs):
+        return [s for s in segs if abs(np.median(s.rc[:, 0]) - 60.3) < 1.5 and s.scores.length_px > 20]
+    strict, _ = _run(img, narrow_roughness_factor=1.0)
+    assert road(strict) and not any(s.accepted for s in road(strict))
+    assert all("rough" in s.reasons for s in road(strict))
+    kept, _ = _run(img)
+    assert sum(s.scores.length_px for s in road(kept) if s.accepted) > 250
+    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px for s in road(kept))
+
+
 def test_short_and_rough_segs_rejected():
     rng = np.random.default_rng(4)
     img = _background((100, 100))
