@@ -271,8 +271,12 @@ def test_callbacks_are_posted_and_retried(server, small):
     assert "/done" in paths and "/started" in paths
     done = next(b for p, b in _Hook.calls if p == "/done")
     assert done["jobID"] == job_id and set(done["results"]) == {"roads", "report", "overlay"}
+    # the sender records a delivery after the hook has answered: wait for the store to say so
+    def states():
+        return {r["state"] for r in server.store().callbacks_of(job_id)}
+
+    assert eventually(lambda: states() == {"delivered"}, 15), server.store().callbacks_of(job_id)
     rows = server.store().callbacks_of(job_id)
-    assert {r["state"] for r in rows} == {"delivered"}
     assert max(r["attempts"] for r in rows) == 2  # the first delivery got 503 and was retried
 
 
