@@ -24,7 +24,7 @@ from python_multipart.multipart import MultipartParser, parse_options_header
 
 from app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
 from app.errors import BadRequestError, NotFoundError, PayloadTooLargeError
-from app.jobs.documents import iso
+from app.jobs.documents import iso, remove_upload_files
 from app.jobs.store import Upload
 from schemas.jobs import UploadInfo
 
@@ -204,5 +204,5 @@ def delete_upload(uploadId: UploadId, store: StoreDep, owner: OwnerDep) -> Respo
     """Remove an upload and its file (a queued job that names it fails to read it)."""
     record = _owned(store, uploadId, owner)
     store.delete_upload(record.id)
-    shutil.rmtree(Path(record.path).parent, ignore_errors=True)
+    remove_upload_files(record)
     return Response(status_code=204)

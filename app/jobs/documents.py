@@ -8,7 +8,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from app.jobs.store import Job
+from app.jobs.store import Job, Upload
 from schemas.processes import INLINE_BY_DEFAULT, PROCESSES
 
 REL_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
@@ -27,6 +27,11 @@ def job_dir(data_dir: str | Path, job_id: str) -> Path:
 def remove_job_files(data_dir: str | Path, job_id: str) -> None:
     """Delete a job's folder (no error when it is not there)."""
     shutil.rmtree(job_dir(data_dir, job_id), ignore_errors=True)
+
+
+def remove_upload_files(upload: Upload) -> None:
+    """Delete an upload's folder (no error when it is not there)."""
+    shutil.rmtree(Path(upload.path).parent, ignore_errors=True)
 
 
 def status_info(job: Job, base_url: str) -> dict[str, Any]:

@@ -35,7 +35,7 @@ from typing import IO, Any
 
 from app.jobs.backends import open_store
 from app.jobs.callbacks import CallbackSender, notify_failed
-from app.jobs.documents import remove_job_files
+from app.jobs.documents import remove_job_files, remove_upload_files
 from app.jobs.store import JobStore
 from app.settings import Settings
 
@@ -170,20 +170,17 @@ class Supervisor:
             notify_failed(store, failed, self.settings.data_dir)
             if retried or failed:
                 self.log(f"{what}: {len(retried)} job(s) re-queued, {len(failed)} failed")
-        purged: list[str] = []
         # once a minute is soon enough for a retention of days; a short one is kept more closely
         if time.monotonic() - self._last_purge > min(60.0, self.settings.job_ttl_s / 4):
             self._last_purge = time.monotonic()
             purged = store.purge_finished(time.time() - self.settings.job_ttl_s)
-        for job_id in purged:
-            remove_job_files(self.settings.data_dir, job_id)
-        if purged:
-            self.log(f"{len(purged)} finished job(s) older than the retention removed")
+            for job_id in purged:
+                remove_job_files(self.settings.data_dir, job_id)
+            if purged:
+                self.log(f"{len(purged)} finished job(s) older than the retention removed")
         for upload in store.old_uploads(time.time() - self.settings.upload_ttl_s):
             if store.delete_upload(upload.id):
-                import shutil
-
-                shutil.rmtree(Path(upload.path).parent, ignore_errors=True)
+                remove_upload_files(upload)
 
     def run(self, *, workers: int) -> int:
         """Start everything and supervise until SIGTERM/SIGINT; the exit status."""
