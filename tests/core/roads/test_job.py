@@ -3,6 +3,8 @@ operating points."""
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import shapely
@@ -34,7 +36,7 @@ def _reference(scene, crs):
 
 
 def _crossings(scene, extent, inset_m):
-    """Reference vertices of degree `deg` at least `inset_m` inside the image (an arm shorter is not seen)."""
+    """Reference vertices of degree 3 and 4 at least `inset_m` inside the image (shorter arms are unseen)."""
     ref = RoadGraph.read_geojson(scene / "reference.geojson")
     x0, y0, x1, y1 = extent
     out = {3: [], 4: []}
@@ -65,8 +67,6 @@ def _wrong_links(result, reference, tol_m):
 
 
 def _extent(scene):
-    import json
-
     meta = json.loads((scene / "scene.json").read_text())
     return meta["extent"]
 
