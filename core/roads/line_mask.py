@@ -249,40 +249,74 @@ def estimate_noise(image: np.ndarray, valid: np.ndarray | None = None, *,
     return tuple(_robust_sigma(np.concatenate(s)) if s else 1e-6 for s in samples)
 
 
+@dataclass(frozen=True, eq=False)
+class _Best:
+    """The detector's answer at its best scale: dense strength, sparse derivatives.
+
+    ``snr`` and ``trace`` (Lrr + Lcc, whose sign is a line's polarity) are
+    dense; the Gaussian derivatives and scale are kept only at ``idx``, the
+    flat indexes of pixels with an SNR of at least the threshold asked for.
+    """
+
+    snr: np.ndarray
+    trace: np.ndarray
+    idx: np.ndarray
+    deriv: dict[str, np.ndarray]
+
+
+_DERIVS = ("lr", "lc", "lrr", "lcc", "lrc")
+
+
 def _best_scale(img: np.ndarray, p: LineMaskParams, noise: tuple[float, ...], *,
-                strip: int = 128) -> dict[str, np.ndarray]:
-    """Per pixel, the scale of largest SNR with its SNR and Gaussian derivatives there.
+                min_snr: float, strip: int = 128) -> _Best:
+    """Per pixel, the scale of largest SNR, its SNR, and the derivatives where SNR ≥ `min_snr`.
 
     Works in strips of `strip` rows (plus the filters' halo) so that the
-    dozen intermediate arrays stay in the CPU cache: three times faster than
-    whole-image passes on a 4096² image.
+    intermediate arrays stay in the CPU cache, and tracks only the strength
+    and the scale index densely: the five derivatives are gathered at the
+    candidate pixels alone (a tenth or so of the image), which makes this
+    pass about three times faster than carrying all of them per pixel.
     """
-    h, _ = img.shape
+    h, w = img.shape
     halo = p.halo_px
-    best = {k: np.zeros(img.shape, np.float32) for k in ("snr", "lr", "lc", "lrr", "lcc", "lrc", "sigma")}
+    snr_out = np.zeros(img.shape, np.float32)
+    trace_out = np.zeros(img.shape, np.float32)
+    parts_idx: list[np.ndarray] = []
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in (*_DERIVS, "sigma")}
     for r0 in range(0, h, strip):
         r1 = min(h, r0 + strip)
         a, b = max(0, r0 - halo), min(h, r1 + halo)
         sub = img[a:b]
         inner = slice(r0 - a, r0 - a + (r1 - r0))
-        out = {k: v[r0:r1] for k, v in best.items()}
+        best, trace = snr_out[r0:r1], trace_out[r0:r1]
+        # the best scale's derivatives, strip-sized; cv2's masked copies are
+        # ten times numpy's boolean-mask assignments here
+        chosen = [np.zeros(best.shape, np.float32) for _ in (*_DERIVS, "sigma")]
         for sigma, spread in zip(p.sigmas_px, noise, strict=True):
-            lr, lc, lrr, lcc, lrc = (d[inner] for d in _derivatives(sub, sigma))
-            snr = np.abs(_curvature(lrr, lcc, lrc))
+            d = [x[inner] for x in _derivatives(sub, sigma)]
+            lrr, lcc, lrc = d[2], d[3], d[4]
+            half = cv2.addWeighted(lrr, 0.5, lcc, 0.5, 0.0)
+            root = cv2.magnitude(cv2.addWeighted(lrr, 0.5, lcc, -0.5, 0.0), lrc)
+            snr = cv2.add(cv2.absdiff(half, 0.0), root)  # |λ| of larger magnitude
             snr *= np.float32(sigma**2 / spread)
-            better = snr > out["snr"]
-            for key, val in (("snr", snr), ("lr", lr), ("lc", lc), ("lrr", lrr), ("lcc", lcc),
-                             ("lrc", lrc)):
-                np.copyto(out[key], val, where=better)
-            np.copyto(out["sigma"], np.float32(sigma), where=better)
-    return best
+            better = cv2.compare(snr, best, cv2.CMP_GT)
+            cv2.copyTo(snr, better, best)
+            cv2.copyTo(half, better, trace)
+            for src, dst in zip(d, chosen, strict=False):
+                cv2.copyTo(src, better, dst)
+            cv2.copyTo(np.full(best.shape, sigma, np.float32), better, chosen[-1])
+        flat = np.flatnonzero(best >= min_snr)
+        parts_idx.append(flat + r0 * w)
+        for key, arr in zip((*_DERIVS, "sigma"), chosen, strict=True):
+            parts[key].append(arr.ravel()[flat])
+    return _Best(snr=snr_out, trace=trace_out, idx=np.concatenate(parts_idx),
+                 deriv={k: np.concatenate(v) for k, v in parts.items()})
 
 
-def _centre_points(best: dict[str, np.ndarray], idx: np.ndarray) -> dict[str, np.ndarray]:
-    """Steger's quantities at the flat pixel indexes `idx`: normal, step, edge ratio."""
-    lr, lc = best["lr"].ravel()[idx], best["lc"].ravel()[idx]
-    lrr, lcc, lrc = best["lrr"].ravel()[idx], best["lcc"].ravel()[idx], best["lrc"].ravel()[idx]
-    sigma = best["sigma"].ravel()[idx]
+def _centre_points(deriv: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Steger's quantities at candidate pixels: normal, step, edge ratio."""
+    lr, lc, lrr, lcc, lrc = (deriv[k] for k in _DERIVS)
+    sigma = deriv["sigma"]
     half, root = 0.5 * (lrr + lcc), np.hypot(0.5 * (lrr - lcc), lrc)
     lam = half + np.copysign(root, half)
     # eigenvector of λ: (lrc, λ − lrr) or (λ − lcc, lrc), whichever is better conditioned
@@ -339,10 +373,14 @@ def line_mask(image: np.ndarray, valid: np.ndarray | None = None, *,
         noise = estimate_noise(img, ok, params=p)
     if len(noise) != len(p.sigmas_px):
         raise InvalidParameterError(f"noise has {len(noise)} values for {len(p.sigmas_px)} scales")
-    best = _best_scale(img, p, noise)
+    best = _best_scale(img, p, noise, min_snr=p.low_snr)
     shape = img.shape
-    idx = np.flatnonzero((best["snr"] >= p.low_snr) & _interior(ok, p))
-    c = _centre_points(best, idx)
+    if ok.all():
+        idx, c = best.idx, _centre_points(best.deriv)
+    else:
+        inside = _interior(ok, p).ravel()[best.idx]
+        idx = best.idx[inside]
+        c = _centre_points({k: v[inside] for k, v in best.deriv.items()})
     keep = (np.abs(c["off_r"]) <= 0.5) & (np.abs(c["off_c"]) <= 0.5) & (c["edge"] <= p.max_edge_ratio)
     if p.polarity == "light":
         keep &= c["lam"] < 0
@@ -352,7 +390,7 @@ def line_mask(image: np.ndarray, valid: np.ndarray | None = None, *,
     low = np.zeros(shape, bool)
     low.ravel()[idx] = True
     high = np.zeros(shape, bool)
-    high.ravel()[idx[best["snr"].ravel()[idx] >= p.high_snr]] = True
+    high.ravel()[idx[best.snr.ravel()[idx] >= p.high_snr]] = True
     mask = _hysteresis(low, high, p.min_component_px)
     kept = mask.ravel()[idx]
     idx, c = idx[kept], {k: v[kept] for k, v in c.items()}
@@ -365,7 +403,7 @@ def line_mask(image: np.ndarray, valid: np.ndarray | None = None, *,
     tangent = np.mod(np.arctan2(c["nr"], c["nc"]) + np.pi / 2, np.pi)
     return LineMask(
         mask=mask,
-        snr=scatter(best["snr"].ravel()[idx], np.float32),
+        snr=scatter(best.snr.ravel()[idx], np.float32),
         polarity=scatter(np.where(c["lam"] < 0, 1, -1), np.int8),  # ridge (λ < 0) = light line
         tangent=scatter(tangent, np.float32),
         offset=np.stack([scatter(c["off_r"], np.float32), scatter(c["off_c"], np.float32)]),
@@ -402,10 +440,10 @@ def line_response(image: np.ndarray, valid: np.ndarray | None = None, *,
     img, ok = _prepare(image, valid)
     if noise is None:
         noise = estimate_noise(img, ok, params=p)
-    best = _best_scale(img, p, noise)
-    curv = best["lrr"] + best["lcc"]  # the trace's sign is the larger eigenvalue's at a line
-    snr = np.where(ok, best["snr"], 0).astype(np.float32)
-    return LineResponse(snr=snr, polarity=np.where(curv < 0, 1, -1).astype(np.int8))
+    best = _best_scale(img, p, noise, min_snr=np.inf)
+    snr = np.where(ok, best.snr, 0).astype(np.float32)
+    # the trace's sign is the larger eigenvalue's at a line
+    return LineResponse(snr=snr, polarity=np.where(best.trace < 0, 1, -1).astype(np.int8))
 
 
 def _interior(valid: np.ndarray, p: LineMaskParams) -> np.ndarray:
@@ -423,9 +461,10 @@ def _hysteresis(low: np.ndarray, high: np.ndarray, min_size: int) -> np.ndarray:
     Pieces are 8-connected after a one-pixel dilation, so a centre line that
     Steger's criterion leaves with one-pixel breaks still counts as one line.
     """
-    grown = ndimage.binary_dilation(low, structure=np.ones((3, 3), bool))
-    labels, n = ndimage.label(grown, structure=np.ones((3, 3), bool))
-    labels = np.where(low, labels, 0)
+    grown = cv2.dilate(low.view(np.uint8), np.ones((3, 3), np.uint8))  # cv2: 10x ndimage here
+    n, labels = cv2.connectedComponents(grown, connectivity=8, ltype=cv2.CV_32S)
+    n -= 1  # cv2 counts the background as label 0
+    labels[~low] = 0
     if n == 0:
         return np.zeros(low.shape, bool)
     has_high = np.zeros(n + 1, bool)

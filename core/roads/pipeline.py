@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import resource
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -423,9 +423,14 @@ def _length(rc: np.ndarray) -> float:
     return float(np.hypot(*np.diff(rc, axis=0).T).sum())
 
 
-def _to_map(rc: np.ndarray, grid: Grid) -> LineString:
+def _to_map(paths: Sequence[np.ndarray], grid: Grid) -> list[LineString]:
+    """Pixel paths as map LineStrings, in one vectorised transform (tens of thousands at a time)."""
+    if not paths:
+        return []
+    rc = np.concatenate(paths)
     x, y = grid.xy(rc[:, 0], rc[:, 1])
-    return LineString(np.column_stack([x, y]))
+    index = np.repeat(np.arange(len(paths)), [len(p) for p in paths])
+    return list(shapely.linestrings(np.column_stack([x, y]), indices=index))
 
 
 def delineate_segments(
@@ -494,8 +499,9 @@ def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: b
             pieces.extend((part, scores, k) for part in _clip_to_core(rc, res.core)
                           if _length(part) > 0)
     joined = _join_across_borders(pieces)
-    segments = tuple(RoadSeg(_to_map(rc, grid), rc, scores) for rc, scores in joined
-                     if _length(rc) >= 1.0)
+    joined = [(rc, scores) for rc, scores in joined if _length(rc) >= 1.0]
+    segments = tuple(RoadSeg(line, rc, scores) for line, (rc, scores)
+                     in zip(_to_map([rc for rc, _ in joined], grid), joined, strict=True))
     counts: dict[str, int] = {}
     timings: dict[str, float] = {"normalization": t_norm}
     for res in results:
@@ -510,8 +516,9 @@ def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: b
     counts["road_seg_points"] = int(sum(len(s.rc) for s in segments))
     counts["tiles"] = len(results)
     timings["wall"] = t_wall
-    rejected = tuple(RoadSeg(_to_map(rc, grid), rc, s, False, why) for res in results
-                     for rc, s, why in res.rejected if _mid_in(rc, res.core))
+    kept = [(rc, s, why) for res in results for rc, s, why in res.rejected if _mid_in(rc, res.core)]
+    rejected = tuple(RoadSeg(line, rc, s, False, why) for line, (rc, s, why)
+                     in zip(_to_map([rc for rc, _, _ in kept], grid), kept, strict=True))
     rpaths: tuple[np.ndarray, ...] = ()
     if keep_debug:
         rpaths = tuple(rc for res in results for rc in res.rpaths if _mid_in(rc, res.core))
