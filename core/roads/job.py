@@ -86,6 +86,14 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     2 m complete (the setting for such imagery) it held (0.16/0.39/0.13 →
     0.16/0.41/0.15) and APLS rose on all three tiles.
 
+    ``conservative`` also narrows the width bound to 16 m (the bank and water
+    lines of a 20–40 m river measure up to 18 m), applies the one-sided test
+    up to a sidedness of 0.875, rejects segs with parallel same-polarity lines
+    on both sides along 35 % of them, and is more lenient on narrow segs'
+    roughness (2.2×) and on smoothness (arc RMS 1.2 px). Road-segs at 4 m,
+    8 m tolerance, ten rural scenes: 0.801/0.939 → 0.816/0.958; ten held-out
+    scenes (seeds 11–20): 0.777/0.949 → 0.792/0.960.
+
     Raises
     ------
     InvalidParameterError
@@ -102,7 +110,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         sf = replace(sf, min_length_px=12.0, max_roughness=0.04, max_roughness_long=0.065,
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
-                     max_roughness_one_sided=0.05)
+                     max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
+                     max_repetition=0.35, max_arc_rms_px=1.2, narrow_roughness_factor=2.2)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
     elif name == "balanced":
