@@ -200,12 +200,16 @@ class RoadGraph:
         for u, v, _, d in sorted(self.edges(), key=lambda e: (e[3].get("edge_id", 0), e[0], e[1], e[2])):
             if self._runs_from(d["geometry"], v, u):  # networkx lists an undirected edge either way round
                 u, v = v, u
+            length = round(d["geometry"].length * unit, 3)
+            as_read = d.get("_as_read")
+            if as_read is not None and as_read[0] is d["geometry"] and isinstance(as_read[1], int | float):
+                length = as_read[1]  # unedited since read: the length the file had
             props: dict[str, Any] = {"kind": "road", "edge_id": d.get("edge_id"), "from": u, "to": v,
-                                     "length_m": round(d["geometry"].length * unit, 3)}
+                                     "length_m": length}
             for key in ("width_m", "confidence", "dubious", "flags"):
                 props[key] = d.get(key)
             props.update({key: val for key, val in d.items()
-                          if key not in props and key != "geometry"})
+                          if key not in props and key != "geometry" and not key.startswith("_")})
             out.append(Feature(d["geometry"], props))
         for vid in sorted(self.graph.nodes):
             xy = self.graph.nodes[vid]["xy"]
@@ -261,7 +265,12 @@ class RoadGraph:
                 raise VectorIOError(f"{path}: edge {props.get('edge_id')} has no from/to vertex") from err
             attrs = {k: val for k, val in props.items() if k not in ("kind", "from", "to", "length_m")}
             attrs["flags"] = list(attrs.get("flags") or [])
-            g.add_edge(u, v, geom, **attrs)
+            key = g.add_edge(u, v, geom, **attrs)
+            # The geometry came back through lon/lat at 1e-9°, so its length may differ from
+            # the written one in the last rounded digit; keep the file's while it is unedited,
+            # so that reading and writing again gives the same file.
+            data = g.graph.edges[u, v, key]
+            data["_as_read"] = (data["geometry"], props.get("length_m"))
         return g
 
     def write_gpkg(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:

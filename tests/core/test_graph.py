@@ -68,6 +68,21 @@ def test_geojson_roundtrip_is_lossless(tmp_path):
         np.testing.assert_allclose(back.xy(n), g.xy(n), atol=1e-3)
 
 
+def test_written_read_and_written_again_is_the_same_file(tmp_path):
+    """Lon/lat at 1e-9° moves a coordinate by up to 0.1 mm: a length must not change its last digit."""
+    rng = np.random.default_rng(7)
+    g = RoadGraph(crs=UTM)
+    for k in range(200):
+        start = np.array([420000.0 + 300 * (k % 20), 4510000.0 + 300 * (k // 20)])
+        pts = start + np.cumsum(rng.uniform(-40, 40, size=(4, 2)), axis=0)
+        a, b = g.add_vertex(pts[0]), g.add_vertex(pts[-1])
+        g.add_edge(a, b, LineString(pts))
+    first = g.write_geojson(tmp_path / "a.geojson")
+    again = RoadGraph.read_geojson(first).write_geojson(tmp_path / "b.geojson")
+    a_doc, b_doc = json.loads(first.read_text()), json.loads(again.read_text())
+    assert a_doc["features"] == b_doc["features"]
+
+
 def test_read_refuses_plain_geojson(tmp_path):
     p = tmp_path / "plain.geojson"
     p.write_text(json.dumps({"type": "FeatureCollection", "features": []}))
