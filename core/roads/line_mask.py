@@ -297,7 +297,8 @@ def _best_scale(img: np.ndarray, p: LineMaskParams, noise: tuple[float, ...], *,
             lrr, lcc, lrc = d[2], d[3], d[4]
             half = cv2.addWeighted(lrr, 0.5, lcc, 0.5, 0.0)
             root = cv2.magnitude(cv2.addWeighted(lrr, 0.5, lcc, -0.5, 0.0), lrc)
-            snr = cv2.add(cv2.absdiff(half, 0.0), root)  # |λ| of larger magnitude
+            snr: np.ndarray = np.abs(half)
+            snr += root  # |λ| of larger magnitude
             snr *= np.float32(sigma**2 / spread)
             better = cv2.compare(snr, best, cv2.CMP_GT)
             cv2.copyTo(snr, better, best)
