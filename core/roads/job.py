@@ -88,11 +88,23 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
 
     ``conservative`` also narrows the width bound to 16 m (the bank and water
     lines of a 20–40 m river measure up to 18 m), applies the one-sided test
-    up to a sidedness of 0.875, rejects segs with parallel same-polarity lines
-    on both sides along 35 % of them, and is more lenient on narrow segs'
-    roughness (2.2×) and on smoothness (arc RMS 1.2 px). Road-segs at 4 m,
+    up to a sidedness of 0.875, and is more lenient on narrow segs' roughness
+    (2.2×) and on smoothness (arc RMS 1.2 px); with the filter's repetition
+    bound lowered to 0.35 for every point (see below). Road-segs at 4 m,
     8 m tolerance, ten rural scenes: 0.801/0.939 → 0.816/0.958; ten held-out
     scenes (seeds 11–20): 0.777/0.949 → 0.792/0.960.
+
+    The linker's defaults extrapolate 35 px for a T-junction (was 25) and
+    spare strong spurs from 60 m (was 100 m); with a repetition bound of 0.35
+    in the filter, the rural 4 m graph at ``balanced`` went 0.854/0.893 →
+    0.863/0.900 (quality 0.782 → 0.795, APLS 0.459 → 0.483, junction recall
+    0.621 → 0.651; held-out seeds 0.843/0.898 → 0.851/0.900). A 14 px end
+    search gained another 0.01 of completeness there but bridged erased
+    pieces of the erased grid with links the MASK barely supports, so only
+    ``complete`` uses it. ``complete`` keeps the 25 px extrapolation: in
+    suburban clutter (the imagery it is for) the longer one hits clutter
+    first, and Massachusetts APLS at 2 m fell from 0.027/0.063/0.037 to
+    0.019/0.025/0.036 with it.
 
     Raises
     ------
@@ -111,7 +123,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
-                     max_repetition=0.35, max_arc_rms_px=1.2, narrow_roughness_factor=2.2)
+                     max_arc_rms_px=1.2, narrow_roughness_factor=2.2)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
     elif name == "balanced":
@@ -122,7 +134,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
                      max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
-                     end_search_px=14.0)
+                     end_search_px=14.0, tangent_search_px=25.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m)
 

@@ -80,7 +80,8 @@ class LinkerParams:
         Radius of the area search for another end (the paper's 10–30 px
         diameter search; radius 10 px = diameter 20 px).
     tangent_search_px : float
-        Length of the straight extrapolation looking for a T-intersection.
+        Length of the straight extrapolation looking for a T-intersection
+        (35 px = 140 m at 4 m: an arm that fades before the junction).
     focused_search_px, focused_halfwidth_px : float
         The augmented search strip along a dead end's tangent (30–60 px).
     max_join_turn_deg : float
@@ -116,7 +117,7 @@ class LinkerParams:
     min_seg_px: float = 5.0
     touch_m: float = 8.0
     end_search_px: float = 10.0
-    tangent_search_px: float = 25.0
+    tangent_search_px: float = 35.0
     focused_search_px: float = 45.0
     focused_halfwidth_px: float = 3.0
     max_join_turn_deg: float = 35.0
@@ -127,7 +128,7 @@ class LinkerParams:
     rounds: int = 3
     augmented: bool = True
     evidence_free: bool = True
-    strong_spur_m: float = 100.0
+    strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
 
     def __post_init__(self) -> None:

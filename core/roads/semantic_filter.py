@@ -95,7 +95,9 @@ class SemanticFilterParams:
         Least share of cross profiles where the centre stands out from both
         sides with the seg's polarity.
     max_repetition : float
-        Largest share of the seg with parallel lines on both sides.
+        Largest share of the seg with parallel lines on both sides (furrows,
+        rows of crops). 0.35 rather than 0.5: rural road-segs at 4 m gained
+        0.4–0.9 points of correctness at no cost in completeness.
     max_roughness : float
         Largest band-passed brightness variation along the seg over its
         contrast (a row of tree crowns is rough, a road surface is not).
@@ -131,7 +133,7 @@ class SemanticFilterParams:
     clear_sidedness: float = 0.85
     max_roughness_one_sided: float = float("inf")
     min_contrast_consistency: float = 0.5
-    max_repetition: float = 0.5
+    max_repetition: float = 0.35
     max_roughness: float = 0.05
     max_roughness_long: float = 0.08
     max_roughness_light: float = 0.12

@@ -78,7 +78,7 @@ def test_two_choices_mean_no_link():
 def test_short_spurs_and_isolated_pieces_are_deleted():
     main = _line(100, 0, 100, 199)  # reaches the border: kept
     spur = _line(101, 60, 130, 60)  # 30 px = 120 m at 4 m < 300 m
-    island = _line(160, 20, 160, 60)  # 40 px = 160 m, isolated
+    island = _line(185, 20, 185, 60)  # 40 px = 160 m, isolated, beyond the spur's tangent search
     params = LinkerParams(strong_spur_m=float("inf"), strong_component_m=float("inf"))
     res = link_segments([main, spur, island], _mask([main, spur, island]), SHAPE, params=params)
     assert res.counts["spurs_deleted"] == 1 and res.counts["components_deleted"] == 1
