@@ -164,6 +164,8 @@ class EditSession:
     def _split(self, g: RoadGraph, u: int, v: int, k: int, pt: Point) -> int:
         d = g.graph.edges[u, v, k]
         line = d["geometry"]
+        if u != v and g._runs_from(line, v, u):  # networkx may list the edge either way round
+            u, v = v, u
         at = line.project(pt)
         on = np.asarray(line.interpolate(at).coords[0])[:2]
         w = g.add_vertex((float(on[0]), float(on[1])))

@@ -103,6 +103,23 @@ def test_edit_session_add_delete_move_undo():
     assert g.n_edges == 1  # the automatic result itself is never changed
 
 
+@pytest.mark.parametrize("reverse", [False, True])
+def test_split_edge_cuts_the_line_where_asked_whichever_way_it_runs(reverse):
+    """networkx lists an undirected edge either way round: the pieces must still be the line's halves."""
+    g = RoadGraph(crs=UTM)
+    a, b = g.add_vertex((0.0, 0.0)), g.add_vertex((100.0, 0.0))
+    line = LineString([(0, 0), (30, 20), (70, 20), (100, 0)])
+    g.add_edge(b, a, line) if reverse else g.add_edge(a, b, line)
+    s = EditSession.start(g)
+    (eid,) = [d["edge_id"] for *_, d in s.current.edges()]
+    s.split_edge(eid, (50.0, 25.0))
+    w = max(s.current.graph.nodes)  # the new vertex
+    assert s.current.xy(w)[:2] == pytest.approx((50.0, 20.0))
+    pieces = [d["geometry"] for *_, d in s.current.edges()]
+    assert sum(p.length for p in pieces) == pytest.approx(line.length)
+    assert all(p.hausdorff_distance(line) < line.length / 2 and line.buffer(1e-6).contains(p) for p in pieces)
+
+
 def test_added_road_crossing_an_edge_makes_a_crossing():
     g = RoadGraph.from_lines([LineString([(0, 0), (100, 0)])], crs=UTM)
     s = EditSession.start(g)
