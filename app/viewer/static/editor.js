@@ -1,9 +1,10 @@
 /* Delineate viewer: editing a road job's graph with the service's editing API.
  *
  * Tools: add a road traced between two clicked points (a), delete an edge by clicking it (d),
- * join two vertices (j), move a vertex (m: the vertex, then its place), follow a road from a
- * click towards a second click (f: POST /v1/follow, added as a road), undo (u or Ctrl+Z), the
- * next dubious edge (n), cancel (Esc). Each edit
+ * join two vertices (j), move a vertex (m: the vertex, then its place), split an edge where it
+ * is clicked (s: a new vertex there), follow a road from a click towards a second click
+ * (f: POST /v1/follow, added as a road), undo (u or Ctrl+Z), the next dubious edge (n),
+ * cancel (Esc). Each edit
  * is a new version of the caller's graph (POST /jobs/{id}/graph/edits, /graph/undo, made on the
  * version shown: base_version); the layer is redrawn from the answer and, when the job had a
  * reference, the scores are computed again (POST /jobs/{id}/graph/evaluate).
@@ -16,16 +17,17 @@
   const viewer = window.delineate;
   const $ = (id) => document.getElementById(id);
   const HINTS = {
-    idle: "a: add a road · d: delete an edge · j: join · m: move a vertex · f: follow a road · " +
-          "u: undo · n: next dubious",
+    idle: "a: add a road · d: delete an edge · j: join · m: move a vertex · s: split an edge · " +
+          "f: follow a road · u: undo · n: next dubious",
     add: "Click the two ends of the road to add (it is traced on the image). Esc cancels.",
     delete: "Click an edge to delete it. Esc cancels.",
     join: "Click two vertices to join them. Esc cancels.",
     move: "Click a vertex, then where it should be. Esc cancels.",
+    split: "Click an edge where it should be split (a new vertex there). Esc cancels.",
     follow: "Click a point on a road, then a point ahead along it. Esc cancels.",
   };
   const TOOLS = [["add", "edit-add"], ["delete", "edit-delete"], ["join", "edit-join"], ["move", "edit-move"],
-                 ["follow", "edit-follow"]];
+                 ["split", "edit-split"], ["follow", "edit-follow"]];
   const MAX_POINTS = 200;  // of an added road (the API's limit)
   const editor = { available: null, job: null, version: null, mode: "idle", points: [], marks: null,
                    dubious: [], next: 0, busy: false, hasReference: false };
@@ -234,6 +236,11 @@
       edit({ action: "delete_edge", edge_id: p.edge_id }, `deleting edge ${p.edge_id}`);
       return true;
     }
+    if (editor.mode === "split" && p.kind === "road") {
+      edit({ action: "split_edge", edge_id: p.edge_id, at: [ev.latlng.lng, ev.latlng.lat] },
+           `splitting edge ${p.edge_id}`);
+      return true;
+    }
     if (editor.mode === "follow") {
       followPoint(ev.latlng);
       return true;
@@ -265,7 +272,7 @@
     if ((ev.ctrlKey || ev.metaKey) && key === "z") { ev.preventDefault(); edit(null, "undoing"); return; }
     if (ev.ctrlKey || ev.metaKey || ev.altKey) return;
     const actions = { a: () => setMode("add"), d: () => setMode("delete"), j: () => setMode("join"),
-                      m: () => setMode("move"), f: () => setMode("follow"),
+                      m: () => setMode("move"), s: () => setMode("split"), f: () => setMode("follow"),
                       u: () => edit(null, "undoing"), n: () => review(editor.next),
                       escape: () => { editor.mode = "idle"; setMode("idle"); } };
     if (actions[key]) { ev.preventDefault(); actions[key](); }
@@ -275,6 +282,7 @@
   $("edit-delete").addEventListener("click", () => setMode("delete"));
   $("edit-join").addEventListener("click", () => setMode("join"));
   $("edit-move").addEventListener("click", () => setMode("move"));
+  $("edit-split").addEventListener("click", () => setMode("split"));
   $("edit-follow").addEventListener("click", () => setMode("follow"));
   $("edit-undo").addEventListener("click", () => edit(null, "undoing"));
   $("edit-next").addEventListener("click", () => review(editor.next));

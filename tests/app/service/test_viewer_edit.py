@@ -231,3 +231,29 @@ def test_follow_a_road_from_a_click_towards_another(chrome, viewer_server, job):
              if f["properties"]["kind"] == "road" and f["properties"]["edge_id"] not in before]
     assert added and shapely.union_all(added).distance(seed) < 1e-4
     assert console_errors(chrome) == []
+
+
+def test_split_an_edge_where_it_is_clicked(chrome, viewer_server, job):
+    _show_all(chrome)
+    version, graph = _served(viewer_server, job)
+    roads = [f for f in graph["features"] if f["properties"]["kind"] == "road"]
+    longest = max(roads, key=lambda f: shapely.geometry.shape(f["geometry"]).length)
+    line = shapely.geometry.shape(longest["geometry"])
+    at = line.interpolate(0.5, normalized=True)
+    vertices = {f["properties"]["vertex_id"] for f in graph["features"] if f["properties"]["kind"] == "vertex"}
+    _key(chrome, "s")
+    assert chrome.execute_script("return document.body.dataset.editMode") == "split"
+    _click_at(chrome, at.x, at.y)
+    _wait_version(chrome, version + 1)
+    _, after = _served(viewer_server, job)
+    assert longest["properties"]["edge_id"] not in _edges(after)
+    assert len(_edges(after)) == len(_edges(graph)) + 1 and _edges(after) == _drawn_edges(chrome)
+    new = [f for f in after["features"]
+           if f["properties"]["kind"] == "vertex" and f["properties"]["vertex_id"] not in vertices]
+    assert len(new) == 1 and new[0]["properties"]["degree"] == 2
+    assert shapely.geometry.shape(new[0]["geometry"]).distance(at) < 5e-5  # within ~5 m of the click
+    pieces = [shapely.geometry.shape(f["geometry"]) for f in after["features"]
+              if f["properties"]["kind"] == "road" and f["properties"]["edge_id"] not in _edges(graph)]
+    assert sum(p.length for p in pieces) == pytest.approx(line.length, rel=1e-3)
+    _key(chrome, Keys.ESCAPE)
+    assert console_errors(chrome) == []
