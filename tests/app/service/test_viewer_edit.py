@@ -240,7 +240,8 @@ def test_split_an_edge_where_it_is_clicked(chrome, viewer_server, job):
     longest = max(roads, key=lambda f: shapely.geometry.shape(f["geometry"]).length)
     line = shapely.geometry.shape(longest["geometry"])
     at = line.interpolate(0.5, normalized=True)
-    vertices = {f["properties"]["vertex_id"] for f in graph["features"] if f["properties"]["kind"] == "vertex"}
+    vertices = {f["properties"]["vertex_id"] for f in graph["features"]
+                if f["properties"]["kind"] == "vertex"}
     _key(chrome, "s")
     assert chrome.execute_script("return document.body.dataset.editMode") == "split"
     _click_at(chrome, at.x, at.y)
