@@ -98,7 +98,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     spare strong spurs from 60 m (was 100 m); with a repetition bound of 0.35
     in the filter, the rural 4 m graph at ``balanced`` went 0.854/0.893 →
     0.863/0.900 (quality 0.782 → 0.795, APLS 0.459 → 0.483, junction recall
-    0.621 → 0.651; held-out seeds 0.843/0.898 → 0.851/0.900). A 14 px end
+    0.621 → 0.651, and 0.696 with the linker's oblique-T rule; held-out seeds
+    0.843/0.898 → 0.851/0.900, junction recall 0.596 → 0.662). A 14 px end
     search gained another 0.01 of completeness there but bridged erased
     pieces of the erased grid with links the MASK barely supports, so only
     ``complete`` uses it. ``complete`` keeps the 25 px extrapolation: in

@@ -65,6 +65,20 @@ def test_t_junction_by_tangent_extrapolation():
     assert res.counts.get("links_t-junction") == 1
 
 
+@pytest.mark.parametrize(("oblique_deg", "col"), [(0.0, 100 + 12 * np.cos(np.radians(30))),
+                                                  (60.0, 100 + 0.4 * 12 * np.cos(np.radians(30)))])
+def test_an_oblique_t_junction_is_pulled_back_from_the_tangent_hit(oblique_deg, col):
+    # an arm meeting the road at 30°, its end 6 px away: the ray hits 10.4 px past the foot
+    end = np.array([106.0, 100.0])
+    u = np.array([-np.sin(np.radians(30)), np.cos(np.radians(30))])
+    main, arm = _line(100, 0, 100, 199), np.vstack([end - 40 * u, end])
+    params = LinkerParams(min_spur_m=0, min_component_m=0, oblique_t_deg=oblique_deg)
+    res = link_segments([main, _line(*arm[0], *arm[1])], _mask([main]), SHAPE, params=params)
+    deg = _degrees(res)
+    assert (deg == 3).sum() == 1 and res.counts.get("links_t-junction") == 1
+    np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, col], atol=0.6)
+
+
 def test_two_choices_mean_no_link():
     # a dead end facing two parallel roads at the same distance: not obvious, so nothing
     a = _line(100, 10, 100, 90)
