@@ -105,7 +105,9 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     ``complete`` uses it. ``complete`` keeps the 25 px extrapolation: in
     suburban clutter (the imagery it is for) the longer one hits clutter
     first, and Massachusetts APLS at 2 m fell from 0.027/0.063/0.037 to
-    0.019/0.025/0.036 with it.
+    0.019/0.025/0.036 with it. For the same reason ``complete`` places a
+    T-junction at the tangent's hit (no oblique pull): with the pull, APLS on
+    tile 10078735 fell from 0.037 to 0.019.
 
     Raises
     ------
@@ -135,7 +137,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
                      max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
-                     end_search_px=14.0, tangent_search_px=25.0)
+                     end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m)
 
