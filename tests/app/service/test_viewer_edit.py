@@ -63,9 +63,15 @@ def _key(chrome, *keys: str) -> None:
 
 
 def _show_all(chrome) -> None:
-    """The whole image in view, at once (no animation)."""
-    chrome.execute_script("const image = delineate.view.layers['Orthophoto'].getBounds();"
-                          "delineate.map.stop(); delineate.map.fitBounds(image, {animate: false});")
+    """The whole image in view, at once, and no zoom animation left to move it afterwards.
+
+    A zoom animation still running (the review's, after `n`) sets its own view when it ends,
+    so the view is fitted again until none runs and the image is in it."""
+    until(lambda: chrome.execute_script(
+        "const map = delineate.map, image = delineate.view.layers['Orthophoto'].getBounds();"
+        "map.stop(); if (!map._animatingZoom) map.fitBounds(image, {animate: false});"
+        "return !map._animatingZoom && map.getBounds().pad(0.01).contains(image);"),
+        what="the whole image in view")
 
 
 def _click_at(chrome, lon: float, lat: float) -> None:
