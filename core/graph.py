@@ -68,13 +68,22 @@ class RoadGraph:
     graph: nx.MultiGraph = field(default_factory=nx.MultiGraph)
     crs: CRS = field(default_factory=lambda: CRS.from_epsg(3857))
     metadata: dict[str, Any] = field(default_factory=dict)
+    # The largest vertex id and the vertex count it was taken at, so that adding V vertices
+    # is O(V), not O(V²) (a 16,384² scene's graph has ~10⁵): rescanned when the count differs
+    # (a change made to ``graph`` directly) or the next id turns out to be taken.
+    _top_vertex: tuple[int, int] | None = field(default=None, init=False, repr=False, compare=False)
 
     # ------------------------------------------------------------------ building
 
     def add_vertex(self, xy: Sequence[float]) -> int:
-        """Add a vertex at `xy` and return its id."""
-        vid = max(self.graph.nodes, default=-1) + 1
+        """Add a vertex at `xy` and return its id (one more than the largest in use)."""
+        n = self.graph.number_of_nodes()
+        top = self._top_vertex
+        if top is None or top[1] != n or top[0] + 1 in self.graph:
+            top = (int(max(self.graph.nodes, default=-1)), n)
+        vid = top[0] + 1
         self.graph.add_node(vid, xy=tuple(float(v) for v in xy))
+        self._top_vertex = (vid, n + 1)
         return int(vid)
 
     def add_edge(self, u: int, v: int, geometry: LineString, **attrs: Any) -> int:
@@ -84,6 +93,12 @@ class RoadGraph:
         -------
         int
             The edge key (unique among the parallel edges of ``u, v``).
+
+        Notes
+        -----
+        Without an ``edge_id`` attribute the edge gets one more than the
+        largest in use, which takes a pass over the edges: builders of whole
+        graphs pass their own ids.
         """
         if u not in self.graph or v not in self.graph:
             raise InvalidInputError(f"edge ({u}, {v}) names a vertex that does not exist")
@@ -144,11 +159,12 @@ class RoadGraph:
         for i, (x, y) in enumerate(lg.nodes):
             g.graph.add_node(i, xy=(float(x), float(y)))
         tree = shapely.STRtree(list(lines)) if attrs is not None and len(lines) else None
-        for e in lg.edges:
-            extra: dict[str, Any] = {}
+        own_ids = attrs is not None and any("edge_id" in a for a in attrs)
+        for i, e in enumerate(lg.edges):
+            extra: dict[str, Any] = {} if own_ids else {"edge_id": i}
             if tree is not None and attrs is not None:
                 mid = e.geometry.interpolate(0.5, normalized=True)
-                extra = dict(attrs[int(tree.nearest(mid))])
+                extra.update(attrs[int(tree.nearest(mid))])
             g.add_edge(e.u, e.v, e.geometry, **extra)
         return g
 

@@ -252,7 +252,7 @@ def _mask_support(rc: np.ndarray, mask: PackedMask) -> float:
     win = ndimage.binary_dilation(mask.window(r0, r1, c0, c1), structure=np.ones((3, 3), bool))
     line = LineString(rc)
     n = max(2, int(line.length) + 1)
-    pts = np.array([line.interpolate(t).coords[0] for t in np.linspace(0, line.length, n)])
+    pts = shapely.get_coordinates(shapely.line_interpolate_point(line, np.linspace(0, line.length, n)))
     rr = np.clip(np.round(pts[:, 0]).astype(int) - r0, 0, win.shape[0] - 1)
     cc = np.clip(np.round(pts[:, 1]).astype(int) - c0, 0, win.shape[1] - 1)
     return float(win[rr, cc].mean())
@@ -309,9 +309,9 @@ def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str)
     for n in used:
         x, y = grid.xy(np.array([linked.nodes[n][0]]), np.array([linked.nodes[n][1]]))
         ids[n] = g.add_vertex((float(x[0]), float(y[0])))
-    for e in linked.edges:
+    for i, e in enumerate(linked.edges):
         x, y = grid.xy(e.rc[:, 0], e.rc[:, 1])
         attrs = _grade(e, ld.segments, ld.mask, res, bool(deg[e.u] == 1 or deg[e.v] == 1), p)
-        g.add_edge(ids[e.u], ids[e.v], LineString(np.column_stack([x, y])), **attrs)
+        g.add_edge(ids[e.u], ids[e.v], LineString(np.column_stack([x, y])), edge_id=i, **attrs)
     g.metadata["version"] = __version__
     return g

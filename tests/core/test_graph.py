@@ -37,6 +37,28 @@ def test_edge_geometry_runs_from_u_to_v_even_if_given_reversed():
     assert d["geometry"].coords[0] == (0.0, 0.0) and d["geometry"].coords[-1] == (10.0, 0.0)
 
 
+def test_new_ids_stay_unique_when_the_networkx_graph_is_changed_directly():
+    g = RoadGraph(crs=UTM)
+    vs = [g.add_vertex((float(i), 0.0)) for i in range(4)]
+    for i in range(3):
+        g.add_edge(vs[i], vs[i + 1], LineString([(i, 0), (i + 1, 0)]))
+    assert vs == [0, 1, 2, 3] and [g.graph[i][i + 1][0]["edge_id"] for i in range(3)] == [0, 1, 2]
+    # the largest id removed behind the graph's back is free again, as before
+    g.graph.remove_edge(vs[2], vs[3])
+    g.add_edge(vs[2], vs[3], LineString([(2, 0), (3, 0)]))
+    assert sorted(d["edge_id"] for *_, d in g.edges()) == [0, 1, 2]
+    # vertices and edges added directly, larger ids included, are never handed out again
+    g.graph.add_node(40, xy=(9.0, 9.0))
+    g.graph.add_edge(vs[0], 40, geometry=LineString([(0, 0), (9, 9)]), edge_id=70)
+    assert g.add_vertex((5.0, 5.0)) == 41
+    g.graph.remove_node(41)
+    g.graph.add_node(42, xy=(1.0, 1.0))  # same count as before, so only the id check sees it
+    assert g.add_vertex((6.0, 6.0)) == 43 and g.graph.nodes[42]["xy"] == (1.0, 1.0)
+    g.add_edge(vs[3], 43, LineString([(3, 0), (6, 6)]))
+    assert max(d["edge_id"] for *_, d in g.edges()) == 71
+    assert len({d["edge_id"] for *_, d in g.edges()}) == g.n_edges == 5
+
+
 def test_geojson_from_and_to_are_where_the_geometry_starts_and_ends():
     g = RoadGraph(crs=UTM)
     a, b = g.add_vertex((420000, 4510000)), g.add_vertex((420010, 4510000))
