@@ -10,12 +10,14 @@ from __future__ import annotations
 import json
 import os
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from core.errors import OutputExistsError
 
-__all__ = ["atomic_write_bytes", "atomic_write_json", "atomic_write_text", "check_output"]
+__all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "atomic_write_text",
+           "check_output"]
 
 
 def check_output(path: str | os.PathLike[str], *, overwrite: bool) -> Path:
@@ -51,12 +53,24 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, overwrite: 
     pathlib.Path
         The written path.
     """
+    return atomic_write_chunks(path, (data,), overwrite=overwrite)
+
+
+def atomic_write_chunks(path: str | os.PathLike[str], chunks: Iterable[bytes], *,
+                        overwrite: bool = False) -> Path:
+    """Write the concatenation of `chunks` to `path` atomically, one chunk in memory at a time.
+
+    The target is checked before the first chunk is made; if making a chunk
+    raises, the temporary file is removed and the error propagates (nothing
+    is left at `path`). Otherwise as :func:`atomic_write_bytes`.
+    """
     out = check_output(path, overwrite=overwrite)
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
     try:
         with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
+            for chunk in chunks:
+                fh.write(chunk)
             fh.flush()
             os.fsync(fh.fileno())
         os.chmod(tmp, 0o644)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,7 +29,7 @@ from shapely.geometry import mapping, shape
 from shapely.geometry.base import BaseGeometry
 
 from core.errors import CRSError, EmptyInputError, InvalidInputError, VectorIOError
-from core.fileio import atomic_write_text
+from core.fileio import atomic_write_chunks
 from core.raster import local_utm_crs
 
 __all__ = [
@@ -374,18 +374,26 @@ def write_geojson(
     """
     feats = list(features)
     geoms = reproject([f.geometry for f in feats], crs, WGS84)
-    out_features = []
-    for g, f in zip(geoms, feats, strict=True):
-        out_features.append({"type": "Feature", "properties": _jsonable(dict(f.properties)),
-                             "geometry": _geometry_json(g, digits)})
     doc: dict[str, Any] = {"type": "FeatureCollection"}
     for key, value in (members or {}).items():
         if key in ("type", "features", "crs"):
             raise InvalidInputError(f"{key!r} cannot be a foreign member")
         doc[key] = _jsonable(value)
-    doc["features"] = out_features
-    text = json.dumps(doc, ensure_ascii=False, allow_nan=False, separators=(",", ":"))
-    return atomic_write_text(path, text + "\n", overwrite=overwrite)
+
+    def dumps(obj: Any) -> bytes:
+        return json.dumps(obj, ensure_ascii=False, allow_nan=False, separators=(",", ":")).encode()
+
+    def chunks() -> Iterator[bytes]:
+        # the same bytes as dumping the whole document at once, one feature in memory at a
+        # time (a 16,384² scene's 87 MB graph took 600 MB more to write as one document)
+        yield dumps(doc)[:-1] + b',"features":['  # doc holds "type", so a comma follows
+        for i, (g, f) in enumerate(zip(geoms, feats, strict=True)):
+            feature = {"type": "Feature", "properties": _jsonable(dict(f.properties)),
+                       "geometry": _geometry_json(g, digits)}
+            yield (b"," if i else b"") + dumps(feature)
+        yield b"]}\n"
+
+    return atomic_write_chunks(path, chunks(), overwrite=overwrite)
 
 
 def _geometry_json(geom: BaseGeometry, digits: int) -> dict[str, Any]:

@@ -145,6 +145,19 @@ def test_write_refuses_existing_file(tmp_path):
     assert props == {"v": 3, "x": None}
 
 
+def test_a_feature_that_cannot_be_written_leaves_the_old_file_and_no_part_file(tmp_path):
+    path = write_geojson(tmp_path / "a.geojson", [Feature(Point(420000, 4510000), {"n": 1})], crs=UTM18)
+    before = path.read_bytes()
+    feats = [Feature(Point(420000 + i, 4510000), {"n": i}) for i in range(50)]
+    feats.append(Feature(Point(420100, 4510000), {"n": object()}))  # fails after 50 streamed features
+    with pytest.raises(TypeError):
+        write_geojson(path, feats, crs=UTM18, overwrite=True)
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == ["a.geojson"]
+    with pytest.raises(TypeError):
+        write_geojson(tmp_path / "b.geojson", feats, crs=UTM18)
+    assert not (tmp_path / "b.geojson").exists()
+
+
 def test_local_metric_crs():
     assert local_metric_crs([Point(-115.17, 36.2)], WGS84) == CRS.from_epsg(32611)
     assert local_metric_crs([Point(420000, 4510000)], UTM18) == UTM18
