@@ -32,6 +32,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import cv2
 import numpy as np
 import shapely
 from shapely import LineString
@@ -243,25 +244,45 @@ def _is_strong(s: RoadSeg) -> bool:
         sc.roughness > 0.07)
 
 
-def _mask_support(rc: np.ndarray, mask: PackedMask) -> float:
-    """Share of an edge's length (sampled every pixel) within one pixel of a MASK point."""
-    from scipy import ndimage
-
-    r0, c0 = np.floor(rc.min(axis=0)).astype(int) - 2
-    r1, c1 = np.ceil(rc.max(axis=0)).astype(int) + 3
-    win = ndimage.binary_dilation(mask.window(r0, r1, c0, c1), structure=np.ones((3, 3), bool))
-    line = LineString(rc)
-    n = max(2, int(line.length) + 1)
-    pts = shapely.get_coordinates(shapely.line_interpolate_point(line, np.linspace(0, line.length, n)))
-    rr = np.clip(np.round(pts[:, 0]).astype(int) - r0, 0, win.shape[0] - 1)
-    cc = np.clip(np.round(pts[:, 1]).astype(int) - c0, 0, win.shape[1] - 1)
-    return float(win[rr, cc].mean())
+def _dilated(mask: PackedMask, strip: int = 1024) -> np.ndarray:
+    """The MASK grown by one pixel (3×3), packed, with a one-pixel frame: row/col -1 is index 0."""
+    h, w = mask.shape
+    parts = []
+    for a in range(-1, h + 1, strip):
+        b = min(a + strip, h + 1)
+        win = mask.window(a - 1, b + 1, -2, w + 2).view(np.uint8)
+        grown = cv2.dilate(win, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        parts.append(np.packbits(np.asarray(grown[1:-1, 1:-1], dtype=np.uint8), axis=1))
+    return np.vstack(parts)
 
 
-def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], mask: PackedMask, res_m: float,
+def _mask_supports(rcs: list[np.ndarray], mask: PackedMask) -> np.ndarray:
+    """Per edge, the share of its length (sampled every pixel) within one pixel of a MASK point.
+
+    All edges are sampled at once against the MASK grown once (it was a
+    window and a dilation per edge: 12 s of a 16,384² scene's 57k edges).
+    """
+    if not rcs:
+        return np.zeros(0)
+    grown = _dilated(mask)
+    h, w = mask.shape
+    lines = shapely.linestrings(np.vstack(rcs), indices=np.repeat(np.arange(len(rcs)), [len(r) for r in rcs]))
+    lengths = shapely.length(lines)
+    n = np.maximum(2, lengths.astype(int) + 1)
+    owner = np.repeat(np.arange(len(rcs)), n)
+    first = np.r_[0, np.cumsum(n)[:-1]]
+    step = np.arange(len(owner)) - first[owner]
+    at = lengths[owner] * step / (n[owner] - 1)
+    pts = shapely.get_coordinates(shapely.line_interpolate_point(lines[owner], at))
+    rr = np.clip(np.round(pts[:, 0]).astype(int), -1, h) + 1
+    cc = np.clip(np.round(pts[:, 1]).astype(int), -1, w) + 1
+    hit = (grown[rr, cc >> 3] >> (7 - (cc & 7))) & 1
+    return np.bincount(owner, weights=hit, minlength=len(rcs)) / n
+
+
+def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float,
            dead_end: bool, p: RoadParams) -> dict[str, Any]:
-    """Width, confidence, dubious flags and evidence of one edge."""
-    support = _mask_support(e.rc, mask)
+    """Width, confidence, dubious flags and evidence of one edge (`support`: its MASK support)."""
     members = [segs[i] for i in e.seg_indices if 0 <= i < len(segs)]
     weights = np.array([s.scores.length_px for s in members]) if members else np.zeros(0)
     width = float(np.average([s.scores.width_m for s in members], weights=weights)) if members else None
@@ -309,9 +330,10 @@ def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str)
     for n in used:
         x, y = grid.xy(np.array([linked.nodes[n][0]]), np.array([linked.nodes[n][1]]))
         ids[n] = g.add_vertex((float(x[0]), float(y[0])))
+    supports = _mask_supports([e.rc for e in linked.edges], ld.mask)
     for i, e in enumerate(linked.edges):
         x, y = grid.xy(e.rc[:, 0], e.rc[:, 1])
-        attrs = _grade(e, ld.segments, ld.mask, res, bool(deg[e.u] == 1 or deg[e.v] == 1), p)
+        attrs = _grade(e, ld.segments, float(supports[i]), res, bool(deg[e.u] == 1 or deg[e.v] == 1), p)
         g.add_edge(ids[e.u], ids[e.v], LineString(np.column_stack([x, y])), edge_id=i, **attrs)
     g.metadata["version"] = __version__
     return g
