@@ -266,9 +266,11 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     out = []
     pts = shapely.points(ends.pos)
     e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
+    if not len(e_idx):
+        return out
     order = np.argsort(e_idx, kind="stable")  # group the hits by end in one pass (was O(ends × hits))
     e_idx, l_idx = e_idx[order], l_idx[order]
-    starts = np.flatnonzero(np.r_[True, e_idx[1:] != e_idx[:-1]]) if len(e_idx) else np.zeros(0, int)
+    starts = np.flatnonzero(np.r_[True, e_idx[1:] != e_idx[:-1]])
     for e, group in zip(e_idx[starts], np.split(l_idx, starts[1:]), strict=True):
         cand = [int(j) for j in group if j != ends.seg[e]]
         if not cand:
