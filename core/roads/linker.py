@@ -263,7 +263,7 @@ def _evidence(mask: object, a: np.ndarray, b: np.ndarray, margin: int = 6) -> tu
 def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shapely.STRtree,
                  lines: list[LineString]) -> list[Link]:
     """Ends within `touch_m` of another seg's interior: join to the nearest point (no test)."""
-    out = []
+    out: list[Link] = []
     pts = shapely.points(ends.pos)
     e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     if not len(e_idx):
