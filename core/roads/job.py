@@ -266,16 +266,21 @@ def _mask_supports(rcs: list[np.ndarray], mask: PackedMask) -> np.ndarray:
         return np.zeros(0)
     grown = _dilated(mask)
     h, w = mask.shape
-    lines = shapely.linestrings(np.vstack(rcs), indices=np.repeat(np.arange(len(rcs)), [len(r) for r in rcs]))
-    lengths = shapely.length(lines)
+    # arc length along all edges laid end to end, one unit apart, so that one np.interp
+    # samples every edge (GEOS interpolation walks the line per point: O(n²) on long edges)
+    xy = np.vstack(rcs)
+    sizes = np.array([len(r) for r in rcs])
+    step = np.hypot(*np.diff(xy, axis=0).T)
+    step[np.cumsum(sizes)[:-1] - 1] = 1.0  # from one edge's last vertex to the next one's first
+    arc = np.r_[0.0, np.cumsum(step)]
+    start = arc[np.r_[0, np.cumsum(sizes)[:-1]]]
+    lengths = arc[np.cumsum(sizes) - 1] - start
     n = np.maximum(2, lengths.astype(int) + 1)
     owner = np.repeat(np.arange(len(rcs)), n)
     first = np.r_[0, np.cumsum(n)[:-1]]
-    step = np.arange(len(owner)) - first[owner]
-    at = lengths[owner] * step / (n[owner] - 1)
-    pts = shapely.get_coordinates(shapely.line_interpolate_point(lines[owner], at))
-    rr = np.clip(np.round(pts[:, 0]).astype(int), -1, h) + 1
-    cc = np.clip(np.round(pts[:, 1]).astype(int), -1, w) + 1
+    at = start[owner] + lengths[owner] * (np.arange(len(owner)) - first[owner]) / (n[owner] - 1)
+    rr = np.clip(np.round(np.interp(at, arc, xy[:, 0])).astype(int), -1, h) + 1
+    cc = np.clip(np.round(np.interp(at, arc, xy[:, 1])).astype(int), -1, w) + 1
     hit = (grown[rr, cc >> 3] >> (7 - (cc & 7))) & 1
     return np.bincount(owner, weights=hit, minlength=len(rcs)) / n
 
