@@ -7,6 +7,9 @@ apart (``workers_peak_rss_mb`` is the largest worker). Prints JSON.
 
 Targets (issue 3): ≥ 2 Mpx/s of LD-resolution pixels, 16k² ≤ 18 × the 4k²
 time, peak RSS ≤ 2 GiB at 16k², the 20,000² 1 m input in ≤ 3 minutes.
+The whole graph job (LD → SF → SNL, issue 4) is timed up to 4k², and with
+``--big`` at 16k² too (one run), with its own time ratios: it must scale like
+the segments do.
 
     .venv/bin/python bench/ld.py [--sizes 1024 4096 16384] [--big] [--runs 3]
 """
@@ -93,16 +96,16 @@ def main() -> None:
     rows = []
     for size in args.sizes:
         runs = args.runs if size <= 4096 else 1
-        stages = ("segments", "graph") if size <= 4096 else ("segments",)
+        stages = ("segments", "graph") if size <= 4096 or args.big else ("segments",)
         for stage in stages:
             rows.append(run(scene(size, 4.0), 4.0, workers=args.workers, stage=stage, runs=runs))
             print(json.dumps(rows[-1]), file=sys.stderr)  # each result as soon as it is known
     report["scaling"] = rows
-    seg_rows = {r["ld_pixels"]: r for r in rows if r["stage"] == "segments"}
-    sizes = sorted(seg_rows)
-    report["time_ratios"] = {
-        f"{b}/{a} px": round(seg_rows[b]["median_wall_s"] / seg_rows[a]["median_wall_s"], 2)
-        for a, b in itertools.pairwise(sizes)}
+    for stage, key in (("segments", "time_ratios"), ("graph", "graph_time_ratios")):
+        by_px = {r["ld_pixels"]: r for r in rows if r["stage"] == stage}
+        report[key] = {
+            f"{b}/{a} px": round(by_px[b]["median_wall_s"] / by_px[a]["median_wall_s"], 2)
+            for a, b in itertools.pairwise(sorted(by_px))}
     if args.big:
         report["big_1m"] = run(scene(20000, 1.0), 4.0, workers=args.workers, stage="segments", runs=1)
     print(json.dumps(report, indent=2))
