@@ -22,6 +22,12 @@ import socket
 import uuid
 from typing import Any
 
+# Imported here, so on a Dask worker whoever unpickles the first task imports them (on the
+# worker's event loop, one task after another): otherwise a road job's thread importing
+# rasterio (through core.roads.job) can race the event loop unpickling another job's LD tile
+# (core.roads.pipeline imports rasterio too), and one of them sees rasterio half-initialised
+# ("cannot import name guard_transform"; seen in CI with two jobs on two workers).
+import core.roads.job  # noqa: F401
 from app.jobs.backends import open_store
 from app.jobs.store import JobStore
 from app.settings import Settings
