@@ -262,8 +262,11 @@ def test_callbacks_are_posted_and_retried(server, small):
             )
             job_id = r.json()["jobID"]
             wait_job(c, job_id)
-        deadline = time.monotonic() + 20
-        while time.monotonic() < deadline and len([p for p, _ in _Hook.calls if p == "/done"]) < 1:
+        # two callbacks and the retry of the first (answered 503): the hook must stay up until the
+        # retry has come, which can be after the job's last callback when the job is quick
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not (
+                len(_Hook.calls) >= 3 and "/done" in [p for p, _ in _Hook.calls]):
             time.sleep(0.1)
     finally:
         hook.shutdown()
