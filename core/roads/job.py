@@ -44,6 +44,7 @@ from core.raster import ground_resolution
 from core.roads.linker import LinkerParams, link_segments
 from core.roads.network import LinkerResult, PixelEdge
 from core.roads.pipeline import RESCUABLE, LDParams, LDResult, PackedMask, RoadSeg, delineate_segments
+from core.roads.ragged import Polylines
 
 __all__ = ["OPERATING_POINTS", "RoadParams", "RoadsResult", "extract_roads", "operating_point"]
 
@@ -266,15 +267,12 @@ def _mask_supports(rcs: list[np.ndarray], mask: PackedMask) -> np.ndarray:
         return np.zeros(0)
     grown = _dilated(mask)
     h, w = mask.shape
-    # arc length along all edges laid end to end, one unit apart, so that one np.interp
-    # samples every edge (GEOS interpolation walks the line per point: O(n²) on long edges)
-    xy = np.vstack(rcs)
-    sizes = np.array([len(r) for r in rcs])
-    step = np.hypot(*np.diff(xy, axis=0).T)
-    step[np.cumsum(sizes)[:-1] - 1] = 1.0  # from one edge's last vertex to the next one's first
-    arc = np.r_[0.0, np.cumsum(step)]
-    start = arc[np.r_[0, np.cumsum(sizes)[:-1]]]
-    lengths = arc[np.cumsum(sizes) - 1] - start
+    # one np.interp along the edges' global arc samples them all (GEOS interpolation walks
+    # the line for every point: quadratic on long edges)
+    lines = Polylines.from_list(rcs)
+    xy = lines.points
+    arc, start = lines.global_arc()
+    lengths = arc[lines.offsets[1:] - 1] - start
     n = np.maximum(2, lengths.astype(int) + 1)
     owner = np.repeat(np.arange(len(rcs)), n)
     first = np.r_[0, np.cumsum(n)[:-1]]
