@@ -30,7 +30,29 @@ the image across the seg:
 * **repetition** — the paper's repeated structure, made concrete: the share
   of the seg that has parallel MASK lines of the same polarity on *both*
   sides within a few pixels, which is what field furrows and roof ridges
-  look like and a road (even beside another road) does not.
+  look like and a road (even beside another road) does not;
+* **water** — the SNL section of the report expects "non-road structures
+  (e.g., a river)" to get through the earlier filters, and they did: the
+  light strip of a river bank between the water and a dark forest is a
+  light line with two near sides, and the water of a 20 m river measures
+  under the width bound. Our addition: water is the darkest thing in a
+  scene (the LD pipeline stretches the image between its 0.5 and 99.5
+  percentiles, and open water lies at the bottom of that range), so we
+  measure the brightness of a band beside the seg on each side
+  (``water_band_m`` from the centre line) and of its centre. A light seg
+  whose darker side is water (under ``max_water_level``) while the other
+  side is land (``water_side_ratio`` times brighter; water on both sides
+  is a bridge deck), and a dark seg whose centre is water, are rejected.
+  On ten rural scenes at 4 m, ten of the eleven light bank segs the filter
+  kept had their water side at 0.03–0.06 and the other side 2.7–3.3 times
+  brighter, and the two river lines a centre of 0.01; no road-seg's darker
+  side was under 0.10 but one 47 m seg. The ratio keeps the light roads of
+  dark scenes (the grid's dark blocks at 0.05–0.08, a mountain road in
+  shade at 0.05 beside 0.10). Graph at 4 m, balanced, 8 m tolerance:
+  rural 0.862/0.901 → 0.860/0.931 (river false positives 2.77 → 0.18 km),
+  held-out seeds 11–20 0.851/0.900 → 0.850/0.915, complete 0.891/0.704 →
+  0.890/0.754; grid and mountain scenes unchanged; Massachusetts at 2 m
+  complete (8 m) quality 0.163/0.406/0.150 → 0.174/0.406/0.151.
 
 Salient points are local maxima of the turning angle measured over
 ``split_window_px`` of arc on each side (a robust stand-in for the
@@ -118,6 +140,16 @@ class SemanticFilterParams:
         for 0.927 → 0.923 correctness; the Massachusetts tiles were unchanged.
     profile_half_px : float
         Half-length of the cross profiles.
+    max_water_level : float
+        Brightness (on the 0–1 stretch of the LD pipeline) under which a
+        band beside the seg, or a dark seg's centre, is water. 0 turns the
+        water test off.
+    water_side_ratio : float
+        A light seg beside water is a bank only when its other side is at
+        least this many times brighter than the water side.
+    water_band_m : (float, float)
+        The band beside the seg, in metres from its centre line (at least
+        2 px from it at coarse resolutions).
     """
 
     split_turn_deg: float = 40.0
@@ -142,6 +174,9 @@ class SemanticFilterParams:
     narrow_px: float = 1.75
     narrow_roughness_factor: float = 1.6
     profile_half_px: float = 8.0
+    max_water_level: float = 0.06
+    water_side_ratio: float = 2.5
+    water_band_m: tuple[float, float] = (6.0, 24.0)
 
     def __post_init__(self) -> None:
         if self.min_length_px <= 0 or self.sure_length_px < self.min_length_px:
@@ -151,6 +186,10 @@ class SemanticFilterParams:
         for name in ("min_direction_consistency", "min_contrast_consistency", "max_repetition"):
             if not 0 <= getattr(self, name) <= 1:
                 raise InvalidParameterError(f"{name} must be in [0, 1]")
+        if not 0 <= self.water_band_m[0] < self.water_band_m[1]:
+            raise InvalidParameterError("need 0 <= water_band_m[0] < water_band_m[1]")
+        if self.max_water_level < 0 or self.water_side_ratio < 1:
+            raise InvalidParameterError("need max_water_level >= 0 and water_side_ratio >= 1")
 
 
 @dataclass(frozen=True)
@@ -170,6 +209,9 @@ class SegScores:
     repetition: float
     polarity: int
     snr: float
+    water_side: float = 1.0
+    water_other_side: float = 1.0
+    water_centre: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -265,6 +307,7 @@ class _Batch:
     repetition: np.ndarray
     polarity: np.ndarray
     snr: np.ndarray
+    water: np.ndarray  # (k, 3): darker side band, brighter side band, centre
 
 
 def _direction_consistency(segs: Polylines) -> np.ndarray:
@@ -426,6 +469,23 @@ def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contras
     return out / np.maximum(np.abs(contrast), 1e-6)
 
 
+def _water(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, sid: np.ndarray, k: int,
+           resolution_m: float, band_m: tuple[float, float]) -> np.ndarray:
+    """Per seg: median brightness of the darker and the brighter side band, and of the centre.
+
+    The bands run from ``band_m[0]`` to ``band_m[1]`` metres out on each
+    side (at least 2 px out, and 2 px wide); the sides keep their meaning
+    along a seg because the normals follow its direction.
+    """
+    near = max(2.0, band_m[0] / resolution_m)
+    far = max(near + 2.0, band_m[1] / resolution_m)
+    offsets, v = _profiles(image, pts, normal, far)
+    left = grouped_median(v[:, offsets <= -near].mean(axis=1).astype(float), sid, k)
+    right = grouped_median(v[:, offsets >= near].mean(axis=1).astype(float), sid, k)
+    centre = grouped_median(v[:, np.abs(offsets) <= 0.5].mean(axis=1).astype(float), sid, k)
+    return np.stack([np.minimum(left, right), np.maximum(left, right), centre], axis=1)
+
+
 def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: float,
              p: SemanticFilterParams) -> _Batch:
     k = len(segs)
@@ -458,6 +518,7 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
+        water=_water(image, pts, normal, sid, k, resolution_m, p.water_band_m),
     )
 
 
@@ -484,6 +545,11 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
         ("edge", (b.asymmetry > p.max_asymmetry) | ~(b.sidedness >= p.min_sidedness)),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
+        # a light line with water on one side only (a bank; both sides: a bridge), or water itself
+        ("water", ((b.polarity > 0) & (b.water[:, 0] < p.max_water_level)
+                   & (b.water[:, 1] >= p.water_side_ratio * b.water[:, 0])
+                   & (b.water[:, 1] >= p.max_water_level))
+         | ((b.polarity < 0) & (b.water[:, 2] < p.max_water_level))),
         ("one-sided and rough",
          (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided * slack)),
         ("rough", b.roughness > slack * np.where(
@@ -557,6 +623,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             contrast_consistency=float(b.consistency[i]), uniformity=float(b.uniformity[i]),
             roughness=float(b.roughness[i]), sidedness=float(b.sidedness[i]),
             repetition=float(b.repetition[i]),
-            polarity=int(b.polarity[i]), snr=float(b.snr[i]))
+            polarity=int(b.polarity[i]), snr=float(b.snr[i]),
+            water_side=float(b.water[i, 0]), water_other_side=float(b.water[i, 1]),
+            water_centre=float(b.water[i, 2]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out

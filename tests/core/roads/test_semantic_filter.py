@@ -51,6 +51,67 @@ def test_road_accepted_river_rejected_as_too_wide():
     assert road.polarity == 1 and road.width_m == pytest.approx(10, abs=4)
 
 
+def _near(segs, row, tol=2.0):
+    return [s for s in segs if abs(np.median(s.rc[:, 0]) - row) < tol]
+
+
+def test_river_bank_rejected_as_water_and_road_in_forest_kept():
+    """The light bank between water and a dark forest looks like a road through the forest."""
+    rng = np.random.default_rng(3)
+    img = np.full((200, 300), 0.15, np.float32) + rng.normal(0, 0.02, (200, 300)).astype(np.float32)
+    yy = np.arange(200)[:, None]
+    img += 0.25 * (np.abs(yy - 40) < 1.25)  # a 10 m light road through the forest
+    img[120:126] = 0.03 + rng.normal(0, 0.01, (6, 300))  # 24 m of water below ...
+    img += 0.25 * (np.abs(yy - 118) < 1.25)  # ... its light bank
+    segs, _ = _run(img)
+    bank, road = _near(segs, 118), _near(segs, 40)
+    assert bank and all(not s.accepted and "water" in s.reasons for s in bank)
+    assert bank[0].scores.water_side < 0.06
+    assert bank[0].scores.water_other_side > 2.5 * bank[0].scores.water_side
+    assert road and any(s.accepted for s in road) and all("water" not in s.reasons for s in road)
+    # the test is what rejects the bank: without it the bank is a road
+    segs, _ = _run(img, max_water_level=0.0)
+    assert any(s.accepted for s in _near(segs, 118))
+
+
+def test_light_road_between_dark_fields_is_not_a_bank():
+    """A scene dark all over: a side at 0.05 is not water when the other side is not much brighter."""
+    rng = np.random.default_rng(5)
+    img = np.full((160, 300), 0.08, np.float32) + rng.normal(0, 0.01, (160, 300)).astype(np.float32)
+    img[:80] = 0.05 + rng.normal(0, 0.01, (80, 300))
+    yy = np.arange(160)[:, None]
+    img += 0.3 * (np.abs(yy - 80) < 1.25)
+    segs, _ = _run(img)
+    road = _near(segs, 80)
+    assert road and road[0].scores.water_side < 0.06
+    assert all("water" not in s.reasons for s in road) and any(s.accepted for s in road)
+
+
+def test_water_line_rejected_but_asphalt_and_a_bridge_kept():
+    rng = np.random.default_rng(4)
+    img = _background((240, 300), seed=4)
+    yy, xx = np.arange(240)[:, None], np.arange(300)[None, :]
+    img[np.broadcast_to(np.abs(yy - 40) < 2.0, img.shape)] = 0.02  # a 16 m channel of water
+    img -= 0.25 * (np.abs(yy - 90) < 1.25)  # a 10 m asphalt road
+    img[140:230] = 0.03 + rng.normal(0, 0.01, (90, 300))  # a wide river ...
+    img[140:230] += 0.5 * (np.abs(xx - 150) < 1.25)  # ... and a bridge over it
+    segs, _ = _run(img)
+    water = _near(segs, 40)
+    assert water and all(not s.accepted and "water" in s.reasons for s in water)
+    assert water[0].scores.water_centre < 0.08
+    assert any(s.accepted for s in _near(segs, 90))
+    bridge = [s for s in segs if abs(np.median(s.rc[:, 1]) - 150) < 2 and np.median(s.rc[:, 0]) > 150]
+    assert bridge and all("water" not in s.reasons for s in bridge)
+    assert sum(s.scores.length_px for s in bridge if s.accepted) > 50
+
+
+def test_bad_water_band_refused():
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(water_band_m=(10.0, 5.0))
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(water_side_ratio=0.5)
+
+
 def test_furrows_rejected_as_repeated_structure():
     img = _background((300, 300))
     xx = np.arange(300)[None, :]
