@@ -44,9 +44,10 @@ the image across the seg:
   side is land (``water_side_ratio`` times brighter; water on both sides
   is a bridge deck), and a dark seg whose centre is water, are rejected.
   On ten rural scenes at 4 m, ten of the eleven light bank segs the filter
-  kept had their water side at 0.03–0.06 and the other side 2.7–3.3 times
-  brighter, and the two river lines a centre of 0.01; no road-seg's darker
-  side was under 0.10 but one 47 m seg. The ratio keeps the light roads of
+  kept had their water side at 0.03–0.06 and the other side 2.7–4.1 times
+  brighter, and the two river lines a centre of 0.01; of the 184 light
+  road-segs, the 1st percentile of the darker side was 0.107; one (47 m, at
+  0.04) is lost to the test, and no dark road-seg's centre was under 0.06. The ratio keeps the light roads of
   dark scenes (the grid's dark blocks at 0.05–0.08, a mountain road in
   shade at 0.05 beside 0.10). Graph at 4 m, balanced, 8 m tolerance:
   rural 0.862/0.901 → 0.860/0.931 (river false positives 2.77 → 0.18 km),
