@@ -88,6 +88,14 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     2 m complete (the setting for such imagery) it held (0.16/0.39/0.13 →
     0.16/0.41/0.15) and APLS rose on all three tiles.
 
+    ``balanced`` takes the conservative point's smoothness bound (arc RMS
+    1.2 px, not 0.9): of the segs that only that test rejected, 0.60 km lay on
+    road the graph missed and 0.04 km away from any road (ten rural scenes,
+    4 m). Graph 0.860/0.931 → 0.864/0.930 there, 0.850/0.915 → 0.853/0.914 on
+    the held-out seeds (APLS 0.505 → 0.516); the Massachusetts tiles at 4 m
+    were unchanged. ``complete`` keeps 0.9: at 2 m on Massachusetts APLS went
+    0.029/0.063/0.037 → 0.026/0.065/0.037 with 1.2.
+
     ``conservative`` also narrows the width bound to 16 m (the bank and water
     lines of a 20–40 m river measure up to 18 m), applies the one-sided test
     up to a sidedness of 0.875, and is more lenient on narrow segs' roughness
@@ -132,7 +140,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=float("inf"), strong_component_m=float("inf"))
     elif name == "balanced":
-        sf = replace(sf, max_roughness_one_sided=0.08)
+        sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
