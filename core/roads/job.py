@@ -247,10 +247,23 @@ def extract_roads(
 
 
 def _is_strong(s: RoadSeg) -> bool:
-    """A road-seg whose own evidence is strong: a clear, consistent, smooth line."""
+    """A road-seg whose own evidence is strong: a clear, consistent, smooth line.
+
+    The linker spares spurs and isolated pieces made of strong segs (see
+    ``LinkerParams.strong_spur_m``). SNR 3.5, contrast consistency 0.7, 15 px
+    and roughness 0.10 (was 4, 0.85, 20 px and 0.07): of the spurs the
+    linker deleted on ten rural scenes at 4 m, 2.68 km lay on road and
+    2.31 km off it, and most of the road ones failed the old bounds narrowly
+    (roughness 0.072–0.085, consistency 0.67–0.80). Graph at ``balanced``:
+    0.864/0.930 → 0.872/0.928 (quality 0.817 → 0.823, junction recall
+    0.696 → 0.720); held-out seeds 11–20 0.853/0.914 → 0.874/0.905 (quality
+    0.798 → 0.809, junction recall 0.662 → 0.701); Massachusetts at 2 m
+    complete and 4 m balanced within ±0.001 quality but tile 10528795 at
+    4 m (0.170 → 0.177).
+    """
     sc = s.scores
-    return sc.snr >= 4.0 and sc.contrast_consistency >= 0.85 and sc.length_px >= 20 and not (
-        sc.roughness > 0.07)
+    return sc.snr >= 3.5 and sc.contrast_consistency >= 0.7 and sc.length_px >= 15 and not (
+        sc.roughness > 0.10)
 
 
 def _dilated(mask: PackedMask, strip: int = 1024) -> np.ndarray:
