@@ -265,7 +265,7 @@ def apply_edit(text: str, edit: AddEdge | DeleteEdge | MoveVertex | Join | Split
             ends = [graph.xy(edit.a)[:2], graph.xy(edit.b)[:2]]
             line, _ = _traced(image, ends, graph.crs, graph.crs)
             coords = [ends[0], *list(line.coords)[1:-1], ends[1]]  # exactly at the two vertices
-            session.add_line(LineString(coords), kind="join")
+            session.add_line(LineString(coords), kind="join", between=(edit.a, edit.b))
         else:
             session.join(edit.a, edit.b)
     detail.update(session.edits[-1].detail)

@@ -5,7 +5,10 @@ add a road (a traced line, :func:`core.roads.tracing.trace`), delete an
 edge, move a vertex, join two ends. An :class:`EditSession` keeps the
 versions; :meth:`EditSession.undo` goes back one. A new line is noded into
 the graph: its ends snap to a vertex within ``snap_m`` or split the edge
-they touch, and edges it crosses are split at the crossing.
+they touch, and edges it crosses are split at the crossing. A line that
+meets an edge at under ``min_crossing_deg`` runs along it rather than
+across it (a trace beside a duplicate line near a junction grazes it back
+and forth): that is not a road crossing, and nothing is split there.
 """
 
 from __future__ import annotations
@@ -45,11 +48,15 @@ class EditSession:
     snap_m : float
         Ends of a new line this close to a vertex join it; this close to an
         edge, they split it.
+    min_crossing_deg : float
+        A new line crossing an edge at less than this angle grazes it: no
+        crossing vertex is made there.
     """
 
     versions: list[RoadGraph]
     edits: list[Edit] = field(default_factory=list)
     snap_m: float = 6.0
+    min_crossing_deg: float = 25.0
 
     @classmethod
     def start(cls, graph: RoadGraph, *, snap_m: float = 6.0) -> EditSession:
@@ -128,12 +135,19 @@ class EditSession:
         g.add_edge(a, b, LineString([g.xy(a)[:2], g.xy(b)[:2]]), confidence=1.0, source="edit")
         return self._commit(g, "join", vertices=[a, b])
 
-    def add_line(self, line: LineString, *, kind: str = "add_edge", **attrs: Any) -> int:
-        """Add a road along `line` (graph CRS), noded into the graph."""
+    def add_line(self, line: LineString, *, kind: str = "add_edge",
+                 between: tuple[int, int] | None = None, **attrs: Any) -> int:
+        """Add a road along `line` (graph CRS), noded into the graph.
+
+        `between` names the two vertices a traced join runs between: the
+        edges that already meet at them are not split where the line
+        crosses them (a trace wavering around its own end junction), since
+        the new road meets them at that vertex.
+        """
         if line.length <= 0:
             raise InvalidInputError("the new road has no length")
         g = self.current.copy()
-        pieces = self._cut_crossings(g, line)
+        pieces = self._cut_crossings(g, line, spare=frozenset(between or ()))
         for piece in pieces:
             ends = [self._attach(g, np.asarray(piece.coords[k])[:2]) for k in (0, -1)]
             if ends[0] == ends[1] and piece.length < 2 * self.snap_m:
@@ -180,17 +194,37 @@ class EditSession:
             g.add_edge(w, v, LineString([on, g.xy(v)[:2]]), **attrs)
         return w
 
-    def _cut_crossings(self, g: RoadGraph, line: LineString) -> list[LineString]:
-        """Split the new line, and the edges it crosses, at the crossings."""
+    def _cut_crossings(self, g: RoadGraph, line: LineString,
+                       spare: frozenset[int] = frozenset()) -> list[LineString]:
+        """Split the new line, and the edges it crosses, at the crossings (not edges at `spare`)."""
         cuts: list[float] = []
         for u, v, k, d in list(g.edges()):
+            if u in spare or v in spare:
+                continue
             inter = line.intersection(d["geometry"])
             for q in shapely.get_parts(inter):
                 if q.geom_type != "Point":
                     continue
                 at = line.project(q)
+                if _angle_deg(line, at, d["geometry"], q) < self.min_crossing_deg:
+                    continue  # grazing, not crossing
                 if self.snap_m < at < line.length - self.snap_m:
                     cuts.append(at)
                     if (u, v, k) in g.graph.edges:
                         self._split(g, u, v, k, q)
         return split_line(line, sorted(cuts))
+
+
+def _direction(line: LineString, at: float, reach: float = 2.0) -> np.ndarray:
+    a = np.asarray(line.interpolate(max(0.0, at - reach)).coords[0])[:2]
+    b = np.asarray(line.interpolate(min(line.length, at + reach)).coords[0])[:2]
+    return b - a
+
+
+def _angle_deg(line: LineString, at: float, other: LineString, q: Point) -> float:
+    """The acute angle (degrees) between `line` at arc `at` and `other` at point `q`."""
+    u, v = _direction(line, at), _direction(other, other.project(q))
+    n = float(np.hypot(*u) * np.hypot(*v))
+    if n == 0:
+        return 90.0
+    return float(np.degrees(np.arccos(min(1.0, abs(float(u @ v)) / n))))

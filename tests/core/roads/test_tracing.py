@@ -125,3 +125,30 @@ def test_added_road_crossing_an_edge_makes_a_crossing():
     s = EditSession.start(g)
     s.add_line(LineString([(50, -40), (50, 40)]))
     assert sorted(dict(s.current.graph.degree).values()) == [1, 1, 1, 1, 4]
+
+
+def test_added_road_grazing_an_edge_does_not_split_it():
+    """A traced line running beside an edge, crossing it back and forth at a few degrees, is not a crossing."""
+    g = RoadGraph.from_lines([LineString([(0, 0), (100, 0)])], crs=UTM)
+    s = EditSession.start(g)
+    s.add_line(LineString([(-20, -1), (20, 1), (60, -1), (120, 1)]))  # crosses y=0 three times at ~3°
+    assert s.current.n_edges == 2 and sorted(dict(s.current.graph.degree).values()) == [1, 1, 1, 1]
+    s.undo()
+    s.min_crossing_deg = 0.0  # every intersection a crossing: the old behaviour made a string of lenses
+    s.add_line(LineString([(-20, -1), (20, 1), (60, -1), (120, 1)]))
+    assert s.current.n_edges > 4
+
+
+def test_a_join_does_not_split_the_edges_at_its_own_ends():
+    """A traced join wavering across an edge of its end junction meets that edge at the junction."""
+    g = RoadGraph.from_lines([LineString([(0, 0), (100, 0)]), LineString([(100, 0), (100, 80)]),
+                              LineString([(-50, 30), (-10, 30)])], crs=UTM)
+    a = next(n for n in g.graph.nodes if g.xy(n)[:2] == (-10.0, 30.0))
+    b = next(n for n in g.graph.nodes if g.xy(n)[:2] == (100.0, 0.0))
+    wavering = LineString([(-10, 30), (60, 10), (104, 12), (100, 0)])  # crosses the arm (100,0)-(100,80)
+    s = EditSession.start(g)
+    s.add_line(wavering, kind="join", between=(a, b))
+    assert s.current.n_edges == g.n_edges + 1  # one new edge, nothing split
+    s.undo()
+    s.add_line(wavering, kind="join")  # an added road, not a join: the crossing is a crossing
+    assert s.current.n_edges == g.n_edges + 3
