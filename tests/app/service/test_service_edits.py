@@ -273,11 +273,20 @@ def test_a_traced_join_follows_the_road_and_undone_ids_stay_used(server, job, re
         graph = c.get(f"/jobs/{job}/graph").json()
         degree = {i: v["properties"]["degree"] for i, v in vertices(graph).items()}
 
+        def apart(f):
+            # no other edge, besides those meeting it at its ends, within 30 m: beside a parallel
+            # road the least-cost trace may take the stronger line for a while, and is then noded
+            # into it (in this scene an edge of the graph runs 16 m beside the first candidate)
+            ends = {f["properties"]["from"], f["properties"]["to"]}
+            others = [to_utm(shape(o["geometry"]), utm) for o in roads(graph).values()
+                      if not ends & {o["properties"]["from"], o["properties"]["to"]}]
+            return to_utm(shape(f["geometry"]), utm).distance(shapely.union_all(others)) > 30.0
+
         def on_road(f):
             line = to_utm(shape(f["geometry"]), utm)
             ends = (f["properties"]["from"], f["properties"]["to"])
             return (80 < line.length < 400 and ends[0] != ends[1] and min(degree[e] for e in ends) >= 2
-                    and np.percentile(deviation(line, network), 90) < 2.0)
+                    and np.percentile(deviation(line, network), 90) < 2.0 and apart(f))
 
         edge = next(f for f in roads(graph).values() if on_road(f))
         a, b = edge["properties"]["from"], edge["properties"]["to"]
