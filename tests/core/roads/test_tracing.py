@@ -128,7 +128,7 @@ def test_added_road_crossing_an_edge_makes_a_crossing():
 
 
 def test_added_road_grazing_an_edge_does_not_split_it():
-    """A traced line running beside an edge, crossing it back and forth at a few degrees, is not a crossing."""
+    """A traced line beside an edge, crossing it back and forth at a few degrees, is not a crossing."""
     g = RoadGraph.from_lines([LineString([(0, 0), (100, 0)])], crs=UTM)
     s = EditSession.start(g)
     s.add_line(LineString([(-20, -1), (20, 1), (60, -1), (120, 1)]))  # crosses y=0 three times at ~3°
