@@ -96,6 +96,17 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     were unchanged. ``complete`` keeps 0.9: at 2 m on Massachusetts APLS went
     0.029/0.063/0.037 → 0.026/0.065/0.037 with 1.2.
 
+    ``conservative`` keeps the paper's deletion rules nearly strict: MASK
+    evidence of 0.7, no links without evidence, isolated pieces under 800 m
+    deleted, and only spurs of strong segs from 120 m spared (it spared
+    none). Ten rural scenes at 4 m: 0.763/0.964 → 0.815/0.959 (quality
+    0.748 → 0.793, junction recall 0.549 → 0.670); held-out seeds
+    0.734/0.949 → 0.779/0.944; grid 0.963 → 0.982 and mountain 0.260 →
+    0.281 completeness at the same correctness; Massachusetts unchanged.
+    With ``balanced``'s linker it reached 0.861/0.958 (held-out
+    0.826/0.942), but then it was more complete than ``complete`` on rural
+    seed 1 (0.914 against 0.892), and the points must stay in order.
+
     ``conservative`` also narrows the width bound to 16 m (the bank and water
     lines of a 20–40 m river measure up to 18 m), applies the one-sided test
     up to a sidedness of 0.875, and is more lenient on narrow segs' roughness
@@ -138,7 +149,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
                      max_arc_rms_px=1.2, narrow_roughness_factor=2.2)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
-                     strong_spur_m=float("inf"), strong_component_m=float("inf"))
+                     strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2)
     elif name == "complete":
