@@ -147,11 +147,11 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
-                     max_arc_rms_px=1.2, narrow_roughness_factor=2.2)
+                     max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
-        sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2)
+        sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,

@@ -112,6 +112,22 @@ def test_bad_water_band_refused():
         SemanticFilterParams(water_side_ratio=0.5)
 
 
+def test_dark_wide_one_sided_band_rejected_when_asked():
+    """A 16 m dark band with a field on one side and a darker forest on the other: a shadow, not a road."""
+    img = _background((200, 300), seed=6)
+    yy = np.arange(200)[:, None]
+    img[np.broadcast_to((yy >= 48) & (yy < 52), img.shape)] = 0.2  # the dark band (4 px)
+    img[np.broadcast_to(yy >= 52, img.shape)] -= 0.1  # the darker side beyond it
+    img -= 0.25 * (np.abs(yy - 150) < 2.0)  # a dark 16 m road with a field on both sides
+    segs, _ = _run(img, max_width_one_sided_dark_m=14.0)
+    band, road = _near(segs, 50), _near(segs, 150)
+    assert band and all("one-sided and wide" in s.reasons for s in band)
+    assert band[0].scores.sidedness < 0.85 and band[0].scores.width_m >= 14
+    assert road and any(s.accepted for s in road)
+    segs, _ = _run(img)  # the bound is off by default: the band passes the other tests
+    assert any(s.accepted for s in _near(segs, 50))
+
+
 def test_furrows_rejected_as_repeated_structure():
     img = _background((300, 300))
     xx = np.arange(300)[None, :]
