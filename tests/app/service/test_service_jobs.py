@@ -353,8 +353,10 @@ def test_finished_jobs_are_removed_after_the_retention(make_server, small):
         assert (srv.data_dir / "jobs" / job_id).is_dir()
         assert eventually(lambda: c.get(f"/jobs/{job_id}").status_code == 404, 20)
         assert c.get(f"/jobs/{job_id}/results").status_code == 404
-    assert not (srv.data_dir / "jobs" / job_id).exists()
-    assert "older than the retention removed" in srv.log()
+    # the supervisor forgets the job in the store first and then deletes its folder, so the 404 can
+    # come a moment before the folder is gone (the test once looked in between)
+    assert eventually(lambda: not (srv.data_dir / "jobs" / job_id).exists(), 10)
+    assert eventually(lambda: "older than the retention removed" in srv.log(), 10)
 
 
 def test_without_keys_the_server_listens_on_loopback_only(make_server):
