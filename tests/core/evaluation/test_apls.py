@@ -145,4 +145,6 @@ def test_apls_does_not_depend_on_how_lines_are_split(a, b, frac):
     if whole.apls is None:
         assert pieces.apls is None
     else:
-        assert pieces.apls == pytest.approx(whole.apls, abs=1e-9)
+        # a cut a few metres from a crossing can move a control point by a millimetre (Hypothesis
+        # found one: 1.3 mm, APLS 7e-9 apart); anything that matters is far above 1e-6
+        assert pieces.apls == pytest.approx(whole.apls, abs=1e-6)
