@@ -30,7 +30,7 @@ from shapely import LineString, MultiLineString
 
 from core.errors import InvalidParameterError
 
-__all__ = ["Edge", "LineGraph", "build_line_graph", "split_line"]
+__all__ = ["Edge", "LineGraph", "acute_angle_deg", "build_line_graph", "chord_at", "split_line"]
 
 
 @dataclass(frozen=True)
@@ -91,6 +91,24 @@ class LineGraph:
         for e in self.edges:
             g.add_edge(e.u, e.v, geometry=e.geometry, length=e.length)
         return g
+
+
+def chord_at(line: LineString, at: float, reach: float = 2.0) -> np.ndarray:
+    """The chord of `line` from `reach` before arc position `at` to `reach` after it.
+
+    That is the line's local direction (x, y), not normalised; zero on a line of no length.
+    """
+    a = np.asarray(line.interpolate(max(0.0, at - reach)).coords[0])[:2]
+    b = np.asarray(line.interpolate(min(line.length, at + reach)).coords[0])[:2]
+    return b - a
+
+
+def acute_angle_deg(u: np.ndarray, v: np.ndarray) -> float:
+    """The acute angle between two directions, in degrees (90 when either is zero)."""
+    n = float(np.hypot(*u) * np.hypot(*v))
+    if n == 0:
+        return 90.0
+    return float(np.degrees(np.arccos(min(1.0, abs(float(np.dot(u, v))) / n))))
 
 
 def split_line(line: LineString, distances: Sequence[float]) -> list[LineString]:

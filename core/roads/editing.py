@@ -22,7 +22,7 @@ from shapely import LineString, Point
 
 from core.errors import InvalidInputError
 from core.graph import RoadGraph
-from core.linework import split_line
+from core.linework import acute_angle_deg, chord_at, split_line
 
 __all__ = ["Edit", "EditSession"]
 
@@ -206,7 +206,8 @@ class EditSession:
                 if q.geom_type != "Point":
                     continue
                 at = line.project(q)
-                if _angle_deg(line, at, d["geometry"], q) < self.min_crossing_deg:
+                edge_dir = chord_at(d["geometry"], d["geometry"].project(q))
+                if acute_angle_deg(chord_at(line, at), edge_dir) < self.min_crossing_deg:
                     continue  # grazing, not crossing
                 if self.snap_m < at < line.length - self.snap_m:
                     cuts.append(at)
@@ -214,17 +215,3 @@ class EditSession:
                         self._split(g, u, v, k, q)
         return split_line(line, sorted(cuts))
 
-
-def _direction(line: LineString, at: float, reach: float = 2.0) -> np.ndarray:
-    a = np.asarray(line.interpolate(max(0.0, at - reach)).coords[0])[:2]
-    b = np.asarray(line.interpolate(min(line.length, at + reach)).coords[0])[:2]
-    return b - a
-
-
-def _angle_deg(line: LineString, at: float, other: LineString, q: Point) -> float:
-    """The acute angle (degrees) between `line` at arc `at` and `other` at point `q`."""
-    u, v = _direction(line, at), _direction(other, other.project(q))
-    n = float(np.hypot(*u) * np.hypot(*v))
-    if n == 0:
-        return 90.0
-    return float(np.degrees(np.arccos(min(1.0, abs(float(u @ v)) / n))))

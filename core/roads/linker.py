@@ -48,6 +48,7 @@ from scipy.spatial import cKDTree
 from shapely import LineString
 
 from core.errors import InvalidParameterError
+from core.linework import acute_angle_deg, chord_at
 from core.roads.costpath import least_cost_path, mask_cost
 from core.roads.network import (
     LinkerResult,
@@ -384,15 +385,8 @@ def _oblique_junction(line: LineString, origin: np.ndarray, direction: np.ndarra
                       p: LinkerParams) -> np.ndarray:
     """The T's junction on `line`: the tangent's `hit`, pulled back towards the foot when oblique."""
     at = line.project(shapely.Point(hit))
-    q0 = np.asarray(line.interpolate(max(0.0, at - 2.0)).coords[0])
-    q1 = np.asarray(line.interpolate(min(line.length, at + 2.0)).coords[0])
-    along = q1 - q0
-    n = float(np.hypot(*along))
-    if n == 0:
-        return hit
-    angle = math.degrees(math.acos(min(1.0, abs(float(along @ direction)) / n)))
-    if angle >= p.oblique_t_deg:
-        return hit
+    if acute_angle_deg(chord_at(line, at), direction) >= p.oblique_t_deg:
+        return hit  # (a line of no length has no direction: 90°)
     moved = at + p.oblique_t_pull * (line.project(shapely.Point(origin)) - at)
     if min(moved, line.length - moved) <= p.vertex_px / 2:
         return hit  # that is near the other seg's end: leave it to the vertex clustering

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from shapely import LineString
 
 from core.errors import InvalidParameterError
-from core.linework import build_line_graph, split_line
+from core.linework import acute_angle_deg, build_line_graph, chord_at, split_line
 
 
 def _degrees(graph):
@@ -74,3 +74,13 @@ def test_split_then_node_preserves_length_and_topology(cuts):
     assert g.total_length == pytest.approx(line.length)
     deg = g.degree
     assert (deg == 1).sum() == 2 and (deg > 2).sum() == 0
+
+
+def test_chord_and_acute_angle():
+    line = LineString([(0, 0), (10, 0), (10, 10)])
+    assert chord_at(line, 5.0).tolist() == [4.0, 0.0]
+    assert chord_at(line, 0.0).tolist() == [2.0, 0.0]  # clipped at the start
+    assert acute_angle_deg(chord_at(line, 15.0), np.array([0.0, -1.0])) == pytest.approx(0.0)
+    assert acute_angle_deg(np.array([1.0, 0.0]), np.array([1.0, 1.0])) == pytest.approx(45.0)
+    assert acute_angle_deg(np.array([1.0, 0.0]), np.array([-1.0, 0.1])) < 6.0  # acute, whichever way
+    assert acute_angle_deg(np.zeros(2), np.array([1.0, 0.0])) == 90.0
