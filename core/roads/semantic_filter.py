@@ -47,9 +47,10 @@ the image across the seg:
   kept had their water side at 0.03–0.06 and the other side 2.7–4.1 times
   brighter, and the two river lines a centre of 0.01; of the 184 light
   road-segs, the 1st percentile of the darker side was 0.107; one (47 m, at
-  0.04) is lost to the test, and no dark road-seg's centre was under 0.06. The ratio keeps the light roads of
-  dark scenes (the grid's dark blocks at 0.05–0.08, a mountain road in
-  shade at 0.05 beside 0.10). Graph at 4 m, balanced, 8 m tolerance:
+  0.04) is lost to the test, and no dark road-seg's centre was under 0.06.
+  The ratio keeps the light roads of dark scenes (the grid's dark blocks at
+  0.05–0.08, a mountain road in shade at 0.05 beside 0.10). Graph at 4 m,
+  balanced, 8 m tolerance:
   rural 0.862/0.901 → 0.860/0.931 (river false positives 2.77 → 0.18 km),
   held-out seeds 11–20 0.851/0.900 → 0.850/0.915, complete 0.891/0.704 →
   0.890/0.754; grid and mountain scenes unchanged; Massachusetts at 2 m
@@ -224,9 +225,9 @@ class SegScores:
     repetition: float
     polarity: int
     snr: float
-    water_side: float = 1.0
-    water_other_side: float = 1.0
-    water_centre: float = 1.0
+    water_side: float
+    water_other_side: float
+    water_centre: float
 
 
 @dataclass(frozen=True, eq=False)
