@@ -130,6 +130,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     T-junction at the tangent's hit (no oblique pull): with the pull, APLS on
     tile 10078735 fell from 0.037 to 0.019.
 
+    The linker's bridge search (two dead ends that continue each other across
+    a faded stretch of up to 400 m, :func:`core.roads.linker._bridge_links`)
+    runs at ``balanced``; rural 4 m graph 0.875/0.939 → 0.897/0.938 (quality
+    0.833 → 0.851, APLS 0.512 → 0.580, junction recall 0.732 → 0.749),
+    held-out seeds 0.874/0.908 → 0.884/0.904 (APLS 0.526 → 0.552), mountain
+    0.493/0.856 → 0.511/0.851, grid unchanged, Massachusetts at 4 m quality
+    0.088/0.211/0.118 → 0.122/0.221/0.118. ``conservative`` makes no link
+    without evidence, so none; ``complete`` does without it: in suburban
+    clutter the dead ends that face each other are often different streets
+    (Massachusetts at 2 m, tile 10228660: quality 0.174 → 0.153, APLS
+    0.029 → 0.016).
+
     Raises
     ------
     InvalidParameterError
@@ -158,7 +170,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
                      max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
-                     end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0)
+                     end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, bridge_search_m=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m)
 
@@ -241,8 +253,9 @@ def extract_roads(
         progress("linking", 0, 1)
     strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
+    looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
     linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong,
-                           candidates=rescuable)
+                           candidates=rescuable, looks=looks)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()

@@ -116,6 +116,13 @@ class LinkerParams:
         :func:`link_segments`) at least this long is kept (and flagged)
         instead of deleted: a driveway seen only in part, a road cut off by
         canopy. ``inf`` keeps the paper's rules strict.
+    bridge_search_m : float
+        Longest gap the bridge search of the augmented linker closes between
+        two dead ends that continue each other (see :func:`_bridge_links`);
+        0 turns it off. Only with ``evidence_free``.
+    bridge_max_turn_deg, bridge_min_radius_m, bridge_max_width_ratio : float
+        Its bounds: turn of each end towards the other, tightest radius of the
+        smooth curve joining them, and ratio of the two roads' widths.
     """
 
     resolution_m: float = 4.0
@@ -138,6 +145,10 @@ class LinkerParams:
     evidence_free: bool = True
     strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
+    bridge_search_m: float = 400.0
+    bridge_max_turn_deg: float = 20.0
+    bridge_min_radius_m: float = 200.0
+    bridge_max_width_ratio: float = 1.5
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -149,6 +160,9 @@ class LinkerParams:
         for name in ("vertex_px", "end_search_px", "tangent_search_px", "focused_search_px"):
             if getattr(self, name) <= 0:
                 raise InvalidParameterError(f"{name} must be > 0")
+        if self.bridge_search_m < 0 or self.bridge_min_radius_m < 0 or self.bridge_max_width_ratio < 1:
+            raise InvalidParameterError("need bridge_search_m >= 0, bridge_min_radius_m >= 0 and "
+                                        "bridge_max_width_ratio >= 1")
         if not 0 <= self.oblique_t_deg <= 90 or not 0 <= self.oblique_t_pull <= 1:
             raise InvalidParameterError(
                 f"need oblique_t_deg in [0, 90] and oblique_t_pull in [0, 1], got {self.oblique_t_deg}, "
@@ -439,6 +453,126 @@ def _facing(ends: _Ends, a: int, b: int, max_turn: float) -> bool:
     return max(_turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)) <= max_turn
 
 
+def _hermite(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray,
+             step_px: float = 1.0) -> np.ndarray:
+    """The cubic Hermite curve from `a` leaving along `da` to `b` arriving against `db`.
+
+    Tangent lengths are the chord length (the usual choice for a curve that
+    follows a road's bend without overshoot); sampled about every `step_px`.
+    """
+    chord = float(np.hypot(*(b - a)))
+    t = np.linspace(0.0, 1.0, max(3, math.ceil(chord / step_px) + 1))[:, None]
+    t2, t3 = t * t, t * t * t
+    return ((2 * t3 - 3 * t2 + 1) * a + (t3 - 2 * t2 + t) * chord * da
+            + (-2 * t3 + 3 * t2) * b + (t3 - t2) * chord * (-db))
+
+
+def _min_radius(rc: np.ndarray) -> float:
+    """The tightest radius of curvature along a densely sampled polyline (pixels)."""
+    d1 = np.gradient(rc, axis=0)
+    d2 = np.gradient(d1, axis=0)
+    speed = np.maximum(np.hypot(d1[:, 0], d1[:, 1]), 1e-9)
+    curvature = np.abs(d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / speed**3
+    return float(1.0 / max(float(curvature.max()), 1e-12))
+
+
+def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shapely.STRtree,
+                  attrs: Sequence[tuple[int, float] | None], taken: set[int]) -> list[Link]:
+    """Augmented SNL: bridge a long gap between two dead ends that continue each other.
+
+    Where a road fades for a few hundred metres (a surface much like the
+    fields beside it, a cloud shadow) LD leaves two dead ends facing each
+    other across the gap, farther apart than the area search (10 px) and,
+    on a bend, off the narrow strip of the focused search. The report
+    links such ends without MASK evidence when they continue each other
+    well (Appendix 2 §2, step 3); we bound how well, since the gap may be
+    up to ``bridge_search_m`` long:
+
+    * both ends dead and away from the image border, each turning at most
+      ``bridge_max_turn_deg`` to face the other;
+    * the smooth (cubic Hermite) curve leaving one end along its direction
+      and arriving along the other's bends no tighter than
+      ``bridge_min_radius_m`` — a road's curve, not a zigzag;
+    * the curve passes no other seg (a crossing would need a junction
+      decision the gap gives no evidence for);
+    * the two roads look alike where the filter measured them: the same
+      polarity, widths within ``bridge_max_width_ratio`` (unknown for a
+      link: no objection);
+    * conservative: each end's best partner is the other's, and clearly
+      better than its second (score 1.5×).
+
+    The bridge is the Hermite curve, marked unverified (so graded lower and
+    flagged). Ours, not the paper's: on ten rural scenes at 4 m it made 8
+    bridges, 1.81 of their 1.91 km on road; on ten held-out ones 5, 0.73 of
+    1.25 km (two joined a dead-end road to another road's bend). The MASK
+    holds nothing in such a gap, and a cross-profile averaged along the
+    curve did not tell true gaps from false ones either (a faded stretch is
+    12% of the road's contrast in the synthetic scenes), so the geometry
+    and the two roads' looks are the evidence. The rule's effect on the
+    graph is in :func:`core.roads.job.operating_point`.
+    """
+    if not p.evidence_free or p.bridge_search_m <= 0:
+        return []
+    reach = p.bridge_search_m / p.resolution_m
+    cand = np.flatnonzero(ends.dead & ~ends.at_border)
+    cand = cand[[int(e) not in taken for e in cand]] if len(cand) else cand
+    if len(cand) < 2:
+        return []
+    pairs = cKDTree(ends.pos[cand]).query_pairs(reach, output_type="ndarray")
+    options: dict[int, list[tuple[float, int, np.ndarray]]] = {}
+    for i, j in pairs:
+        a, b = int(cand[i]), int(cand[j])
+        sa, sb = int(ends.seg[a]), int(ends.seg[b])
+        if sa == sb:
+            continue
+        gap = ends.pos[b] - ends.pos[a]
+        dist = float(np.hypot(*gap))
+        if dist <= p.end_search_px:
+            continue  # the area search decides
+        u = gap / dist
+        t_a, t_b = _turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)
+        if max(t_a, t_b) > p.bridge_max_turn_deg:
+            continue
+        if not _alike(attrs, segs[sa].index, segs[sb].index, p.bridge_max_width_ratio):
+            continue
+        rc = _hermite(ends.pos[a], ends.pos[b], ends.dirs[a], ends.dirs[b])
+        if _min_radius(rc) * p.resolution_m < p.bridge_min_radius_m:
+            continue
+        keep = p.touch_px + 1.0
+        arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
+        inner = rc[(arc > keep) & (arc < arc[-1] - keep)]
+        if len(inner) >= 2 and any(int(k) not in (sa, sb) for k in tree.query(
+                LineString(inner), predicate="dwithin", distance=1.0)):
+            continue
+        score = dist * (1 + (t_a + t_b) / p.bridge_max_turn_deg)
+        options.setdefault(a, []).append((score, b, rc))
+        options.setdefault(b, []).append((score, a, rc))
+    out = []
+    for a, opts in sorted(options.items()):
+        opts.sort(key=lambda o: o[0])
+        score, b, rc = opts[0]
+        if a > b or a in taken or b in taken:
+            continue
+        if len(opts) > 1 and opts[1][0] < 1.5 * score:
+            continue
+        back = sorted(options[b], key=lambda o: o[0])
+        if back[0][1] != a or (len(back) > 1 and back[1][0] < 1.5 * back[0][0]):
+            continue
+        out.append(Link(_simplify(rc), "bridge-unverified", math.nan, (a, b)))
+        taken.update((a, b))
+    return out
+
+
+def _alike(attrs: Sequence[tuple[int, float] | None], i: int, j: int, max_ratio: float) -> bool:
+    """Whether two input segs (−1: a link) can be one road: same polarity, similar width."""
+    pa = attrs[i] if 0 <= i < len(attrs) else None
+    pb = attrs[j] if 0 <= j < len(attrs) else None
+    if pa is None or pb is None:
+        return True
+    (pol_a, w_a), (pol_b, w_b) = pa, pb
+    return pol_a == pol_b and max(w_a, w_b) <= max_ratio * max(min(w_a, w_b), 1e-9)
+
+
 def _simplify(rc: np.ndarray) -> np.ndarray:
     line = LineString(rc).simplify(0.75)
     return np.asarray(line.coords)
@@ -490,7 +624,8 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
 
 
 def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerParams,
-           focused: bool, pool: list[np.ndarray | None]) -> list[Link]:
+           focused: bool, pool: list[np.ndarray | None],
+           attrs: Sequence[tuple[int, float] | None] = ()) -> list[Link]:
     """One pass of the searches over every seg end."""
     ends = _ends(segs, shape, p)
     lines = [LineString(s.rc) for s in segs]
@@ -504,13 +639,15 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
     links += _tangent_links(ends, p, tree, lines, taken)
     if focused:
         links += _focused_links(segs, ends, mask, p, taken)
+        links += _bridge_links(segs, ends, p, tree, attrs, taken)
     return links
 
 
 def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int, int], *,
                   params: LinkerParams | None = None,
                   strong: Sequence[bool] | None = None,
-                  candidates: Sequence[np.ndarray] = ()) -> LinkerResult:
+                  candidates: Sequence[np.ndarray] = (),
+                  looks: Sequence[tuple[int, float] | None] = ()) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
@@ -531,6 +668,10 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         Segs the semantic filter rejected but that may continue a road
         (e.g. a stretch under canopy): a dead end is extended along one that
         continues it well; none starts a road of its own.
+    looks : sequence of (int, float) or None, optional
+        Per seg: its polarity (+1 bright, −1 dark) and width in metres as the
+        filter measured them; the bridge search joins only segs that look
+        alike (``None`` or missing: no objection).
 
     Returns
     -------
@@ -554,7 +695,7 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     for r in range(p.rounds):
         rounds += 1
         segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px)
-        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool)
+        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
             made.append((link.kind, link.rc))

@@ -47,7 +47,7 @@ class Seg2:
     source : str
         ``"seg"`` for an input seg, else the kind of link: ``"touch"``,
         ``"continuation"``, ``"continuation-unverified"``, ``"t-junction"``,
-        ``"focused"``.
+        ``"focused"``, ``"focused-unverified"``, ``"rpath"``, ``"bridge-unverified"``.
     index : int
         The input seg it is (−1 for links).
     evidence : float

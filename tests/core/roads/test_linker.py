@@ -120,3 +120,57 @@ def test_linker_is_deterministic(augmented):
     a = link_segments(segs, _mask(segs), SHAPE, params=params)
     b = link_segments(segs, _mask(segs), SHAPE, params=params)
     assert len(a.edges) == len(b.edges) and a.counts == b.counts
+
+
+# ---------------------------------------------------------------------------- the bridge search
+
+BIG = (400, 400)
+
+
+def _arc(centre, radius, a0_deg, a1_deg):
+    t = np.radians(np.linspace(a0_deg, a1_deg, int(abs(a1_deg - a0_deg) * radius * np.pi / 180) + 2))
+    return np.column_stack([centre[0] + radius * np.sin(t), centre[1] + radius * np.cos(t)])
+
+
+def _bend_with_gap(gap_deg=(80, 110)):
+    """A road on a 150 px (600 m) bend, its MASK and its line cut for `gap_deg` of arc."""
+    return _arc((200, 200), 150, 20, gap_deg[0]), _arc((200, 200), 150, gap_deg[1], 170)
+
+
+def test_a_faded_stretch_on_a_bend_is_bridged_by_a_curve_on_the_road():
+    a, b = _bend_with_gap()  # 30° of arc: a 79 px (314 m) gap
+    res = link_segments([a, b], _mask([a, b], BIG), BIG, params=P, looks=[(-1, 8.0), (-1, 9.0)])
+    assert res.counts.get("links_bridge-unverified") == 1
+    assert len(res.edges) == 1  # one road from end to end
+    bridge = next(rc for kind, rc in res.links if kind == "bridge-unverified")
+    off_road = np.abs(np.hypot(*(bridge - 200).T) - 150)
+    assert off_road.max() < 1.5  # it follows the bend, not the chord (that is 5 px inside)
+
+
+@pytest.mark.parametrize("case", ["basic", "no evidence-free links", "off", "unlike", "turned away",
+                                  "crossed", "too long", "two partners"])
+def test_no_bridge_without_a_clear_single_continuation(case):
+    a, b = _bend_with_gap()
+    segs, looks, params = [a, b], [(-1, 8.0), (-1, 9.0)], P
+    if case == "basic":
+        params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False)
+    elif case == "no evidence-free links":
+        params = LinkerParams(min_spur_m=0, min_component_m=0, evidence_free=False)
+    elif case == "off":
+        params = LinkerParams(min_spur_m=0, min_component_m=0, bridge_search_m=0.0)
+    elif case == "unlike":
+        looks = [(-1, 8.0), (1, 8.0)]  # a dark road and a bright line
+    elif case == "turned away":
+        b = b + np.array([0.0, 40.0])  # the far piece moved 40 px aside: a 27° turn to reach it
+        segs = [a, b]
+    elif case == "crossed":
+        segs = [a, b, _line(300, 187, 385, 187)]  # another line runs through the gap
+        looks = [*looks, (-1, 8.0)]
+    elif case == "too long":
+        segs = [_line(200, 20, 200, 120), _line(200, 250, 200, 380)]  # straight, 130 px = 520 m apart
+    elif case == "two partners":
+        # a dead end facing two parallel roads 8 px either side of its axis: equally good partners
+        segs = [_line(200, 20, 200, 150), _line(192, 230, 192, 380), _line(208, 230, 208, 380)]
+        looks = [*looks, (-1, 8.0)]
+    res = link_segments(segs, _mask(segs, BIG), BIG, params=params, looks=looks)
+    assert "links_bridge-unverified" not in res.counts
