@@ -90,6 +90,10 @@ class LinkerParams:
         :func:`_tangent_links`).
     focused_search_px, focused_halfwidth_px : float
         The augmented search strip along a dead end's tangent (30–60 px).
+    focused_corridor_px : float
+        The MASK path confirming a focused link may stray this far from the
+        straight line (the vertex lies on the tangent, so the road runs
+        straight; a path that wanders farther follows some other line).
     max_join_turn_deg : float
         Good continuation: largest turn between a seg end's direction and
         the link, and between the two joined ends.
@@ -135,6 +139,7 @@ class LinkerParams:
     oblique_t_pull: float = 0.6
     focused_search_px: float = 45.0
     focused_halfwidth_px: float = 3.0
+    focused_corridor_px: float = 8.0
     max_join_turn_deg: float = 35.0
     evidence_density: float = 0.6
     min_spur_m: float = 300.0
@@ -250,14 +255,26 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _End
 # ---------------------------------------------------------------------------- MASK evidence
 
 
-def _evidence(mask: object, a: np.ndarray, b: np.ndarray, margin: int = 6) -> tuple[float, np.ndarray | None]:
-    """Density of the least-cost MASK path between two pixels, and the path (row, col)."""
+def _evidence(mask: object, a: np.ndarray, b: np.ndarray, margin: int = 6,
+              corridor_px: float | None = None) -> tuple[float, np.ndarray | None]:
+    """Density of the least-cost MASK path between two pixels, and the path (row, col).
+
+    With `corridor_px` the path may not stray farther than that from the
+    straight line between them.
+    """
     r0 = math.floor(min(a[0], b[0])) - margin
     c0 = math.floor(min(a[1], b[1])) - margin
     r1 = math.ceil(max(a[0], b[0])) + margin + 1
     c1 = math.ceil(max(a[1], b[1])) + margin + 1
     win = mask.window(r0, r1, c0, c1)  # type: ignore[attr-defined]
     cost = mask_cost(win)
+    if corridor_px is not None:
+        rr, cc = np.mgrid[r0:r1, c0:c1]
+        pts = np.stack([rr, cc], axis=-1).astype(float) - a
+        ab = b - a
+        t = np.clip((pts @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+        off = np.hypot(*(pts - t[..., None] * ab).transpose(2, 0, 1))
+        cost[off > corridor_px] = np.inf
     start = (round(a[0]) - r0, round(a[1]) - c0)
     goal = (round(b[0]) - r0, round(b[1]) - c0)
     path = least_cost_path(cost, start, goal)
@@ -409,7 +426,15 @@ def _oblique_junction(line: LineString, origin: np.ndarray, direction: np.ndarra
 
 def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerParams,
                    taken: set[int]) -> list[Link]:
-    """Augmented SNL: a vertex in a narrow strip along a dead end's tangent, confirmed in the MASK."""
+    """Augmented SNL: a vertex in a narrow strip along a dead end's tangent, confirmed in the MASK.
+
+    The confirming MASK path must stay within ``focused_corridor_px`` of the
+    straight line to the vertex (ours): unbounded, it wandered along field
+    edges, and the link drawn along it missed the road (on ten rural scenes
+    at 4 m, 0.65 of 2.85 km of such links lay off road). With 8 px: rural
+    graph unchanged, held-out seeds quality 0.816 → 0.820, Massachusetts at
+    2 m ``complete`` quality 0.174/0.405/0.151 → 0.180/0.409/0.153.
+    """
     out = []
     kd = cKDTree(ends.pos)
     for e in np.flatnonzero(ends.dead):
@@ -431,7 +456,7 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
         if best is None:
             continue
         f = best[1]
-        density, rc = _evidence(mask, origin, ends.pos[f])
+        density, rc = _evidence(mask, origin, ends.pos[f], corridor_px=p.focused_corridor_px)
         if rc is not None and density >= p.evidence_density:
             out.append(Link(_simplify(rc), "focused", density, (int(e), f)))
         elif p.evidence_free and ends.dead[f] and _facing(ends, int(e), f, p.max_join_turn_deg):

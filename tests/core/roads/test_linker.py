@@ -174,3 +174,20 @@ def test_no_bridge_without_a_clear_single_continuation(case):
         looks = [*looks, (-1, 8.0)]
     res = link_segments(segs, _mask(segs, BIG), BIG, params=params, looks=looks)
     assert "links_bridge-unverified" not in res.counts
+
+
+def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
+    # a dead end heading diagonally, a vertex 30 px ahead on its tangent, and MASK only along a
+    # detour that bulges 16 px aside (a field edge): the link keeps to its strip
+    a = _line(20, 20, 70, 70)
+    b = _line(91.2, 91.2, 150, 150)
+    bulge = np.vstack([_line(70, 70, 91.9, 69.3), _line(91.9, 69.3, 91.2, 91.2)])
+
+    def focused(params):
+        res = link_segments([a, b], _mask([a, b, bulge]), SHAPE, params=params)
+        (kind, rc), = [(k, rc) for k, rc in res.links if k.startswith("focused")]
+        return kind, np.abs(rc[:, 0] - rc[:, 1]).max() / np.sqrt(2)  # distance from the diagonal
+
+    assert focused(P)[1] <= 8.0
+    kind, off = focused(LinkerParams(min_spur_m=0, min_component_m=0, focused_corridor_px=float("inf")))
+    assert kind == "focused" and off > 12  # unbounded, the path takes the detour
