@@ -332,15 +332,10 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
     for a, b in pairs:
         if ends.seg[a] == ends.seg[b] or a in taken or b in taken:
             continue
-        gap = ends.pos[b] - ends.pos[a]
-        dist = float(np.hypot(*gap))
-        if dist <= p.vertex_px:
-            continue  # the vertex clustering decides
-        u = gap / dist
-        t_a, t_b = _turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)
-        if max(t_a, t_b) > p.max_join_turn_deg:
+        faced = _facing_within(ends, a, b, p.vertex_px, p.max_join_turn_deg)  # nearer: the clustering's
+        if faced is None:
             continue
-        score = dist * (1 + (t_a + t_b) / p.max_join_turn_deg)
+        score = faced[0] * (1 + faced[1] / p.max_join_turn_deg)
         best.setdefault(int(a), []).append((score, int(b)))
         best.setdefault(int(b), []).append((score, int(a)))
     for a, options in sorted(best.items()):
@@ -469,13 +464,35 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
     return out
 
 
-def _facing(ends: _Ends, a: int, b: int, max_turn: float) -> bool:
+def _gap_turns(ends: _Ends, a: int, b: int) -> tuple[float, float, float]:
+    """The distance between two ends and how far each turns to face the other (degrees).
+
+    Ends at the same place face nothing (180°).
+    """
     gap = ends.pos[b] - ends.pos[a]
     dist = float(np.hypot(*gap))
     if dist == 0:
-        return False
+        return 0.0, 180.0, 180.0
     u = gap / dist
-    return max(_turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)) <= max_turn
+    return dist, _turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)
+
+
+def _facing_within(ends: _Ends, a: int, b: int, min_dist: float,
+                   max_turn: float) -> tuple[float, float] | None:
+    """(distance, sum of the two turns) of two ends that face each other, else None.
+
+    They face each other when farther apart than `min_dist` and each turns
+    at most `max_turn` towards the other.
+    """
+    dist, t_a, t_b = _gap_turns(ends, a, b)
+    if dist <= min_dist or max(t_a, t_b) > max_turn:
+        return None
+    return dist, t_a + t_b
+
+
+def _facing(ends: _Ends, a: int, b: int, max_turn: float) -> bool:
+    dist, t_a, t_b = _gap_turns(ends, a, b)
+    return dist > 0 and max(t_a, t_b) <= max_turn
 
 
 def _hermite(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray,
@@ -550,13 +567,8 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         sa, sb = int(ends.seg[a]), int(ends.seg[b])
         if sa == sb:
             continue
-        gap = ends.pos[b] - ends.pos[a]
-        dist = float(np.hypot(*gap))
-        if dist <= p.end_search_px:
-            continue  # the area search decides
-        u = gap / dist
-        t_a, t_b = _turn(ends.dirs[a], u), _turn(ends.dirs[b], -u)
-        if max(t_a, t_b) > p.bridge_max_turn_deg:
+        faced = _facing_within(ends, a, b, p.end_search_px, p.bridge_max_turn_deg)  # nearer: area search
+        if faced is None:
             continue
         if not _alike(attrs, segs[sa].index, segs[sb].index, p.bridge_max_width_ratio):
             continue
@@ -569,7 +581,7 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         if len(inner) >= 2 and any(int(k) not in (sa, sb) for k in tree.query(
                 LineString(inner), predicate="dwithin", distance=1.0)):
             continue
-        score = dist * (1 + (t_a + t_b) / p.bridge_max_turn_deg)
+        score = faced[0] * (1 + faced[1] / p.bridge_max_turn_deg)
         options.setdefault(a, []).append((score, b, rc))
         options.setdefault(b, []).append((score, a, rc))
     out = []
