@@ -142,6 +142,17 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     (Massachusetts at 2 m, tile 10228660: quality 0.174 → 0.153, APLS
     0.029 → 0.016).
 
+    The linker leaves out segs that duplicate a stronger one 1 px–14 m beside
+    it over 60 % of their length (:func:`core.roads.linker.
+    parallel_duplicates`; weights: SNR × contrast consistency × length). At
+    ``balanced``, rural 4 m graph 0.897/0.938 → 0.901/0.945 (quality 0.851
+    → 0.860, APLS 0.580 → 0.589, junction recall 0.749 → 0.761), held-out
+    seeds 0.887/0.907 → 0.885/0.916 (quality 0.820 → 0.826, APLS 0.554 →
+    0.563); ``conservative`` 0.816/0.963 → 0.816/0.965 (held-out
+    0.772/0.948 → 0.769/0.952); Massachusetts at 4 m unchanged (none found).
+    ``complete`` keeps every seg: at 2 m on Massachusetts tile 10528795 APLS
+    fell 0.062 → 0.035 (suburban streets have parallel lines that are roads).
+
     Raises
     ------
     InvalidParameterError
@@ -170,7 +181,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
                      max_roughness_one_sided=0.14, max_width_m=20.0)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
-                     end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, bridge_search_m=0.0)
+                     end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, bridge_search_m=0.0,
+                     duplicate_m=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m)
 
@@ -254,8 +266,10 @@ def extract_roads(
     strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
     looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
+    weights = [s.scores.snr * min(1.0, s.scores.contrast_consistency) * s.scores.length_px
+               for s in ld.segments] + [0.0] * (len(seg_rcs) - len(ld.segments))
     linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong,
-                           candidates=rescuable, looks=looks)
+                           candidates=rescuable, looks=looks, weights=weights)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()

@@ -60,7 +60,8 @@ from core.roads.network import (
     prune_spurs,
 )
 
-__all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments"]
+__all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
+           "parallel_duplicates"]
 
 
 @dataclass(frozen=True)
@@ -127,6 +128,11 @@ class LinkerParams:
     bridge_max_turn_deg, bridge_min_radius_m, bridge_max_width_ratio : float
         Its bounds: turn of each end towards the other, tightest radius of the
         smooth curve joining them, and ratio of the two roads' widths.
+    duplicate_m, duplicate_cover : float
+        A seg that runs beside a stronger one, between 1 px and
+        ``duplicate_m`` from it and parallel, over at least ``duplicate_cover``
+        of its length, is that road seen twice and is not linked (see
+        :func:`parallel_duplicates`); 0 m turns it off.
     """
 
     resolution_m: float = 4.0
@@ -154,6 +160,8 @@ class LinkerParams:
     bridge_max_turn_deg: float = 20.0
     bridge_min_radius_m: float = 200.0
     bridge_max_width_ratio: float = 1.5
+    duplicate_m: float = 14.0
+    duplicate_cover: float = 0.6
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -165,6 +173,9 @@ class LinkerParams:
         for name in ("vertex_px", "end_search_px", "tangent_search_px", "focused_search_px"):
             if getattr(self, name) <= 0:
                 raise InvalidParameterError(f"{name} must be > 0")
+        if self.duplicate_m < 0 or not 0 < self.duplicate_cover <= 1:
+            raise InvalidParameterError(f"need duplicate_m >= 0 and duplicate_cover in (0, 1], got "
+                                        f"{self.duplicate_m}, {self.duplicate_cover}")
         if self.bridge_search_m < 0 or self.bridge_min_radius_m < 0 or self.bridge_max_width_ratio < 1:
             raise InvalidParameterError("need bridge_search_m >= 0, bridge_min_radius_m >= 0 and "
                                         "bridge_max_width_ratio >= 1")
@@ -615,6 +626,80 @@ def _simplify(rc: np.ndarray) -> np.ndarray:
     return np.asarray(line.coords)
 
 
+# ---------------------------------------------------------------------------- duplicates
+
+
+def _directions(line: LineString, at: np.ndarray, half_px: float = 2.0) -> np.ndarray:
+    """Unit directions of `line` at arc positions `at` (chords over ±`half_px`)."""
+    a = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at - half_px, 0, line.length)))
+    b = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at + half_px, 0, line.length)))
+    d = b - a
+    return d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
+
+
+def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float], *, within_px: float,
+                        cover: float, min_cos: float = 0.9) -> set[int]:
+    """Segs that are a stronger seg's road seen a second time.
+
+    LD sometimes traces one road twice: its centre line and, 2–3 px aside,
+    a verge, a ditch or a shadow edge that SF accepts too. The linker then
+    joins the two with short links into ladders and spurs, and the second
+    line is a false road beside a true one. Weakest first, a seg is a
+    duplicate when at least `cover` of its length (sampled every pixel)
+    lies between 1 px and `within_px` from a stronger seg that is not itself
+    a duplicate, running parallel to it (|cos| ≥ `min_cos`). Lines closer
+    than 1 px are the same line, not a duplicate. Ours, not the paper's.
+
+    Parameters
+    ----------
+    seg_rcs : sequence of (n, 2) ndarray
+        The segs in pixels.
+    weights : sequence of float
+        Strength of each seg's evidence (higher is kept).
+
+    Returns
+    -------
+    set of int
+        Indexes of the duplicates.
+    """
+    lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in seg_rcs]
+    tree = shapely.STRtree(lines)
+    w = np.asarray(weights, float)
+    near_i, near_j = tree.query(lines, predicate="dwithin", distance=within_px)
+    keep = (near_i != near_j) & (w[near_j] >= w[near_i])
+    near_i, near_j = near_i[keep], near_j[keep]
+    order = np.argsort(near_i, kind="stable")
+    near_i, near_j = near_i[order], near_j[order]
+    starts = np.searchsorted(near_i, np.arange(len(lines) + 1))
+    dropped: set[int] = set()
+    for i in sorted(range(len(lines)), key=lambda k: (w[k], k)):
+        cands = [int(j) for j in near_j[starts[i]:starts[i + 1]] if int(j) not in dropped]
+        line = lines[i]
+        if not cands or line.length < 2 * within_px:
+            continue
+        # most neighbours only touch it at a junction: a coarse look at all of them at once first
+        coarse = shapely.distance(shapely.line_interpolate_point(line, np.arange(0.0, line.length, 4.0)),
+                                  shapely.multilinestrings([lines[j] for j in cands]))
+        if ((coarse <= within_px + 1) & (coarse >= 0.5)).mean() < cover - 0.25:
+            continue
+        at = np.arange(0.0, line.length, 1.0)
+        pts = shapely.line_interpolate_point(line, at)
+        dirs = _directions(line, at)
+        covered = np.zeros(len(at), bool)
+        for j in cands:
+            other = lines[j]
+            dist = shapely.distance(pts, other)
+            close = (dist <= within_px) & (dist >= 1.0) & ~covered
+            if not close.any():
+                continue
+            where = shapely.line_locate_point(other, pts[close])
+            cos = np.abs((dirs[close] * _directions(other, where)).sum(axis=1))
+            covered[np.flatnonzero(close)[cos >= min_cos]] = True
+        if covered.mean() >= cover:
+            dropped.add(i)
+    return dropped
+
+
 # ---------------------------------------------------------------------------- the linker
 
 
@@ -684,7 +769,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
                   params: LinkerParams | None = None,
                   strong: Sequence[bool] | None = None,
                   candidates: Sequence[np.ndarray] = (),
-                  looks: Sequence[tuple[int, float] | None] = ()) -> LinkerResult:
+                  looks: Sequence[tuple[int, float] | None] = (),
+                  weights: Sequence[float] | None = None) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
@@ -709,6 +795,9 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         Per seg: its polarity (+1 bright, −1 dark) and width in metres as the
         filter measured them; the bridge search joins only segs that look
         alike (``None`` or missing: no objection).
+    weights : sequence of float, optional
+        Per seg: the strength of its evidence. With it, segs that duplicate
+        a stronger one (``duplicate_m``) are left out.
 
     Returns
     -------
@@ -723,8 +812,14 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     §3.1 (the four searches), Definitions (300 m spurs, isolated objects).
     """
     p = params or LinkerParams()
-    segs = [Seg2(np.asarray(rc, float), "seg", i, 1.0) for i, rc in enumerate(seg_rcs) if len(rc) >= 2]
-    counts: dict[str, int] = {"input_segs": len(segs)}
+    duplicates: set[int] = set()
+    if weights is not None and p.duplicate_m > 0:
+        duplicates = parallel_duplicates(seg_rcs, weights, within_px=p.duplicate_m / p.resolution_m,
+                                         cover=p.duplicate_cover)
+    segs = [Seg2(np.asarray(rc, float), "seg", i, 1.0) for i, rc in enumerate(seg_rcs)
+            if len(rc) >= 2 and i not in duplicates]
+    counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),
+                              "duplicates_dropped": len(duplicates)}
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]

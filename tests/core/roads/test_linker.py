@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.roads.linker import LinkerParams, link_segments
+from core.roads.linker import LinkerParams, link_segments, parallel_duplicates
 from core.roads.network import cluster_ends
 from core.roads.pipeline import PackedMask
 
@@ -191,3 +191,33 @@ def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
     assert focused(P)[1] <= 8.0
     kind, off = focused(LinkerParams(min_spur_m=0, min_component_m=0, focused_corridor_px=float("inf")))
     assert kind == "focused" and off > 12  # unbounded, the path takes the detour
+
+
+# ---------------------------------------------------------------------------- parallel duplicates
+
+ROAD = _line(100, 20, 100, 180)
+
+
+@pytest.mark.parametrize(("other", "weights", "duplicates"), [
+    (_line(103, 30, 103, 170), [5.0, 1.0], {1}),  # a verge 3 px (12 m) beside the road: dropped
+    (_line(103, 30, 103, 170), [1.0, 5.0], {0}),  # ... whichever is weaker goes
+    (_line(103, 30, 103, 170), [2.0, 2.0], {0}),  # equal: one of them, always the same
+    (_line(100.4, 30, 100.4, 170), [5.0, 1.0], set()),  # under 1 px: the same line traced twice
+    (_line(106, 30, 106, 170), [5.0, 1.0], set()),  # 6 px = 24 m: another road
+    (_line(30, 103, 170, 103), [5.0, 1.0], set()),  # a crossing road
+    # beside it for 40 of its 145 px, then away
+    (_line(103, 30, 103, 70).tolist() + _line(103, 70, 160, 160)[1:].tolist(), [5.0, 1.0], set()),
+])
+def test_a_weaker_seg_running_beside_a_stronger_one_is_a_duplicate(other, weights, duplicates):
+    found = parallel_duplicates([ROAD, np.asarray(other, float)], weights, within_px=3.5, cover=0.6)
+    assert found == duplicates
+
+
+def test_duplicates_are_left_out_of_the_graph():
+    verge = _line(103, 30, 103, 170)
+    res = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=P, weights=[5.0, 1.0])
+    assert res.counts["duplicates_dropped"] == 1 and len(res.edges) == 1
+    np.testing.assert_allclose(res.edges[0].rc[:, 0], 100)  # the road, not its verge
+    no_rule = LinkerParams(min_spur_m=0, min_component_m=0, duplicate_m=0.0)
+    off = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=no_rule, weights=[5.0, 1.0])
+    assert off.counts["duplicates_dropped"] == 0 and len(off.edges) >= 2
