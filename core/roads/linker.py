@@ -662,6 +662,8 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     set of int
         Indexes of the duplicates.
     """
+    if len(seg_rcs) < 2:
+        return set()
     lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in seg_rcs]
     tree = shapely.STRtree(lines)
     w = np.asarray(weights, float)

@@ -213,6 +213,13 @@ def test_a_weaker_seg_running_beside_a_stronger_one_is_a_duplicate(other, weight
     assert found == duplicates
 
 
+@pytest.mark.parametrize("segs", [[], [ROAD]])
+def test_no_duplicates_among_fewer_than_two_segs(segs):
+    assert parallel_duplicates(segs, [1.0] * len(segs), within_px=3.5, cover=0.6) == set()
+    res = link_segments(segs, _mask(segs), SHAPE, params=P, weights=[1.0] * len(segs))
+    assert res.counts["duplicates_dropped"] == 0
+
+
 def test_duplicates_are_left_out_of_the_graph():
     verge = _line(103, 30, 103, 170)
     res = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=P, weights=[5.0, 1.0])
