@@ -6,7 +6,8 @@ vertex, a junction is three endpoints a few decimetres apart. This module
 turns any such set of LineStrings into a graph whose vertices are the
 junctions and the dead ends:
 
-1. GEOS noding splits every line at every proper crossing;
+1. GEOS noding splits every line at every proper crossing (with snap-rounding
+   where floating-point noding fails to converge);
 2. an endpoint within ``snap_tolerance`` of another line's interior splits
    that line there (the T that stops short, or overshoots by a little);
 3. endpoints within ``snap_tolerance`` of each other are merged into one
@@ -200,6 +201,26 @@ def _cluster(points: np.ndarray, tol: float) -> np.ndarray:
     return labels
 
 
+#: Grid of the snap-rounding fallback of :func:`_node` (CRS units: a millimetre, or 1/1000 px).
+NODING_GRID = 1e-3
+
+
+def _node(lines: list[LineString]) -> shapely.Geometry:
+    """The lines split at every crossing.
+
+    GEOS's floating-point noder can fail to converge where several lines
+    meet at grazing angles a fraction of a unit apart (it happened where the
+    linker's links met at one vertex on a 16,384² scene). Then the lines are
+    noded with snap-rounding on a `NODING_GRID` grid instead, which always
+    converges (it also merges overlapping stretches, which the graph would
+    merge anyway).
+    """
+    try:
+        return shapely.node(MultiLineString(lines))
+    except shapely.errors.GEOSException:
+        return shapely.union_all(lines, grid_size=NODING_GRID)
+
+
 def build_line_graph(lines: Sequence[LineString], *, snap_tolerance: float = 0.5) -> LineGraph:
     """Node lines into a planar graph (see the module text for the steps).
 
@@ -227,8 +248,7 @@ def build_line_graph(lines: Sequence[LineString], *, snap_tolerance: float = 0.5
     flat = [shapely.force_2d(g) for g in lines if g is not None and not g.is_empty and g.length > 0]
     if not flat:
         return LineGraph(np.zeros((0, 2)), ())
-    noded = shapely.node(MultiLineString(flat))
-    pieces = [p for p in noded.geoms if p.length > 0]
+    pieces = [p for p in shapely.get_parts(_node(flat)) if p.length > 0]
     if snap_tolerance > 0:
         pieces = _snap_ends_onto_interiors(pieces, snap_tolerance)
     ends = np.array([[p.coords[0][:2], p.coords[-1][:2]] for p in pieces]).reshape(-1, 2)

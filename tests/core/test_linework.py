@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely import LineString
@@ -84,3 +85,28 @@ def test_chord_and_acute_angle():
     assert acute_angle_deg(np.array([1.0, 0.0]), np.array([1.0, 1.0])) == pytest.approx(45.0)
     assert acute_angle_deg(np.array([1.0, 0.0]), np.array([-1.0, 0.1])) < 6.0  # acute, whichever way
     assert acute_angle_deg(np.zeros(2), np.array([1.0, 0.0])) == 90.0
+
+
+# Four lines of a linker vertex on a 16,384² scene (pixel units) where GEOS's floating-point noding
+# fails to converge ("Iterated noding failed to converge after 6 iterations").
+UNNODABLE = [
+    [(10242.71279602271, 15516.047758384455), (10242.836350142956, 15516.168879017234),
+     (10243.837107121944, 15517.157904148102), (10244.804134539316, 15518.22711259577)],
+    [(10242.723079393923, 15516.038438080068), (10243.349629491568, 15516.647061169147),
+     (10244.350509494543, 15517.6842084229), (10244.804134539316, 15518.22711259577)],
+    [(10244.804134539316, 15518.22711259577), (10245.271169811487, 15518.787672430277),
+     (10244.77523984015, 15518.190106540918), (10244.813766105704, 15518.23944794739)],
+    [(10244.804134539316, 15518.22711259577), (10245.627056837082, 15519.281046658754),
+     (10246.113602727652, 15519.917391389608), (10246.607716669054, 15520.589831682233)],
+]
+
+
+def test_lines_that_geos_cannot_node_in_floating_point_still_make_a_graph():
+    lines = [LineString(c) for c in UNNODABLE]
+    with pytest.raises(shapely.errors.GEOSException):
+        shapely.node(shapely.MultiLineString(lines))  # the failure this guards against
+    g = build_line_graph(lines, snap_tolerance=0.5)
+    assert g.edges
+    covered = shapely.union_all([e.geometry for e in g.edges])
+    for line in lines:
+        assert line.hausdorff_distance(line.intersection(covered.buffer(0.51))) < 0.51  # nothing lost
