@@ -20,6 +20,7 @@ by the road graph.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -205,20 +206,36 @@ def _cluster(points: np.ndarray, tol: float) -> np.ndarray:
 NODING_GRID = 1e-3
 
 
-def _node(lines: list[LineString]) -> shapely.Geometry:
+_NEAR = re.compile(r"near (-?[0-9.eE+-]+) (-?[0-9.eE+-]+)")
+
+
+def _node(lines: list[LineString], *, local_tries: int = 20, radius: float = 5.0) -> shapely.Geometry:
     """The lines split at every crossing.
 
     GEOS's floating-point noder can fail to converge where several lines
     meet at grazing angles a fraction of a unit apart (it happened where the
-    linker's links met at one vertex on a 16,384² scene). Then the lines are
-    noded with snap-rounding on a `NODING_GRID` grid instead, which always
-    converges (it also merges overlapping stretches, which the graph would
-    merge anyway).
+    linker's links met at one vertex on a 16,384² scene). GEOS says where;
+    the lines within `radius` of that place are then noded with snap-rounding
+    on a `NODING_GRID` grid (which always converges, and merges overlapping
+    stretches there) and the whole set is noded again. After `local_tries`
+    such repairs, or when GEOS does not say where, everything is snap-rounded.
     """
-    try:
-        return shapely.node(MultiLineString(lines))
-    except shapely.errors.GEOSException:
-        return shapely.union_all(lines, grid_size=NODING_GRID)
+    work = list(lines)
+    for _ in range(local_tries):
+        try:
+            return shapely.node(MultiLineString(work))
+        except shapely.errors.GEOSException as err:
+            where = _NEAR.search(str(err))
+            if where is None:
+                break
+            spot = shapely.Point(float(where.group(1)), float(where.group(2))).buffer(radius)
+            hit = shapely.intersects(np.array(work, dtype=object), spot)
+            if not hit.any():
+                break
+            fixed = shapely.get_parts(shapely.union_all([g for g, h in zip(work, hit, strict=True) if h],
+                                                        grid_size=NODING_GRID))
+            work = [g for g, h in zip(work, hit, strict=True) if not h] + [g for g in fixed if g.length > 0]
+    return shapely.union_all(work, grid_size=NODING_GRID)
 
 
 def build_line_graph(lines: Sequence[LineString], *, snap_tolerance: float = 0.5) -> LineGraph:

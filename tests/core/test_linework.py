@@ -105,8 +105,13 @@ def test_lines_that_geos_cannot_node_in_floating_point_still_make_a_graph():
     lines = [LineString(c) for c in UNNODABLE]
     with pytest.raises(shapely.errors.GEOSException):
         shapely.node(shapely.MultiLineString(lines))  # the failure this guards against
-    g = build_line_graph(lines, snap_tolerance=0.5)
+    # and, far from that vertex, two lines that cross: the repair there leaves them to GEOS
+    cross = [LineString([(10000, 15000), (10100, 15100)]), LineString([(10000, 15100), (10100, 15000)])]
+    g = build_line_graph(lines + cross, snap_tolerance=0.5)
     assert g.edges
     covered = shapely.union_all([e.geometry for e in g.edges])
-    for line in lines:
+    for line in lines + cross:
         assert line.hausdorff_distance(line.intersection(covered.buffer(0.51))) < 0.51  # nothing lost
+    degree = np.bincount([v for e in g.edges for v in (e.u, e.v)], minlength=len(g.nodes))
+    centre = int(np.argmin(np.hypot(*(g.nodes - [10050, 15050]).T)))
+    assert degree[centre] == 4 and np.allclose(g.nodes[centre], [10050, 15050])
