@@ -32,7 +32,8 @@ from shapely import LineString, MultiLineString
 
 from core.errors import InvalidParameterError
 
-__all__ = ["Edge", "LineGraph", "acute_angle_deg", "build_line_graph", "chord_at", "split_line"]
+__all__ = ["Edge", "LineGraph", "acute_angle_deg", "build_line_graph", "chord_at", "chords_at",
+           "split_line"]
 
 
 @dataclass(frozen=True)
@@ -95,14 +96,21 @@ class LineGraph:
         return g
 
 
-def chord_at(line: LineString, at: float, reach: float = 2.0) -> np.ndarray:
-    """The chord of `line` from `reach` before arc position `at` to `reach` after it.
+def chords_at(line: LineString, at: np.ndarray, reach: float = 2.0) -> np.ndarray:
+    """The chords of `line` from `reach` before each arc position in `at` to `reach` after it.
 
-    That is the line's local direction (x, y), not normalised; zero on a line of no length.
+    That is the line's local direction (x, y) there, not normalised, one row
+    per position; zero on a line of no length.
     """
-    a = np.asarray(line.interpolate(max(0.0, at - reach)).coords[0])[:2]
-    b = np.asarray(line.interpolate(min(line.length, at + reach)).coords[0])[:2]
+    at = np.asarray(at, float)
+    a = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at - reach, 0.0, line.length)))
+    b = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at + reach, 0.0, line.length)))
     return b - a
+
+
+def chord_at(line: LineString, at: float, reach: float = 2.0) -> np.ndarray:
+    """:func:`chords_at` at one arc position: the chord (x, y)."""
+    return chords_at(line, np.array([at]), reach)[0]
 
 
 def acute_angle_deg(u: np.ndarray, v: np.ndarray) -> float:

@@ -48,7 +48,7 @@ from scipy.spatial import cKDTree
 from shapely import LineString
 
 from core.errors import InvalidParameterError
-from core.linework import acute_angle_deg, chord_at
+from core.linework import acute_angle_deg, chord_at, chords_at
 from core.roads.costpath import least_cost_path, mask_cost
 from core.roads.network import (
     LinkerResult,
@@ -502,8 +502,7 @@ def _facing_within(ends: _Ends, a: int, b: int, min_dist: float,
 
 
 def _facing(ends: _Ends, a: int, b: int, max_turn: float) -> bool:
-    dist, t_a, t_b = _gap_turns(ends, a, b)
-    return dist > 0 and max(t_a, t_b) <= max_turn
+    return _facing_within(ends, a, b, 0.0, max_turn) is not None
 
 
 def _hermite(a: np.ndarray, b: np.ndarray, da: np.ndarray, db: np.ndarray,
@@ -595,15 +594,16 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         score = faced[0] * (1 + faced[1] / p.bridge_max_turn_deg)
         options.setdefault(a, []).append((score, b, rc))
         options.setdefault(b, []).append((score, a, rc))
+    for opts in options.values():
+        opts.sort(key=lambda o: o[0])
     out = []
     for a, opts in sorted(options.items()):
-        opts.sort(key=lambda o: o[0])
         score, b, rc = opts[0]
         if a > b or a in taken or b in taken:
             continue
         if len(opts) > 1 and opts[1][0] < 1.5 * score:
             continue
-        back = sorted(options[b], key=lambda o: o[0])
+        back = options[b]
         if back[0][1] != a or (len(back) > 1 and back[1][0] < 1.5 * back[0][0]):
             continue
         out.append(Link(_simplify(rc), "bridge-unverified", math.nan, (a, b)))
@@ -629,11 +629,9 @@ def _simplify(rc: np.ndarray) -> np.ndarray:
 # ---------------------------------------------------------------------------- duplicates
 
 
-def _directions(line: LineString, at: np.ndarray, half_px: float = 2.0) -> np.ndarray:
-    """Unit directions of `line` at arc positions `at` (chords over ±`half_px`)."""
-    a = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at - half_px, 0, line.length)))
-    b = shapely.get_coordinates(shapely.line_interpolate_point(line, np.clip(at + half_px, 0, line.length)))
-    d = b - a
+def _directions(line: LineString, at: np.ndarray) -> np.ndarray:
+    """Unit directions of `line` at arc positions `at` (its chords over ±2 px)."""
+    d = chords_at(line, at)
     return d / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-12)[:, None]
 
 
