@@ -277,6 +277,22 @@ def _union(owner: np.ndarray, start: np.ndarray, end: np.ndarray,
     return who[opens], pos[opens], pos[closes]
 
 
+def _simplified(lines: np.ndarray) -> np.ndarray:
+    """`lines` without the vertices within :data:`SIMPLIFY_M` of a straight run.
+
+    Douglas–Peucker also drops the turning point of a line that doubles back
+    on itself along a straight run (0 → 1 → 0 → 1 became 0 → 1, a third of
+    its length); a line whose length the simplification changes by more
+    than :data:`SIMPLIFY_M` is kept as it was.
+    """
+    if not len(lines):
+        return lines
+    with np.errstate(all="ignore"):  # GEOS reports degenerate segments as numpy warnings
+        simple = shapely.simplify(lines, SIMPLIFY_M, preserve_topology=False)
+    shortened = np.abs(shapely.length(simple) - shapely.length(lines)) > SIMPLIFY_M
+    return np.where(shortened, lines, simple)
+
+
 def coverage(lines: np.ndarray, other: np.ndarray, *, tolerance_m: float) -> Coverage:
     """The parts of `lines` within `tolerance_m` of `other`, exactly.
 
@@ -300,9 +316,7 @@ def coverage(lines: np.ndarray, other: np.ndarray, *, tolerance_m: float) -> Cov
     """
     r = check_tolerance(tolerance_m)
     # drop vertices within 1 µm of a straight run: densely sampled lines cost only their shape
-    with np.errstate(all="ignore"):  # GEOS reports degenerate segments as numpy warnings
-        lines, other = (shapely.simplify(g, SIMPLIFY_M, preserve_topology=False) if len(g) else g
-                        for g in (lines, other))
+    lines, other = _simplified(lines), _simplified(other)
     mine, theirs = Segments.from_lines(lines), Segments.from_lines(other)
     empty = np.zeros(0)
     if not len(mine) or not len(theirs):

@@ -192,3 +192,10 @@ def test_matched_length_agrees_with_a_fine_polygon_buffer(der, ref):
     segments = [LineString(c[k:k + 2]) for c in coords for k in range(len(c) - 1)]
     expected = sum(shapely.intersection(s, cover).length for s in segments if s.length > 0)
     assert m.tp_reference_m == pytest.approx(expected, abs=0.02 * len(ref) + 1e-6)
+
+
+def test_a_line_that_doubles_back_counts_every_pass():
+    # Douglas–Peucker alone would drop the turning points of 0 → 1 → 0 → 1 (found by Hypothesis)
+    m = buffer_metrics([LineString([(0, 0), (0, 2)])], [LineString([(0, 0), (0, 1), (0, 0), (0, 1)])],
+                       tolerance_m=6.0)
+    assert m.reference_m == pytest.approx(3.0) and m.tp_reference_m == pytest.approx(3.0)
