@@ -464,7 +464,8 @@ def _hysteresis(low: np.ndarray, high: np.ndarray, min_size: int) -> np.ndarray:
     Steger's criterion leaves with one-pixel breaks still counts as one line.
     """
     grown = cv2.dilate(low.view(np.uint8), np.ones((3, 3), np.uint8))  # cv2: 10x ndimage here
-    n, labels = cv2.connectedComponents(grown, connectivity=8, ltype=cv2.CV_32S)
+    n, found = cv2.connectedComponents(grown, connectivity=8, ltype=cv2.CV_32S)
+    labels = np.asarray(found, dtype=np.int32)  # OpenCV 4.14 types it Mat | ndarray (int or float)
     n -= 1  # cv2 counts the background as label 0
     labels[~low] = 0
     if n == 0:
