@@ -153,6 +153,22 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     ``complete`` keeps every seg: at 2 m on Massachusetts tile 10528795 APLS
     fell 0.062 → 0.035 (suburban streets have parallel lines that are roads).
 
+    Every point applies the filter's texture test (``max_texture`` 0.03,
+    :class:`core.roads.semantic_filter.SemanticFilterParams`) where the image
+    is at least twice as fine as the LD grid: a dark seg of 100 m or more
+    whose centre line, read at twice the LD resolution, is mottled at crown
+    scale is a hedgerow, not a road. On ten rural scenes at 4 m (2 m
+    images), the hedgerows the filter kept were 10–14 m wide, as wide as a
+    main road, and no rougher at 4 m (0.02–0.08 against 0.02–0.07), but at
+    2 m their texture was 0.025–0.040 of the stretch against at most 0.026
+    for dark road-segs (0.028 for a 61 m canopy patch over a road, which the
+    100 m bound spares). Graph at ``balanced``: 0.901/0.945 → 0.901/0.950
+    (quality 0.860 → 0.864), held-out seeds 0.886/0.916 → 0.886/0.921
+    (quality 0.826 → 0.830, APLS 0.563 → 0.568); ``complete`` 0.902/0.747 →
+    0.902/0.764 (held-out 0.903/0.749 → 0.903/0.762); ``conservative``,
+    grid, mountain and the Massachusetts tiles (whose roads are light)
+    unchanged.
+
     Raises
     ------
     InvalidParameterError
@@ -170,16 +186,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_roughness_light=0.08, max_roughness_light_long=0.12,
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
-                     max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0)
+                     max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0,
+                     max_texture=0.03)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
-        sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0)
+        sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
+                     max_texture=0.03)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
-                     max_roughness_one_sided=0.14, max_width_m=20.0)
+                     max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, bridge_search_m=0.0,
                      duplicate_m=0.0)

@@ -33,13 +33,14 @@ from typing import Any
 
 import numpy as np
 import shapely
+from affine import Affine
 from rasterio.windows import Window
 from scipy.spatial import cKDTree
 from shapely import LineString
 
 from core.errors import EmptyInputError, InvalidParameterError
 from core.parallel import run_tasks
-from core.raster import Grid, inspect_raster, read_raster, target_grid, to_panchromatic
+from core.raster import Grid, ground_resolution, inspect_raster, read_raster, target_grid, to_panchromatic
 from core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
 from core.roads.mst import MSTParams, spanning_forest
 from core.roads.paths import PathParams, parse_paths
@@ -208,6 +209,7 @@ class _TileTask:
     norm: Normalization
     assume_crs: str | None
     keep_debug: bool
+    fine: bool = False  # also read the tile at twice the LD resolution (SF's texture test)
 
 
 @dataclass(frozen=True)
@@ -278,6 +280,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     img = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
     inside = _inside_image(task.grid, rr0, cc0, img.shape)
     img, valid = _mirror_outside(img, valid, inside)
+    fine, fine_noise = _read_fine(task, win) if task.fine else (None, 0.0)
     timings["read"] = time.perf_counter() - t
     t = time.perf_counter()
     lm = line_mask(img, valid, params=p.mask, noise=task.norm.noise)
@@ -294,7 +297,8 @@ def _process_tile(task: _TileTask) -> _TileResult:
     timings["paths"] = time.perf_counter() - t
     t = time.perf_counter()
     box = (-rr0, -cc0, task.grid.height - rr0, task.grid.width - cc0)  # the image in tile pixels
-    segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf, image_box=box)
+    segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf, image_box=box,
+                           fine=fine, fine_noise=fine_noise)
     timings["sf"] = time.perf_counter() - t
     offset = np.array([rr0, cc0], float)
     inner = (slice(task.halo, task.halo + h), slice(task.halo, task.halo + w))
@@ -321,6 +325,36 @@ def _process_tile(task: _TileTask) -> _TileResult:
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
     mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
+
+
+def _finer(grid: Grid) -> Grid:
+    """The grid at twice the resolution over the same extent."""
+    return Grid(grid.crs, grid.transform * Affine.scale(0.5), 2 * grid.width, 2 * grid.height)
+
+
+def _read_fine(task: _TileTask, win: Window) -> tuple[np.ndarray, float]:
+    """The tile window at twice the LD resolution, on the LD stretch, and its pixel noise.
+
+    Outside the image the window holds the low end of the stretch. The noise
+    is the robust spread of neighbour differences over √2 on valid pixels
+    (fields and roads are most of a scene, so edges and crowns hardly move
+    the median).
+    """
+    fwin = Window(2 * win.col_off, 2 * win.row_off, 2 * win.width, 2 * win.height)
+    pan, valid = _read_pan(task.path, _finer(task.grid), fwin, task.assume_crs)
+    fine = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
+    both = valid[:, 1:] & valid[:, :-1]
+    diff = (fine[:, 1:] - fine[:, :-1])[both]
+    noise = float(1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2)) if diff.size else 0.0
+    return fine, noise
+
+
+def fine_texture_applies(path: str | Path, params: LDParams, *, assume_crs: Any = None) -> bool:
+    """Whether the SF texture test runs: it is on and the image is at least twice as fine as LD."""
+    if not np.isfinite(params.sf.max_texture):
+        return False
+    native = ground_resolution(inspect_raster(path, assume_crs=assume_crs).grid)
+    return native is not None and native <= 0.5 * params.resolution_m * 1.01
 
 
 def _inside_image(grid: Grid, r0: int, c0: int, shape: tuple[int, int]) -> np.ndarray:
@@ -479,7 +513,9 @@ def delineate_segments(
     norm = measure_normalization(path, grid, params=p, assume_crs=crs_text)
     t_norm = time.perf_counter() - t
     cores = _tiles(grid, p.tile_px)
-    tasks = [_TileTask(str(path), grid, core, p.halo_px, p, norm, crs_text, keep_debug) for core in cores]
+    fine = fine_texture_applies(path, p, assume_crs=crs_text)
+    tasks = [_TileTask(str(path), grid, core, p.halo_px, p, norm, crs_text, keep_debug, fine)
+             for core in cores]
     results: list[_TileResult | None] = [None] * len(tasks)
     for done, (i, res) in enumerate(run_tasks(_process_tile, tasks, workers=workers,
                                               executor=executor), start=1):

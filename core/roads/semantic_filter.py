@@ -55,6 +55,15 @@ the image across the seg:
   held-out seeds 11–20 0.851/0.900 → 0.850/0.915, complete 0.891/0.704 →
   0.890/0.754; grid and mountain scenes unchanged; Massachusetts at 2 m
   complete (8 m) quality 0.163/0.406/0.150 → 0.174/0.406/0.151.
+* **texture** — our addition, where the image is at least twice as fine as
+  the LD grid: a hedgerow is a dark line as wide as a main road and, at
+  4 m, as smooth; at 2 m its crowns show. The brightness along the centre
+  line is read on the tile at twice the LD resolution, band-passed at
+  crown scale (σ 1.5–6 m) and its robust spread compared with a bound (in
+  the LD stretch) and with twice what the fine image's own pixel noise
+  would give (:func:`noise_texture`). Only dark segs of 100 m or more that
+  pass every other test are judged, so a canopy patch over a road (short)
+  and a rough road a linker may still use keep their standing.
 
 Salient points are local maxima of the turning angle measured over
 ``split_window_px`` of arc on each side (a robust stand-in for the
@@ -70,6 +79,7 @@ References
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -165,6 +175,17 @@ class SemanticFilterParams:
     water_band_m : (float, float)
         The band beside the seg, in metres from its centre line (at least
         2 px from it at coarse resolutions).
+    max_texture, texture_noise_ratio : float
+        A dark seg at least ``texture_min_length_m`` long is a row of tree
+        crowns (``"textured"``) when the brightness along its centre line,
+        read on the image at twice the LD resolution and band-passed at crown
+        scale (``texture_band_m``), varies by more than `max_texture` of the
+        LD stretch *and* by more than `texture_noise_ratio` times what the
+        fine image's own pixel noise gives in the same measurement (so that
+        sensor noise alone never makes a seg textured). Judged only on segs
+        that pass every other test. Off (inf) unless the operating point sets
+        it, and only where the image is at least twice as fine as the LD
+        grid. See :func:`core.roads.job.operating_point` for the measurements.
     """
 
     split_turn_deg: float = 40.0
@@ -193,6 +214,10 @@ class SemanticFilterParams:
     max_water_level: float = 0.06
     water_side_ratio: float = 2.5
     water_band_m: tuple[float, float] = (6.0, 24.0)
+    max_texture: float = float("inf")
+    texture_noise_ratio: float = 2.0
+    texture_band_m: tuple[float, float] = (1.5, 6.0)
+    texture_min_length_m: float = 100.0
 
     def __post_init__(self) -> None:
         if self.min_length_px <= 0 or self.sure_length_px < self.min_length_px:
@@ -206,6 +231,10 @@ class SemanticFilterParams:
             raise InvalidParameterError("need 0 <= water_band_m[0] < water_band_m[1]")
         if self.max_water_level < 0 or self.water_side_ratio < 1:
             raise InvalidParameterError("need max_water_level >= 0 and water_side_ratio >= 1")
+        if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
+                and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
+            raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
+                                        " >= 0 and 0 < texture_band_m[0] < texture_band_m[1]")
 
 
 @dataclass(frozen=True)
@@ -228,6 +257,7 @@ class SegScores:
     water_side: float
     water_other_side: float
     water_centre: float
+    texture: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -324,6 +354,7 @@ class _Batch:
     polarity: np.ndarray
     snr: np.ndarray
     water: np.ndarray  # (k, 3): darker side band, brighter side band, centre
+    texture: np.ndarray  # NaN without a finer image
 
 
 def _direction_consistency(segs: Polylines) -> np.ndarray:
@@ -428,6 +459,49 @@ def _repetition(lm: LineMask, pts: np.ndarray, normal: np.ndarray, polarity: np.
     return sides[0] & sides[1]
 
 
+def _along_spread(v: np.ndarray, sid: np.ndarray, k: int, small: float, big: float) -> np.ndarray:
+    """Per seg: robust spread of a band-passed signal sampled along the segs.
+
+    `v` holds the samples of all segs (``sid``: whose), in order along each;
+    the band is the difference of Gaussian smoothings of σ `small` and `big`
+    samples (`small` 0: the raw signal). All segs go in one signal, separated
+    by gaps wider than the kernels' reach; normalised convolution
+    (filter(v·w) / filter(w)) keeps each seg to itself. Only the middle of a
+    seg (a kernel's reach from its ends) counts where it is long enough; the
+    spread is 1.4826 × the median absolute deviation, so a canopy patch over
+    part of a road does not make it rough, crowns all along do. NaN for segs
+    with fewer than 8 samples.
+    """
+    from scipy.ndimage import gaussian_filter1d
+
+    counts = np.bincount(sid, minlength=k)
+    gap = int(np.ceil(4 * big)) + 1
+    start = np.r_[0, np.cumsum(counts + gap)][:-1]
+    pos = start[sid] + (np.arange(len(sid)) - np.repeat(np.r_[0, np.cumsum(counts)][:-1], counts))
+    signal = np.zeros(int(start[-1] + counts[-1] + gap) if k else 0)
+    weight = np.zeros_like(signal)
+    signal[pos], weight[pos] = v, 1.0
+
+    def smooth(sigma: float) -> np.ndarray:
+        if sigma <= 0:
+            return v
+        num = gaussian_filter1d(signal, sigma, mode="constant")
+        den = gaussian_filter1d(weight, sigma, mode="constant")
+        return (num / np.maximum(den, 1e-9))[pos]
+
+    bp = smooth(small) - smooth(big)
+    local = pos - start[sid]
+    trim = int(big)
+    inner = (local >= trim) & (local < counts[sid] - trim)
+    use = np.where((counts > 2 * trim + 8)[sid], inner, True)
+    use &= (counts >= 8)[sid]
+    med = grouped_median(np.where(use, bp, np.nan), sid, k)
+    dev = np.abs(bp - med[sid])
+    out = 1.4826 * grouped_median(np.where(use, dev, np.nan), sid, k)
+    out[counts < 8] = np.nan
+    return out
+
+
 def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contrast: np.ndarray,
                resolution_m: float, band_m: tuple[float, float]) -> np.ndarray:
     """Per seg: band-passed variation of the brightness along the line, over its contrast.
@@ -439,8 +513,6 @@ def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contras
     tree crowns (a hedgerow), a line of roofs or a chain of shadows varies a
     lot: this is our measure of the paper's "randomness" of a seg.
     """
-    from scipy.ndimage import gaussian_filter1d
-
     k = len(segs)
     step = min(0.25, 1.0 / resolution_m)
     pts, normal, sid = segs.sample(step)
@@ -448,41 +520,57 @@ def _roughness(segs: Polylines, image: np.ndarray, width_px: np.ndarray, contras
     offs = np.array([-1.0, 0.0, 1.0])[None, :] * quarter
     rows = (pts[:, :1] + normal[:, :1] * offs).astype(np.float32)
     cols = (pts[:, 1:] + normal[:, 1:] * offs).astype(np.float32)
+    vals = _remap(image, rows, cols)
+    v = vals.mean(axis=1).astype(np.float64)
+    spread = _along_spread(v, sid, k, band_m[0] / resolution_m / step, band_m[1] / resolution_m / step)
+    return spread / np.maximum(np.abs(contrast), 1e-6)
+
+
+def _remap(image: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Bilinear samples of `image` at float32 (rows, cols) of any (n, m) shape."""
     vals = np.empty(rows.shape, np.float32)
     for a in range(0, len(rows), 30000):  # OpenCV maps are limited to 32767 rows
         vals[a:a + 30000] = cv2.remap(image, cols[a:a + 30000], rows[a:a + 30000],
                                       interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-    v = vals.mean(axis=1).astype(np.float64)
-    small = band_m[0] / resolution_m / step
-    big = band_m[1] / resolution_m / step
-    counts = np.bincount(sid, minlength=k)
-    # All segs in one signal, separated by gaps wider than the kernels' reach;
-    # normalised convolution (filter(v·w) / filter(w)) keeps each seg to itself.
-    gap = int(np.ceil(4 * big)) + 1
-    start = np.r_[0, np.cumsum(counts + gap)][:-1]
-    pos = start[sid] + (np.arange(len(sid)) - np.repeat(np.r_[0, np.cumsum(counts)][:-1], counts))
-    signal = np.zeros(int(start[-1] + counts[-1] + gap) if k else 0)
-    weight = np.zeros_like(signal)
-    signal[pos], weight[pos] = v, 1.0
+    return vals
 
-    def smooth(sigma: float) -> np.ndarray:
-        num = gaussian_filter1d(signal, sigma, mode="constant")
-        den = gaussian_filter1d(weight, sigma, mode="constant")
-        return (num / np.maximum(den, 1e-9))[pos]
 
-    bp = smooth(small) - smooth(big)
-    # the middle of each seg (a kernel's reach away from its ends), where it is long enough
-    local = pos - start[sid]
-    trim = int(big)
-    inner = (local >= trim) & (local < counts[sid] - trim)
-    use = np.where((counts > 2 * trim + 8)[sid], inner, True)
-    use &= (counts >= 8)[sid]
-    med = grouped_median(np.where(use, bp, np.nan), sid, k)
-    # robust spread: a canopy patch over part of a road does not make it rough; crowns all along do
-    dev = np.abs(bp - med[sid])
-    out = 1.4826 * grouped_median(np.where(use, dev, np.nan), sid, k)
-    out[counts < 8] = np.nan
-    return out / np.maximum(np.abs(contrast), 1e-6)
+def _texture(segs: Polylines, fine: np.ndarray, resolution_m: float,
+             band_m: tuple[float, float]) -> np.ndarray:
+    """Per seg: crown-scale variation along the centre line on the image at twice the resolution.
+
+    `fine` is the tile at twice the LD resolution (LD pixel index ``r`` lies
+    at ``2r + 0.5`` on it). The centre line is sampled every metre and the
+    texture is the robust spread of that signal band-passed between
+    ``band_m`` (Gaussian σ, metres), in the LD stretch (0–1), not over the
+    contrast: a chain of crowns varies by a share of the image's range,
+    whatever the row's contrast to its field.
+    """
+    k = len(segs)
+    pts, _, sid = segs.sample(1.0 / resolution_m)  # one metre, in LD pixels
+    rows = (2 * pts[:, :1] + 0.5).astype(np.float32)
+    cols = (2 * pts[:, 1:] + 0.5).astype(np.float32)
+    v = _remap(fine, rows, cols)[:, 0].astype(np.float64)
+    return _along_spread(v, sid, k, band_m[0], band_m[1])
+
+
+@lru_cache(maxsize=16)
+def noise_texture(resolution_m: float, band_m: tuple[float, float]) -> float:
+    """The texture (:func:`_texture`) that unit white pixel noise of the fine image gives.
+
+    Measured once per resolution on a deterministic noise image, along
+    straight lines at several angles and sub-pixel offsets: multiplied by the
+    fine image's noise level it is what a perfectly smooth seg would score.
+    """
+    rng = np.random.default_rng(0)
+    n = 160
+    fine = rng.normal(0.0, 1.0, (2 * n, 2 * n)).astype(np.float32)
+    lines = []
+    for k, angle in enumerate(np.linspace(0.0, np.pi / 2, 9)):
+        d = np.array([np.sin(angle), np.cos(angle)])
+        start = np.array([20.0 + 0.37 * k, 20.0 + 0.61 * k])
+        lines.append(start + np.outer(np.linspace(0.0, 100.0, 101), d))
+    return float(np.nanmedian(_texture(Polylines.from_list(lines), fine, resolution_m, band_m)))
 
 
 def _water(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, sid: np.ndarray, k: int,
@@ -503,8 +591,9 @@ def _water(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, sid: np.ndarr
 
 
 def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: float,
-             p: SemanticFilterParams) -> _Batch:
+             p: SemanticFilterParams, fine: np.ndarray | None = None) -> _Batch:
     k = len(segs)
+    texture = _texture(segs, fine, resolution_m, p.texture_band_m) if fine is not None else np.full(k, np.nan)
     h, w = lm.mask.shape
     lid = segs.line_of_point
     ri = np.clip(np.round(segs.points[:, 0]).astype(int), 0, h - 1)
@@ -535,6 +624,7 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         polarity=polarity,
         snr=snr,
         water=_water(image, pts, normal, sid, k, resolution_m, p.water_band_m),
+        texture=texture,
     )
 
 
@@ -551,7 +641,7 @@ def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | Non
 
 
 def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
-              resolution_m: float) -> list[tuple[str, ...]]:
+              resolution_m: float, texture_floor: float = 0.0) -> list[tuple[str, ...]]:
     short_ok = b.length >= p.sure_length_px
     slack = np.where(b.width_m / resolution_m < p.narrow_px, p.narrow_roughness_factor, 1.0)
     tests = [
@@ -578,12 +668,20 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
     ]
     failed = np.stack([t for _, t in tests], axis=1)
     names = [n for n, _ in tests]
+    # a row of tree crowns: dark, and mottled at crown scale well above the noise. Judged only
+    # where every other test passed, so that a seg rejected for something the linker may
+    # forgive (a rough road under a canopy patch) stays a rescuable candidate
+    textured = ((b.polarity < 0) & (b.texture > max(p.max_texture, texture_floor))
+                & (b.length * resolution_m >= p.texture_min_length_m) & ~failed.any(axis=1))
+    failed = np.column_stack([failed, textured])
+    names.append("textured")
     return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
 
 
 def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, resolution_m: float,
                     params: SemanticFilterParams | None = None,
-                    image_box: tuple[float, float, float, float] | None = None) -> list[Seg]:
+                    image_box: tuple[float, float, float, float] | None = None,
+                    fine: np.ndarray | None = None, fine_noise: float = 0.0) -> list[Seg]:
     """Split RPATHS at salient points and judge every seg.
 
     Parameters
@@ -600,6 +698,13 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     image_box : (r0, c0, r1, c1), optional
         The whole image's extent in these pixel coordinates: a seg that the
         image border cuts is not rejected for being short.
+    fine : (2H, 2W) ndarray, optional
+        The same image at twice the resolution, on the same stretch, for the
+        texture test (``SemanticFilterParams.max_texture``); without it the
+        test does not apply.
+    fine_noise : float
+        The pixel noise (σ) of `fine`: a seg is only textured above
+        ``texture_noise_ratio`` × what that noise alone would score.
 
     Returns
     -------
@@ -622,6 +727,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
         raise InvalidInputError(f"image {image.shape} and MASK {lm.mask.shape} differ in shape")
     if resolution_m <= 0:
         raise InvalidParameterError(f"resolution_m must be > 0, got {resolution_m}")
+    if fine is not None and fine.shape != (2 * image.shape[0], 2 * image.shape[1]):
+        raise InvalidInputError(f"the fine image {fine.shape} is not twice the image {image.shape}")
     usable = [q.rc for q in paths if len(q.rc) >= 2]
     if not usable:
         return []
@@ -630,8 +737,11 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     segs = Polylines.from_list([a for a in segs.to_list() if len(a) >= 2])
     if not len(segs):
         return []
-    b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p)
-    reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m)
+    b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p,
+                 None if fine is None else np.asarray(fine, dtype=np.float32))
+    floor = p.texture_noise_ratio * fine_noise * noise_texture(resolution_m, p.texture_band_m) \
+        if fine is not None and fine_noise > 0 else 0.0
+    reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m, floor)
     out = []
     for i, rc in enumerate(segs.to_list()):
         scores = SegScores(
@@ -643,6 +753,6 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]),
             water_side=float(b.water[i, 0]), water_other_side=float(b.water[i, 1]),
-            water_centre=float(b.water[i, 2]))
+            water_centre=float(b.water[i, 2]), texture=float(b.texture[i]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out

@@ -112,3 +112,33 @@ def test_input_file_not_modified(drawn):
     before = path.read_bytes()
     delineate_segments(path)
     assert path.read_bytes() == before
+
+
+def test_tree_rows_of_a_rural_scene_rejected_as_textured_roads_kept(tmp_path):
+    """Rural scene 3 (2 m): its hedgerows pass every 4 m test; the texture on the 2 m image tells."""
+    from dataclasses import replace
+
+    from core.roads.job import operating_point
+    from core.roads.pipeline import fine_texture_applies
+    from core.synth import generate_scene
+    from core.vector import read_lines, reproject
+
+    generate_scene(tmp_path / "s", seed=3, kind="rural", size=1024, resolution=2.0)
+    image = tmp_path / "s" / "image.tif"
+    on = operating_point("balanced", resolution_m=4.0).ld
+    off = replace(on, sf=replace(on.sf, max_texture=float("inf")))
+    assert fine_texture_applies(image, on)
+    assert not fine_texture_applies(image, off)
+    assert not fine_texture_applies(image, replace(on, resolution_m=2.0))  # no image twice as fine
+    res = delineate_segments(image, params=on, keep_debug=True)
+    rows = [s.geometry for s in res.rejected if s.reasons == ("textured",)]
+    ref = read_lines(tmp_path / "s" / "reference.geojson")
+    near = shapely.union_all(reproject(ref.geometries, ref.crs, res.grid.crs)).buffer(8.0)
+    total = sum(g.length for g in rows)
+    assert total > 300
+    assert sum(g.difference(near).length for g in rows) > 0.9 * total  # off the roads
+    kept = shapely.union_all([s.geometry for s in delineate_segments(image, params=off).segments])
+    # the test is what removed them
+    assert kept.intersection(shapely.union_all(rows).buffer(1.0)).length > 0.9 * total
+    assert sum(s.geometry.intersection(near).length for s in res.segments) > 0.99 * sum(
+        g.intersection(near).length for g in shapely.get_parts(kept))  # and no road

@@ -235,3 +235,78 @@ def test_inputs_not_modified():
     semantic_filter([path], img, lm, resolution_m=4.0)
     np.testing.assert_array_equal(img, before_img)
     np.testing.assert_array_equal(path.rc, before_rc)
+
+
+def _run_fine(img, fine, fine_noise=0.0, **kw):
+    lm = line_mask(img)
+    f = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity)
+    rc = f.points + lm.offset[:, f.points[:, 0], f.points[:, 1]].T
+    paths = parse_paths(f, rc=rc, intensity=img[f.points[:, 0], f.points[:, 1]])
+    return semantic_filter(paths, img, lm, resolution_m=4.0, params=SemanticFilterParams(**kw),
+                           fine=fine, fine_noise=fine_noise)
+
+
+def _crown_scene():
+    """Three smooth lines at 4 m (dark at rows 40 and 100, light at 140); at 2 m, rows 40 and 140
+    are chains of crowns (mottled every 9 m), row 100 stays smooth."""
+    img = _background((160, 300), seed=2)
+    yy = np.arange(160)[:, None]
+    for row, sign in ((40, -1), (100, -1), (140, 1)):
+        img += sign * 0.3 * (np.abs(yy - row) < 1.25)
+    fine = np.kron(img, np.ones((2, 2), np.float32))
+    rng = np.random.default_rng(0)
+    fy, fx = np.mgrid[:320, :600]
+    mottle = np.zeros((320, 600), np.float32)
+    for c in np.arange(4, 596, 4.5):
+        c, d = c + rng.uniform(-0.6, 0.6), rng.uniform(0.1, 0.3)
+        mottle = np.maximum(mottle, d * np.exp(-((fx - c) ** 2) / (2 * 1.5 ** 2)).astype(np.float32))
+
+    def band(row):
+        return np.abs(fy - (2 * row + 0.5)) < 2.5
+    fine += np.where(band(40), mottle, 0) - np.where(band(140), mottle, 0)
+    return img, fine
+
+
+def _line(segs, row):
+    return [s for s in segs if abs(np.median(s.rc[:, 0]) - row) < 2 and s.scores.length_px > 50]
+
+
+def test_dark_crown_row_rejected_as_textured_on_the_finer_image():
+    img, fine = _crown_scene()
+    segs = _run_fine(img, fine, max_texture=0.03)
+    row = _line(segs, 40)
+    assert row and all(s.reasons == ("textured",) for s in row)
+    assert all(s.scores.texture > 0.03 for s in row)
+    for r in (100, 140):  # the smooth dark road, and light crowns (light lines are not vegetation)
+        assert _line(segs, r) and all(s.accepted for s in _line(segs, r))
+    # without the finer image, or with the test off, all three lines are kept
+    for segs in (_run_fine(img, None, max_texture=0.03), _run_fine(img, fine)):
+        assert all(s.accepted for r in (40, 100, 140) for s in _line(segs, r))
+    assert all(np.isnan(s.scores.texture) for s in _run_fine(img, None, max_texture=0.03))
+    # a row shorter than texture_min_length_m is not judged (a canopy patch over a road)
+    short = _run_fine(img, fine, max_texture=0.03, texture_min_length_m=1300)
+    assert all(s.accepted for s in _line(short, 40))
+
+
+def test_pixel_noise_alone_does_not_make_a_road_textured():
+    img, _ = _crown_scene()
+    noisy = np.kron(img, np.ones((2, 2), np.float32)) \
+        + np.random.default_rng(5).normal(0, 0.12, (320, 600)).astype(np.float32)
+    road = _line(_run_fine(img, noisy, max_texture=0.03), 100)
+    assert road and all(s.scores.texture > 0.03 for s in road)  # the noise alone reaches the bound...
+    assert all(s.reasons == ("textured",) for s in road)
+    kept = _line(_run_fine(img, noisy, fine_noise=0.12, max_texture=0.03), 100)
+    assert kept and all(s.accepted for s in kept)  # ...but not twice what the noise level predicts
+
+
+def test_fine_image_must_be_twice_the_image():
+    img = _background((50, 50))
+    lm = line_mask(img)
+    with pytest.raises(InvalidInputError, match="twice"):
+        semantic_filter([RPath(nodes=np.arange(2), rc=np.array([[10.0, 10.0], [10.0, 40.0]]))], img, lm,
+                        resolution_m=4.0,
+                        fine=np.zeros((60, 100), np.float32))
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(max_texture=0)
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(texture_band_m=(6.0, 1.5))
