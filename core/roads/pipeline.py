@@ -342,9 +342,15 @@ def _read_fine(task: _TileTask, win: Window) -> tuple[np.ndarray, float]:
     """
     fwin = Window(2 * win.col_off, 2 * win.row_off, 2 * win.width, 2 * win.height)
     pan, valid = _read_pan(task.path, _finer(task.grid), fwin, task.assume_crs)
-    fine = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
-    both = valid[:, 1:] & valid[:, :-1]
-    diff = (fine[:, 1:] - fine[:, :-1])[both]
+    low, high = task.norm.low, task.norm.high
+    fine = np.asarray(pan, dtype=np.float32).copy()  # stretched in place: the window is 4x the tile
+    fine[~valid] = low
+    np.subtract(fine, low, out=fine)
+    np.multiply(fine, 1.0 / (high - low) if high > low else 0.0, out=fine)
+    np.clip(fine, 0.0, 1.0, out=fine)
+    rows = slice(None, None, 4)  # every 4th row is plenty for a median
+    both = valid[rows, 1:] & valid[rows, :-1]
+    diff = (fine[rows, 1:] - fine[rows, :-1])[both]
     noise = float(1.4826 * np.median(np.abs(diff - np.median(diff))) / np.sqrt(2)) if diff.size else 0.0
     return fine, noise
 
