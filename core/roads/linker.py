@@ -16,9 +16,11 @@ throw out what cannot be road. This module follows its design:
   the least-cost path search F*, :mod:`core.roads.costpath`), or without
   evidence when both are dead ends that continue each other well; the
   tangent's straight extrapolation (``tangent_search_px``) hitting exactly
-  one other seg: a T-intersection (we also accept a first hit when any
-  other seg is hit at least three times farther: near a second road or the
-  image corner the first stays the obvious one); and, in the *augmented* linker, a
+  one other seg: a T-intersection (we accept the first hit unless another
+  seg is hit within ``tangent_ambiguity`` × its distance + ``vertex_px``:
+  a road beyond the first cannot be reached without meeting the first, so
+  only two segs at about the same place are ambiguous); and, in the
+  *augmented* linker, a
   focused search for a vertex in a narrow strip along the tangent of a dead
   end (30–60 px), confirmed in the MASK;
 * **vertex clustering**: the ends that meet form a vertex only if it is at
@@ -89,6 +91,10 @@ class LinkerParams:
         junction moved this share of the way from the tangent's hit back to
         the foot of the perpendicular from the arm's end (see
         :func:`_tangent_links`).
+    tangent_ambiguity : float
+        The tangent's first hit is not obvious when another seg is hit
+        within this many times its distance plus ``vertex_px`` (see
+        :func:`_tangent_links`).
     focused_search_px, focused_halfwidth_px : float
         The augmented search strip along a dead end's tangent (30–60 px).
     focused_corridor_px : float
@@ -143,6 +149,7 @@ class LinkerParams:
     tangent_search_px: float = 35.0
     oblique_t_deg: float = 60.0
     oblique_t_pull: float = 0.6
+    tangent_ambiguity: float = 1.0
     focused_search_px: float = 45.0
     focused_halfwidth_px: float = 3.0
     focused_corridor_px: float = 8.0
@@ -183,6 +190,8 @@ class LinkerParams:
             raise InvalidParameterError(
                 f"need oblique_t_deg in [0, 90] and oblique_t_pull in [0, 1], got {self.oblique_t_deg}, "
                 f"{self.oblique_t_pull}")
+        if not self.tangent_ambiguity >= 0:
+            raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
 
     @property
     def touch_px(self) -> float:
@@ -399,6 +408,19 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     paper's rule: on ten rural scenes at 4 m it raised junction recall
     (8 m) from 0.651 to 0.696, and from 0.616 to 0.662 on ten held-out ones,
     with quality unchanged (±0.001).
+
+    The first hit stands unless another seg is hit within
+    ``tangent_ambiguity`` × its distance + ``vertex_px``. At 3 (the earlier
+    bound: a second road must be three times farther) an arm 8 px from one
+    road and 18 px from the next one beyond it got no T. At 1, on ten rural
+    scenes at 4 m, graph 0.9013/0.9498 → 0.9014/0.9500, junction recall
+    0.761 → 0.770, APLS 0.589 → 0.593; held-out seeds 0.8855/0.9208 →
+    0.8856/0.9205, junctions 0.711 → 0.720, APLS 0.568 → 0.572; mountain
+    junctions 0.252 → 0.272; conservative 0.816/0.965 → 0.820/0.965
+    (held-out 0.769/0.952 → 0.778/0.952, junctions 0.576 → 0.594); grid and
+    Massachusetts at 4 m unchanged. ``complete`` keeps 3: on Massachusetts
+    at 2 m it cost tile 10228660 quality 0.180 → 0.176 and APLS 0.032 →
+    0.027 (suburban clutter is hit second as often as a road).
     """
     out = []
     for e in np.flatnonzero(ends.dead):
@@ -408,9 +430,11 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
         if not hits:
             continue
         first, j0, pt = hits[0]
-        # the paper asks for exactly one hit; a second seg far beyond the first (a T near
-        # another road, or the image corner) leaves the first as obvious as a single hit
-        if any(j != j0 and d < 3 * first + p.vertex_px for d, j, _ in hits[1:]):
+        # the paper asks for exactly one hit; a second seg beyond the first (a T near another
+        # road, or the image corner) leaves the first as obvious as a single hit: the arm
+        # cannot reach the second without meeting the first. Two segs hit at about the same
+        # place (within vertex_px) are not obvious
+        if any(j != j0 and d < p.tangent_ambiguity * first + p.vertex_px for d, j, _ in hits[1:]):
             continue  # more than one about as near: not obvious
         pt = _oblique_junction(lines[j0], ends.pos[e], ends.dirs[e], pt, p)
         out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))

@@ -79,6 +79,31 @@ def test_an_oblique_t_junction_is_pulled_back_from_the_tangent_hit(oblique_deg, 
     np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, col], atol=0.6)
 
 
+@pytest.mark.parametrize(("ambiguity", "t_links"), [(1.0, 1), (3.0, 0)])
+def test_the_first_road_the_tangent_meets_is_the_junction(ambiguity, t_links):
+    # an arm ending 8 px before a road, with a second road 10 px beyond it: the arm cannot reach
+    # the second road without meeting the first, so the first is obvious (the bound of 3x the
+    # first hit's distance saw two choices)
+    near, far = _line(50, 0, 50, 199), _line(40, 0, 40, 199)
+    arm = _line(58, 100, 150, 100)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, tangent_ambiguity=ambiguity)
+    res = link_segments([near, far, arm], _mask([near, far]), SHAPE, params=params)
+    assert res.counts.get("links_t-junction", 0) == t_links
+    if t_links:
+        deg = _degrees(res)
+        assert (deg == 3).sum() == 1
+        np.testing.assert_allclose(res.nodes[np.argmax(deg)], [50, 100], atol=1.0)
+
+
+def test_two_segs_hit_at_about_the_same_place_mean_no_t_junction():
+    # two lines 3 px apart (under vertex_px) across the arm's tangent: which one is the road?
+    near, twin = _line(50, 0, 50, 199), _line(47, 0, 47, 199)
+    arm = _line(62, 100, 150, 100)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False)
+    res = link_segments([near, twin, arm], _mask([near, twin]), SHAPE, params=params)
+    assert "links_t-junction" not in res.counts
+
+
 def test_two_choices_mean_no_link():
     # a dead end facing two parallel roads at the same distance: not obvious, so nothing
     a = _line(100, 10, 100, 90)
