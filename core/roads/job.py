@@ -169,6 +169,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     grid, mountain and the Massachusetts tiles (whose roads are light)
     unchanged.
 
+    With the same finer image the filter moves lit verges onto their roads
+    (``verge_shift``, on at every point): the lines it moved on ten rural
+    scenes lay 8–9 m from the road centre before and 0.3–1.6 m after
+    (2.1 km; 1.0 km on the held-out seeds, none moved the wrong way). Graph
+    at ``balanced``: 0.901/0.950 → 0.909/0.958 (quality 0.864 → 0.878,
+    APLS 0.593 → 0.633, junction recall 0.770 → 0.790); held-out seeds
+    0.886/0.921 → 0.889/0.927 (quality 0.830 → 0.837, APLS 0.572 → 0.587);
+    ``conservative`` 0.820/0.965 → 0.826/0.971; ``complete`` 0.902/0.764 →
+    0.908/0.775; grid and mountain unchanged; Massachusetts at 2 m
+    ``complete`` quality 0.180/0.409/0.153 → 0.181/0.410/0.153, at 4 m
+    unchanged.
+
     Raises
     ------
     InvalidParameterError

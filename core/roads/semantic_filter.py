@@ -63,7 +63,16 @@ the image across the seg:
   the LD stretch) and with twice what the fine image's own pixel noise
   would give (:func:`noise_texture`). Only dark segs of 100 m or more that
   pass every other test are judged, so a canopy patch over a road (short)
-  and a rough road a linker may still use keep their standing.
+  and a rough road a linker may still use keep their standing;
+* **verges** — our addition, with the same finer image: along a road through
+  a forest the lit strip of grass between the dark asphalt and the trees is
+  a clean light line, the road itself hardly a line at all (it is as dark as
+  the forest's shadow). An accepted light seg in dark surroundings, not
+  clearly two-sided, with a dark dip 4–10 m out on one side that is smooth
+  at twice the resolution while the other side is mottled, is moved onto
+  that dip (``shift_px``). On ten rural scenes at 4 m such lines lay 8–9 m
+  from the road centre, just outside an 8 m tolerance; after the move
+  0.3–1.6 m.
 
 Salient points are local maxima of the turning angle measured over
 ``split_window_px`` of arc on each side (a robust stand-in for the
@@ -186,6 +195,17 @@ class SemanticFilterParams:
         that pass every other test. Off (inf) unless the operating point sets
         it, and only where the image is at least twice as fine as the LD
         grid. See :func:`core.roads.job.operating_point` for the measurements.
+    verge_shift : bool
+        Move a lit verge onto the road beside it (``SegScores.shift_px``;
+        needs the finer image and a finite `max_texture`, see
+        :func:`_verge_shifts`): along a road through a forest the strip of
+        grass between the dark asphalt and the trees is lit on the sun's
+        side and is a cleaner light line than the road is a dark one.
+    verge_max_side, verge_max_sidedness, verge_dip_m, verge_smooth : float
+        Its bounds: the brighter side band of a candidate (dark
+        surroundings), its sidedness (not clearly two-sided), how far out
+        the road's dark centre may lie (metres), and the texture under which
+        that side is a road surface.
     """
 
     split_turn_deg: float = 40.0
@@ -218,6 +238,11 @@ class SemanticFilterParams:
     texture_noise_ratio: float = 2.0
     texture_band_m: tuple[float, float] = (1.5, 6.0)
     texture_min_length_m: float = 100.0
+    verge_shift: bool = True
+    verge_max_side: float = 0.25
+    verge_max_sidedness: float = 0.86
+    verge_dip_m: tuple[float, float] = (4.0, 10.0)
+    verge_smooth: float = 0.02
 
     def __post_init__(self) -> None:
         if self.min_length_px <= 0 or self.sure_length_px < self.min_length_px:
@@ -231,6 +256,8 @@ class SemanticFilterParams:
             raise InvalidParameterError("need 0 <= water_band_m[0] < water_band_m[1]")
         if self.max_water_level < 0 or self.water_side_ratio < 1:
             raise InvalidParameterError("need max_water_level >= 0 and water_side_ratio >= 1")
+        if not 0 < self.verge_dip_m[0] < self.verge_dip_m[1] or self.verge_smooth < 0:
+            raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1] and verge_smooth >= 0")
         if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
                 and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
             raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
@@ -258,6 +285,7 @@ class SegScores:
     water_other_side: float
     water_centre: float
     texture: float = float("nan")
+    shift_px: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -536,7 +564,7 @@ def _remap(image: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
 
 
 def _texture(segs: Polylines, fine: np.ndarray, resolution_m: float,
-             band_m: tuple[float, float]) -> np.ndarray:
+             band_m: tuple[float, float], offset_px: np.ndarray | None = None) -> np.ndarray:
     """Per seg: crown-scale variation along the centre line on the image at twice the resolution.
 
     `fine` is the tile at twice the LD resolution (LD pixel index ``r`` lies
@@ -544,10 +572,13 @@ def _texture(segs: Polylines, fine: np.ndarray, resolution_m: float,
     texture is the robust spread of that signal band-passed between
     ``band_m`` (Gaussian σ, metres), in the LD stretch (0–1), not over the
     contrast: a chain of crowns varies by a share of the image's range,
-    whatever the row's contrast to its field.
+    whatever the row's contrast to its field. With `offset_px` (per seg), the
+    line is read that far beside the seg, along its normals.
     """
     k = len(segs)
-    pts, _, sid = segs.sample(1.0 / resolution_m)  # one metre, in LD pixels
+    pts, normal, sid = segs.sample(1.0 / resolution_m)  # one metre, in LD pixels
+    if offset_px is not None:
+        pts = pts + np.asarray(offset_px, float)[sid, None] * normal
     rows = (2 * pts[:, :1] + 0.5).astype(np.float32)
     cols = (2 * pts[:, 1:] + 0.5).astype(np.float32)
     v = _remap(fine, rows, cols)[:, 0].astype(np.float64)
@@ -571,6 +602,60 @@ def noise_texture(resolution_m: float, band_m: tuple[float, float]) -> float:
         start = np.array([20.0 + 0.37 * k, 20.0 + 0.61 * k])
         lines.append(start + np.outer(np.linspace(0.0, 100.0, 101), d))
     return float(np.nanmedian(_texture(Polylines.from_list(lines), fine, resolution_m, band_m)))
+
+
+def _verge_shifts(segs: Polylines, image: np.ndarray, fine: np.ndarray | None, b: _Batch,
+                  accepted: np.ndarray, resolution_m: float, p: SemanticFilterParams) -> np.ndarray:
+    """Per seg: how far (px, along its normals) a lit verge line lies from the dark road beside it.
+
+    A candidate is an accepted light seg in dark surroundings (its brighter
+    side band under ``verge_max_side``) that is not clearly two-sided (under
+    ``verge_max_sidedness``). On each side, the darkest point of its mean
+    cross profile ``verge_dip_m`` out must lie at least 0.05 below the line,
+    and beyond it (up to 3 px farther) the profile must rise again (a dark
+    band, not a step into a dark area: without this, on Massachusetts tile
+    10228660 at 4 m quality fell 0.122 → 0.097) but not to the line's
+    brightness less 0.3 of that drop (a wide light road with two bright
+    edges has its other edge as bright). The road is the side whose dip, read at twice the
+    resolution, is smooth (texture under ``verge_smooth``) while the other
+    side's is mottled (over ``max_texture``: the forest); the seg moves onto
+    that dip. Without the finer image nothing moves.
+    """
+    k = len(segs)
+    out = np.zeros(k)
+    if fine is None or not np.isfinite(p.max_texture):
+        return out
+    cand = np.flatnonzero(accepted & (b.polarity > 0) & (b.water[:, 1] < p.verge_max_side)
+                          & (b.sidedness < p.verge_max_sidedness))
+    if not len(cand):
+        return out
+    lo, hi = (m / resolution_m for m in p.verge_dip_m)
+    sub = Polylines.from_list([segs.to_list()[i] for i in cand])
+    pts, normal, sid = sub.sample(1.0)
+    offsets, vals = _profiles(image, pts, normal, np.ceil(hi + 3.0))
+    prof = np.stack([grouped_median(vals[:, j].astype(float), sid, len(cand)) for j in range(len(offsets))],
+                    axis=1)
+    centre = prof[:, np.argmin(np.abs(offsets))]
+    dips = np.zeros((len(cand), 2))
+    ok = np.zeros((len(cand), 2), bool)
+    for m, side in enumerate((-1.0, 1.0)):
+        o = side * offsets
+        near = np.flatnonzero((o >= lo) & (o <= hi))
+        if not len(near):
+            continue
+        j_dip = near[np.argmin(prof[:, near], axis=1)]
+        dip = prof[np.arange(len(cand)), j_dip]
+        beyond = (o[None, :] >= o[j_dip][:, None] + 1.0) & (o[None, :] <= o[j_dip][:, None] + 3.0)
+        far = np.where(beyond, prof, -np.inf).max(axis=1)
+        drop = centre - dip
+        dips[:, m] = offsets[j_dip]
+        ok[:, m] = (drop >= 0.05) & (far >= dip) & (far <= centre - 0.3 * drop)
+    # the road is the smooth side (at twice the resolution), the forest the mottled one
+    tex = np.stack([_texture(sub, fine, resolution_m, p.texture_band_m, dips[:, m]) for m in (0, 1)], axis=1)
+    for m in (0, 1):
+        move = ok[:, m] & (tex[:, m] < p.verge_smooth) & (tex[:, 1 - m] > p.max_texture)
+        out[cand[move]] = dips[move, m]
+    return out
 
 
 def _water(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, sid: np.ndarray, k: int,
@@ -742,8 +827,16 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     floor = p.texture_noise_ratio * fine_noise * noise_texture(resolution_m, p.texture_band_m) \
         if fine is not None and fine_noise > 0 else 0.0
     reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m, floor)
+    shifts = _verge_shifts(segs, np.asarray(image, dtype=np.float32),
+                           None if fine is None else np.asarray(fine, dtype=np.float32), b,
+                           np.array([not r for r in reasons]), resolution_m, p) \
+        if p.verge_shift else np.zeros(len(segs))
     out = []
     for i, rc in enumerate(segs.to_list()):
+        if shifts[i]:
+            t = np.gradient(rc, axis=0)
+            t /= np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-9)[:, None]
+            rc = rc + shifts[i] * np.column_stack([t[:, 1], -t[:, 0]])
         scores = SegScores(
             length_px=float(b.length[i]), direction_consistency=float(b.direction[i]),
             arc_rms_px=float(b.arc_rms[i]), width_m=float(b.width_m[i]),
@@ -753,6 +846,6 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]),
             water_side=float(b.water[i, 0]), water_other_side=float(b.water[i, 1]),
-            water_centre=float(b.water[i, 2]), texture=float(b.texture[i]))
+            water_centre=float(b.water[i, 2]), texture=float(b.texture[i]), shift_px=float(shifts[i]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out

@@ -142,3 +142,31 @@ def test_tree_rows_of_a_rural_scene_rejected_as_textured_roads_kept(tmp_path):
     assert kept.intersection(shapely.union_all(rows).buffer(1.0)).length > 0.9 * total
     assert sum(s.geometry.intersection(near).length for s in res.segments) > 0.99 * sum(
         g.intersection(near).length for g in shapely.get_parts(kept))  # and no road
+
+
+def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
+    """Rural scene 3 (2 m): a road through a forest is found as its lit verge, 8 m off; moved, on it."""
+    from dataclasses import replace
+
+    from core.roads.job import operating_point
+    from core.synth import generate_scene
+    from core.vector import read_lines, reproject
+
+    generate_scene(tmp_path / "s", seed=3, kind="rural", size=1024, resolution=2.0)
+    image = tmp_path / "s" / "image.tif"
+    on = operating_point("balanced", resolution_m=4.0).ld
+    result = delineate_segments(image, params=on)
+    moved = result.segments
+    kept = delineate_segments(image, params=replace(on, sf=replace(on.sf, verge_shift=False))).segments
+    assert len(moved) == len(kept)
+    ref = read_lines(tmp_path / "s" / "reference.geojson")
+    road = shapely.union_all(reproject(ref.geometries, ref.crs, result.grid.crs))
+
+    def off_road(g):
+        at = np.linspace(0, 1, 11)
+        return float(np.median([road.distance(g.interpolate(t, normalized=True)) for t in at]))
+    pairs = [(a, b) for a, b in zip(moved, kept, strict=True) if a.scores.shift_px]
+    assert pairs and sum(a.geometry.length for a, _ in pairs) > 100
+    assert all(off_road(b.geometry) > 6 and off_road(a.geometry) < 3 for a, b in pairs)
+    same = [a.geometry.equals(b.geometry) for a, b in zip(moved, kept, strict=True) if not a.scores.shift_px]
+    assert same and all(same)

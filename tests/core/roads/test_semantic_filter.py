@@ -310,3 +310,38 @@ def test_fine_image_must_be_twice_the_image():
         SemanticFilterParams(max_texture=0)
     with pytest.raises(InvalidParameterError):
         SemanticFilterParams(texture_band_m=(6.0, 1.5))
+
+
+#: Mean cross profile (LD px → stretch) of a lit verge between a forest (negative side) and a
+#: dark asphalt road (positive side, its far verge in shade), as measured on the rural scenes
+VERGE = {-6: 0.17, -5: 0.18, -4: 0.26, -3: 0.24, -2: 0.13, -1: 0.27, 0: 0.43, 1: 0.27, 2: 0.12, 3: 0.15,
+         4: 0.17, 5: 0.14, 6: 0.13}
+
+
+def _verge_scene(mottled_forest=True, mottled_road=False):
+    rng = np.random.default_rng(0)
+    offs = sorted(VERGE)
+    col = np.interp(np.arange(160) - 60, offs, [VERGE[k] for k in offs])
+    img = (np.repeat(col[:, None], 300, axis=1) + rng.normal(0, 0.004, (160, 300))).astype(np.float32)
+    fine = np.kron(img, np.ones((2, 2), np.float32))
+    fy, fx = np.mgrid[:320, :600]
+    crowns = (0.06 * np.sin(fx / 1.6 + 3 * np.sin(fy / 5.0))).astype(np.float32)
+    row = (fy + 0.5) / 2 - 0.5 - 60  # LD row offset of each fine row from the verge
+    fine += np.where((row <= -1.5) & mottled_forest, crowns, 0)
+    fine += np.where((row >= 1.5) & mottled_road, crowns, 0)
+    return img, fine
+
+
+def test_a_lit_verge_moves_onto_the_smooth_dark_road_beside_it():
+    img, fine = _verge_scene()
+    verge = [s for s in _run_fine(img, fine, max_texture=0.03)
+             if s.accepted and s.scores.polarity > 0 and s.scores.length_px > 250]
+    assert verge and all(1.5 <= s.scores.shift_px <= 2.5 for s in verge)
+    assert all(abs(np.median(s.rc[:, 0]) - 62) < 0.6 for s in verge)  # on the road's dark centre
+    # not when both sides are mottled (a light line between two stands), without the finer image,
+    # without the texture test, or when asked not to
+    for segs in (_run_fine(*_verge_scene(mottled_road=True), max_texture=0.03),
+                 _run_fine(img, None, max_texture=0.03), _run_fine(img, fine),
+                 _run_fine(img, fine, max_texture=0.03, verge_shift=False)):
+        light = [s for s in segs if s.accepted and s.scores.polarity > 0 and s.scores.length_px > 250]
+        assert light and all(s.scores.shift_px == 0 and abs(np.median(s.rc[:, 0]) - 60) < 0.6 for s in light)
