@@ -61,9 +61,11 @@ the image across the seg:
   line is read on the tile at twice the LD resolution, band-passed at
   crown scale (σ 1.5–6 m) and its robust spread compared with a bound (in
   the LD stretch) and with twice what the fine image's own pixel noise
-  would give (:func:`noise_texture`). Only dark segs of 100 m or more that
-  pass every other test are judged, so a canopy patch over a road (short)
-  and a rough road a linker may still use keep their standing;
+  would give (:func:`noise_texture`). Only dark segs of 100 m or more are
+  judged, so a canopy patch over a road (shorter) stays a candidate the
+  linker may extend a road along; a textured seg does not (held-out seeds:
+  0.889/0.927 → 0.889/0.929 against judging only segs that pass every other
+  test, the ten rural scenes unchanged);
 * **verges** — our addition, with the same finer image: along a road through
   a forest the lit strip of grass between the dark asphalt and the trees is
   a clean light line, the road itself hardly a line at all (it is as dark as
@@ -191,10 +193,10 @@ class SemanticFilterParams:
         scale (``texture_band_m``), varies by more than `max_texture` of the
         LD stretch *and* by more than `texture_noise_ratio` times what the
         fine image's own pixel noise gives in the same measurement (so that
-        sensor noise alone never makes a seg textured). Judged only on segs
-        that pass every other test. Off (inf) unless the operating point sets
-        it, and only where the image is at least twice as fine as the LD
-        grid. See :func:`core.roads.job.operating_point` for the measurements.
+        sensor noise alone never makes a seg textured); such a seg is not a
+        candidate the linker may extend a road along. Off (inf) unless the
+        operating point sets it, and only where the image is at least twice
+        as fine as the LD grid. See :func:`core.roads.job.operating_point` for the measurements.
     verge_shift : bool
         Move a lit verge onto the road beside it (``SegScores.shift_px``;
         needs the finer image and a finite `max_texture`, see
@@ -753,11 +755,11 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
     ]
     failed = np.stack([t for _, t in tests], axis=1)
     names = [n for n, _ in tests]
-    # a row of tree crowns: dark, and mottled at crown scale well above the noise. Judged only
-    # where every other test passed, so that a seg rejected for something the linker may
-    # forgive (a rough road under a canopy patch) stays a rescuable candidate
+    # a row of tree crowns: dark, long and mottled at crown scale well above the noise; a
+    # textured seg is not a candidate the linker may extend a road along (a canopy patch over
+    # a road is shorter than texture_min_length_m)
     textured = ((b.polarity < 0) & (b.texture > max(p.max_texture, texture_floor))
-                & (b.length * resolution_m >= p.texture_min_length_m) & ~failed.any(axis=1))
+                & (b.length * resolution_m >= p.texture_min_length_m))
     failed = np.column_stack([failed, textured])
     names.append("textured")
     return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
