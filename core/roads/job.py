@@ -152,6 +152,17 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     0.772/0.948 → 0.769/0.952); Massachusetts at 4 m unchanged (none found).
     ``complete`` keeps every seg: at 2 m on Massachusetts tile 10528795 APLS
     fell 0.062 → 0.035 (suburban streets have parallel lines that are roads).
+    A seg the filter found not clearly two-sided (sidedness under
+    ``clear_sidedness``) is a duplicate up to 20 m out (``duplicate_one_sided_m``):
+    after the verge shift, the lines left 14–20 m beside a road were forest
+    edges and field boundaries (0.32 km on ten rural scenes, all off the
+    roads; none on the held-out seeds). Graph at ``balanced``: 0.909/0.958 →
+    0.909/0.961 (quality 0.878 → 0.880, APLS 0.633 → 0.635); held-out seeds,
+    ``conservative``, grid and mountain unchanged; Massachusetts at 4 m
+    tile 10528795 0.260/0.697 → 0.251/0.732 (quality 0.221 → 0.216), the
+    other tiles unchanged. 20 m for every seg cost completeness (0.9083
+    against 0.9088) and 22 m took road segs: the rural scenes' parallel
+    roads lie 22–36 m apart.
 
     Every point applies the filter's texture test (``max_texture`` 0.03,
     :class:`core.roads.semantic_filter.SemanticFilterParams`) where the image
@@ -298,8 +309,9 @@ def extract_roads(
     looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
     weights = [s.scores.snr * min(1.0, s.scores.contrast_consistency) * s.scores.length_px
                for s in ld.segments] + [0.0] * (len(seg_rcs) - len(ld.segments))
+    one_sided = [s.scores.sidedness < p.ld.sf.clear_sidedness for s in ld.segments]
     linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong,
-                           candidates=rescuable, looks=looks, weights=weights)
+                           candidates=rescuable, looks=looks, weights=weights, one_sided=one_sided)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()

@@ -139,6 +139,11 @@ class LinkerParams:
         ``duplicate_m`` from it and parallel, over at least ``duplicate_cover``
         of its length, is that road seen twice and is not linked (see
         :func:`parallel_duplicates`); 0 m turns it off.
+    duplicate_one_sided_m : float
+        The same bound for a seg the filter found not clearly two-sided (a
+        forest edge or a field boundary beside a wide road lies farther out
+        than a verge; a second road, which stands out from both its sides,
+        keeps the 14 m bound).
     """
 
     resolution_m: float = 4.0
@@ -169,6 +174,7 @@ class LinkerParams:
     bridge_max_width_ratio: float = 1.5
     duplicate_m: float = 14.0
     duplicate_cover: float = 0.6
+    duplicate_one_sided_m: float = 20.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -660,7 +666,8 @@ def _directions(line: LineString, at: np.ndarray) -> np.ndarray:
 
 
 def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float], *, within_px: float,
-                        cover: float, min_cos: float = 0.9) -> set[int]:
+                        cover: float, min_cos: float = 0.9,
+                        reach_px: Sequence[float] | None = None) -> set[int]:
     """Segs that are a stronger seg's road seen a second time.
 
     LD sometimes traces one road twice: its centre line and, 2–3 px aside,
@@ -678,6 +685,8 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
         The segs in pixels.
     weights : sequence of float
         Strength of each seg's evidence (higher is kept).
+    reach_px : sequence of float, optional
+        Per seg, a larger bound than `within_px` for it as the weaker one.
 
     Returns
     -------
@@ -689,7 +698,10 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in seg_rcs]
     tree = shapely.STRtree(lines)
     w = np.asarray(weights, float)
-    near_i, near_j = tree.query(lines, predicate="dwithin", distance=within_px)
+    reach = np.full(len(lines), within_px)
+    if reach_px is not None:
+        reach = np.maximum(reach, np.asarray(reach_px, float))
+    near_i, near_j = tree.query(lines, predicate="dwithin", distance=float(reach.max()))
     keep = (near_i != near_j) & (w[near_j] >= w[near_i])
     near_i, near_j = near_i[keep], near_j[keep]
     order = np.argsort(near_i, kind="stable")
@@ -699,12 +711,13 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     for i in sorted(range(len(lines)), key=lambda k: (w[k], k)):
         cands = [int(j) for j in near_j[starts[i]:starts[i + 1]] if int(j) not in dropped]
         line = lines[i]
+        bound = float(reach[i])
         if not cands or line.length < 2 * within_px:
             continue
         # most neighbours only touch it at a junction: a coarse look at all of them at once first
         coarse = shapely.distance(shapely.line_interpolate_point(line, np.arange(0.0, line.length, 4.0)),
                                   shapely.multilinestrings([lines[j] for j in cands]))
-        if ((coarse <= within_px + 1) & (coarse >= 0.5)).mean() < cover - 0.25:
+        if ((coarse <= bound + 1) & (coarse >= 0.5)).mean() < cover - 0.25:
             continue
         at = np.arange(0.0, line.length, 1.0)
         pts = shapely.line_interpolate_point(line, at)
@@ -713,7 +726,7 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
         for j in cands:
             other = lines[j]
             dist = shapely.distance(pts, other)
-            close = (dist <= within_px) & (dist >= 1.0) & ~covered
+            close = (dist <= bound) & (dist >= 1.0) & ~covered
             if not close.any():
                 continue
             where = shapely.line_locate_point(other, pts[close])
@@ -794,7 +807,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
                   strong: Sequence[bool] | None = None,
                   candidates: Sequence[np.ndarray] = (),
                   looks: Sequence[tuple[int, float] | None] = (),
-                  weights: Sequence[float] | None = None) -> LinkerResult:
+                  weights: Sequence[float] | None = None,
+                  one_sided: Sequence[bool] | None = None) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
@@ -822,6 +836,9 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     weights : sequence of float, optional
         Per seg: the strength of its evidence. With it, segs that duplicate
         a stronger one (``duplicate_m``) are left out.
+    one_sided : sequence of bool, optional
+        Per seg: whether the filter found it not clearly two-sided; such a
+        seg may duplicate a stronger one up to ``duplicate_one_sided_m``.
 
     Returns
     -------
@@ -838,8 +855,11 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     p = params or LinkerParams()
     duplicates: set[int] = set()
     if weights is not None and p.duplicate_m > 0:
+        reach = None if one_sided is None else [
+            p.duplicate_one_sided_m / p.resolution_m if k < len(one_sided) and one_sided[k] else 0.0
+            for k in range(len(seg_rcs))]
         duplicates = parallel_duplicates(seg_rcs, weights, within_px=p.duplicate_m / p.resolution_m,
-                                         cover=p.duplicate_cover)
+                                         cover=p.duplicate_cover, reach_px=reach)
     segs = [Seg2(np.asarray(rc, float), "seg", i, 1.0) for i, rc in enumerate(seg_rcs)
             if len(rc) >= 2 and i not in duplicates]
     counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),

@@ -150,8 +150,11 @@ def test_add_delete_undo_move_join_split_as_versions(server, job, reference, tmp
         assert before["features"] == c.get(f"/jobs/{job}/graph", params={"version": 0}).json()["features"] \
             or start > 0
         # a straight road between two dead ends of the graph, crossing nothing
-        pairs = open_pairs(before, utm)
-        ends = [*next(pairs), *next(pairs)]
+        pairs = list(open_pairs(before, utm))
+        first = pairs[0]
+        ids0 = {v["properties"]["vertex_id"] for v in first}
+        second = next(pq for pq in pairs[1:] if not ids0 & {v["properties"]["vertex_id"] for v in pq})
+        ends = [*first, *second]
         assert len({e["properties"]["vertex_id"] for e in ends}) == 4
         p, q = (shape(ends[i]["geometry"]) for i in (0, 1))
         mid = [(p.x + q.x) / 2, (p.y + q.y) / 2]
@@ -242,9 +245,12 @@ def test_evaluate_follows_the_edits(server, job, reference):
         }
         worst = max(false_m, key=false_m.get)
         assert false_m[worst] > 50
+        total = sum(to_utm(shape(f["geometry"]), utm).length for f in roads(graph).values())
         assert edit(c, job, action="delete_edge", edge_id=worst).status_code == 201
         deleted = scores()
-        assert deleted[1] > first[1] + 0.02 and deleted[0] == pytest.approx(first[0], abs=0.01)
+        # correctness rises by at least half the share of the derived length that was false there
+        assert deleted[1] > first[1] + 0.5 * false_m[worst] / total
+        assert deleted[0] == pytest.approx(first[0], abs=0.01)
         # trace the reference road the automatic result covers least: completeness goes up (8 clicks:
         # on the small scene that is a faint road 15-20 m beside a bright one, which a trace through
         # 4 clicks leaves for the bright road between the clicks)
@@ -360,7 +366,7 @@ def history_of(client, job_id):
         ("/jobs/JOB/graph/edits", {"action": "delete_edge"}, 422),
         ("/jobs/JOB/graph/edits", {"action": "delete_edge", "edge_id": 999999}, 404),
         ("/jobs/JOB/graph/edits", {"action": "move_vertex", "vertex_id": 999999, "to": [0, 0]}, 404),
-        ("/jobs/JOB/graph/edits", {"action": "join", "a": 0, "b": 0}, 422),
+        ("/jobs/JOB/graph/edits", {"action": "join", "a": "VERTEX", "b": "VERTEX"}, 422),  # to itself
         ("/jobs/JOB/graph/edits", {"action": "add_edge", "points": [[0, 0], [0, 0.0001]]}, 422),  # off image
         ("/jobs/no-such-job/graph/edits", {"action": "delete_edge", "edge_id": 1}, 404),
         ("/jobs/JOB/graph/evaluate", {"reference": {"href": "/etc/passwd"}}, 403),
@@ -369,7 +375,11 @@ def history_of(client, job_id):
 )
 def test_bad_requests_are_problems(server, job, path, body, status):
     with server.client(ALPHA) as c:
-        sent = json.loads(json.dumps(body).replace('"JOB"', json.dumps(job)))
+        text = json.dumps(body).replace('"JOB"', json.dumps(job))
+        if '"VERTEX"' in text:  # a vertex the job's current graph has
+            vertex = min(vertices(c.get(f"/jobs/{job}/graph").json()))
+            text = text.replace('"VERTEX"', str(vertex))
+        sent = json.loads(text)
         is_problem(c.post(path.replace("JOB", job), json=sent), status)
 
 

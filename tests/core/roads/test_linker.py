@@ -253,3 +253,15 @@ def test_duplicates_are_left_out_of_the_graph():
     no_rule = LinkerParams(min_spur_m=0, min_component_m=0, duplicate_m=0.0)
     off = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=no_rule, weights=[5.0, 1.0])
     assert off.counts["duplicates_dropped"] == 0 and len(off.edges) >= 2
+
+
+@pytest.mark.parametrize(("one_sided", "dropped"), [(False, 0), (True, 1)])
+def test_a_one_sided_line_farther_beside_a_road_is_a_duplicate_a_second_road_is_not(one_sided, dropped):
+    # 4.5 px (18 m at 4 m) beside the road: beyond duplicate_m (14 m), within duplicate_one_sided_m
+    # (20 m); a forest edge there (not clearly two-sided) is the road seen again, a road is a road
+    beside = _line(104.5, 30, 104.5, 170)
+    res = link_segments([ROAD, beside], _mask([ROAD, beside]), SHAPE, params=P, weights=[5.0, 1.0],
+                        one_sided=[False, one_sided])
+    assert res.counts["duplicates_dropped"] == dropped
+    assert parallel_duplicates([ROAD, beside], [5.0, 1.0], within_px=3.5, cover=0.6,
+                               reach_px=[0.0, 5.0 if one_sided else 0.0]) == ({1} if one_sided else set())
