@@ -38,7 +38,8 @@ _out = click.Path(dir_okay=False)
 @click.option("--basic", is_flag=True, default=False,
               help="The basic linker: no focused search along dead ends (augmented SNL is the default).")
 @click.option("--second-resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=None,
-              help="Also delineate at this coarser resolution and superimpose (multi-resolution).")
+              help="Also delineate at this resolution (finer for narrow roads, coarser for wide ones) "
+                   "and add the roads it finds branching off the network (multi-resolution).")
 @click.option("--pixel-crs", default=None, metavar="CRS",
               help="CRS to assume for an image (or a LAS file) that has none (e.g. EPSG:32619, or a file "
                    "holding WKT); refused without it.")

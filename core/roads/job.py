@@ -19,9 +19,11 @@ integration) move the filter's and the linker's bounds together:
 ``conservative`` asks more evidence for everything, ``complete`` less.
 
 Multi-resolution integration (Appendix 2 §5): with ``second_resolution_m``
-the image is also delineated at a coarser resolution at the conservative
-point, and the coarse road-segs that the fine run did not find are added to
-the fine ones before linking — a superposition of conservative models.
+the image is also delineated at a second resolution (finer, for narrow
+roads; or coarser, for wide ones) at the conservative point, and the
+second run's road-segs that the first did not find and that branch off its
+network are added before linking — a superposition of conservative models
+(see :func:`_superimpose`).
 """
 
 from __future__ import annotations
@@ -74,7 +76,10 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
         The augmented linker (focused search along dead ends).
     second_resolution_m : float, optional
         Also run LD at this resolution (finer, for narrow roads, or coarser,
-        for wide ones) at the conservative point and superimpose (Appendix 2 §5).
+        for wide ones) at the conservative point and superimpose what joins
+        the network (Appendix 2 §5, :func:`_superimpose`). A second run at
+        2 m under a 4 m one made the whole job take four times as long on a
+        1024² scene at 2 m (0.31 → 1.26 s, medians of three runs).
 
     Notes
     -----
@@ -238,20 +243,43 @@ class RoadsResult:
     timings: dict[str, float]
 
 
-def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float) -> list[np.ndarray]:
-    """Fine road-segs plus the coarse ones (in fine pixels) lying outside `tol_m` of every fine one."""
+def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float, *, min_length_m: float = 40.0,
+                 min_snr: float = 7.0, join_m: float = 2.0) -> list[np.ndarray]:
+    """The first run's road-segs plus what the second run adds (in the first run's pixels).
+
+    A piece of a second-run seg lying outside `tol_m` of every first-run seg
+    is added when it is at least `min_length_m` long, its seg's SNR is at
+    least `min_snr`, and one of its ends lies on the edge of that cover
+    (within `join_m`): an arm the first run missed, branching off its
+    network. The paper superimposes the conservative models whole; on ten
+    rural scenes at 4 m with a second run at 2 m that gave 0.925/0.844
+    (junction recall 0.835) against 0.909/0.961 without, because the 2 m
+    run's clutter came too. With these bounds: 0.914/0.962, quality 0.880 →
+    0.886, APLS 0.635 → 0.644, junction recall 0.790 → 0.811; held-out seeds
+    0.889/0.929 → 0.901/0.929 (quality 0.839 → 0.849, APLS 0.587 → 0.605,
+    junction recall 0.720 → 0.714). With a second run at 8 m: 0.909/0.954
+    whole, 0.909/0.961 with these bounds (about as without a second run).
+    """
     segs = [s.rc for s in fine.segments]
     if not coarse.segments:
         return segs
     fine_lines = [s.geometry for s in fine.segments]
-    cover = shapely.union_all(fine_lines).buffer(tol_m) if fine_lines else shapely.Polygon()
+    network = shapely.union_all(fine_lines) if fine_lines else shapely.GeometryCollection()
+    cover = network.buffer(tol_m) if fine_lines else shapely.Polygon()
+    shortest = max(min_length_m, 4 * fine.params.resolution_m)
     for s in coarse.segments:
+        if s.scores.snr < min_snr:
+            continue
         extra = s.geometry.difference(cover)
         for part in shapely.get_parts(extra):
-            if part.geom_type == "LineString" and part.length >= 4 * fine.params.resolution_m:
-                xy = np.asarray(part.coords)
-                r, c = fine.grid.rowcol(xy[:, 0], xy[:, 1])
-                segs.append(np.column_stack([r, c]))
+            if part.geom_type != "LineString" or part.length < shortest:
+                continue
+            ends = shapely.points([part.coords[0], part.coords[-1]])
+            if not fine_lines or float(shapely.distance(ends, network).min()) > tol_m + join_m:
+                continue  # not joined to the network: not an arm the first run missed
+            xy = np.asarray(part.coords)
+            r, c = fine.grid.rowcol(xy[:, 0], xy[:, 1])
+            segs.append(np.column_stack([r, c]))
     return segs
 
 

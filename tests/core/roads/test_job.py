@@ -130,3 +130,21 @@ def test_conservative_more_correct_than_complete(scenes):
                             dont_evaluate=reproject(de.geometries, de.crs, r.graph.crs), with_apls=False)
     assert reps["conservative"].correctness > reps["complete"].correctness
     assert reps["complete"].completeness > reps["conservative"].completeness
+
+
+def test_a_finer_second_run_adds_the_arms_the_first_missed(scenes):
+    """Multi-resolution: LD at 2 m (conservative) under the 4 m run adds narrow roads that branch off."""
+    scene = scenes["rural"]
+    dont = read_polygons(scene / "dont_evaluate.geojson")
+
+    def scores(second):
+        result = extract_roads(scene / "image.tif", params=operating_point(
+            "balanced", resolution_m=4.0, second_resolution_m=second))
+        crs = result.graph.crs
+        regions = reproject(list(dont.geometries), dont.crs, crs) if len(dont.geometries) else None
+        rep = evaluate(result.graph.lines(), _reference(scene, crs), tolerance_m=TOL_M, dont_evaluate=regions)
+        return rep.completeness, rep.correctness, result.linked.counts["input_segs"]
+
+    alone, both = scores(None), scores(2.0)
+    assert both[2] > alone[2]  # segs were added
+    assert both[0] > alone[0] + 0.01 and both[1] > alone[1] - 0.005
