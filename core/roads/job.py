@@ -261,11 +261,10 @@ def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float, *, min_length_m
     whole, 0.909/0.961 with these bounds (about as without a second run).
     """
     segs = [s.rc for s in fine.segments]
-    if not coarse.segments:
-        return segs
-    fine_lines = [s.geometry for s in fine.segments]
-    network = shapely.union_all(fine_lines) if fine_lines else shapely.GeometryCollection()
-    cover = network.buffer(tol_m) if fine_lines else shapely.Polygon()
+    if not coarse.segments or not fine.segments:
+        return segs  # with no first-run network, nothing branches off it
+    network = shapely.union_all([s.geometry for s in fine.segments])
+    cover = network.buffer(tol_m)
     shortest = max(min_length_m, 4 * fine.params.resolution_m)
     for s in coarse.segments:
         if s.scores.snr < min_snr:
@@ -275,7 +274,7 @@ def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float, *, min_length_m
             if part.geom_type != "LineString" or part.length < shortest:
                 continue
             ends = shapely.points([part.coords[0], part.coords[-1]])
-            if not fine_lines or float(shapely.distance(ends, network).min()) > tol_m + join_m:
+            if float(shapely.distance(ends, network).min()) > tol_m + join_m:
                 continue  # not joined to the network: not an arm the first run missed
             xy = np.asarray(part.coords)
             r, c = fine.grid.rowcol(xy[:, 0], xy[:, 1])

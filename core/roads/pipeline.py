@@ -263,9 +263,18 @@ def measure_normalization(path: str | Path, grid: Grid, *, params: LDParams, ass
     return Normalization(low, high, noise)
 
 
-def _stretch(pan: np.ndarray, low: float, high: float) -> np.ndarray:
-    scale = 1.0 / (high - low) if high > low else 0.0
-    return np.clip((pan - low) * scale, 0.0, 1.0).astype(np.float32)
+def _stretch(pan: np.ndarray, low: float, high: float, valid: np.ndarray | None = None) -> np.ndarray:
+    """`pan` stretched from [low, high] to [0, 1] as a new float32 array (invalid pixels at 0).
+
+    Stretched in place on one copy: a tile read at twice the LD resolution is
+    four times the tile.
+    """
+    out = np.asarray(pan, dtype=np.float32).copy()
+    if valid is not None:
+        out[~valid] = low
+    np.subtract(out, low, out=out)
+    np.multiply(out, 1.0 / (high - low) if high > low else 0.0, out=out)
+    return np.clip(out, 0.0, 1.0, out=out)
 
 
 def _process_tile(task: _TileTask) -> _TileResult:
@@ -277,7 +286,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     timings: dict[str, float] = {}
     t = time.perf_counter()
     pan, valid = _read_pan(task.path, task.grid, win, task.assume_crs)
-    img = _stretch(np.where(valid, pan, task.norm.low), task.norm.low, task.norm.high)
+    img = _stretch(pan, task.norm.low, task.norm.high, valid)
     inside = _inside_image(task.grid, rr0, cc0, img.shape)
     img, valid = _mirror_outside(img, valid, inside)
     fine, fine_noise = _read_fine(task, win) if task.fine else (None, 0.0)
@@ -342,12 +351,7 @@ def _read_fine(task: _TileTask, win: Window) -> tuple[np.ndarray, float]:
     """
     fwin = Window(2 * win.col_off, 2 * win.row_off, 2 * win.width, 2 * win.height)
     pan, valid = _read_pan(task.path, _finer(task.grid), fwin, task.assume_crs)
-    low, high = task.norm.low, task.norm.high
-    fine = np.asarray(pan, dtype=np.float32).copy()  # stretched in place: the window is 4x the tile
-    fine[~valid] = low
-    np.subtract(fine, low, out=fine)
-    np.multiply(fine, 1.0 / (high - low) if high > low else 0.0, out=fine)
-    np.clip(fine, 0.0, 1.0, out=fine)
+    fine = _stretch(pan, task.norm.low, task.norm.high, valid)
     rows = slice(None, None, 4)  # every 4th row is plenty for a median
     both = valid[rows, 1:] & valid[rows, :-1]
     diff = (fine[rows, 1:] - fine[rows, :-1])[both]

@@ -437,11 +437,7 @@ def _profiles(image: np.ndarray, pts: np.ndarray, normal: np.ndarray,
     offsets = np.arange(-half, half + 1e-9, 0.5, dtype=np.float32)
     rows = (pts[:, :1] + normal[:, :1] * offsets[None, :]).astype(np.float32)
     cols = (pts[:, 1:] + normal[:, 1:] * offsets[None, :]).astype(np.float32)
-    vals = np.empty(rows.shape, np.float32)
-    for a in range(0, len(rows), 30000):  # OpenCV maps are limited to 32767 rows
-        vals[a:a + 30000] = cv2.remap(image, cols[a:a + 30000], rows[a:a + 30000],
-                                      interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
-    return offsets, vals
+    return offsets, _remap(image, rows, cols)
 
 
 def _cross_section(offsets: np.ndarray, v: np.ndarray, polarity: np.ndarray) -> dict[str, np.ndarray]:
@@ -494,7 +490,7 @@ def _along_spread(v: np.ndarray, sid: np.ndarray, k: int, small: float, big: flo
 
     `v` holds the samples of all segs (``sid``: whose), in order along each;
     the band is the difference of Gaussian smoothings of σ `small` and `big`
-    samples (`small` 0: the raw signal). All segs go in one signal, separated
+    samples. All segs go in one signal, separated
     by gaps wider than the kernels' reach; normalised convolution
     (filter(v·w) / filter(w)) keeps each seg to itself. Only the middle of a
     seg (a kernel's reach from its ends) counts where it is long enough; the
@@ -513,8 +509,6 @@ def _along_spread(v: np.ndarray, sid: np.ndarray, k: int, small: float, big: flo
     signal[pos], weight[pos] = v, 1.0
 
     def smooth(sigma: float) -> np.ndarray:
-        if sigma <= 0:
-            return v
         num = gaussian_filter1d(signal, sigma, mode="constant")
         den = gaussian_filter1d(weight, sigma, mode="constant")
         return (num / np.maximum(den, 1e-9))[pos]
@@ -606,7 +600,7 @@ def noise_texture(resolution_m: float, band_m: tuple[float, float]) -> float:
     return float(np.nanmedian(_texture(Polylines.from_list(lines), fine, resolution_m, band_m)))
 
 
-def _verge_shifts(segs: Polylines, image: np.ndarray, fine: np.ndarray | None, b: _Batch,
+def _verge_shifts(rcs: list[np.ndarray], image: np.ndarray, fine: np.ndarray | None, b: _Batch,
                   accepted: np.ndarray, resolution_m: float, p: SemanticFilterParams) -> np.ndarray:
     """Per seg: how far (px, along its normals) a lit verge line lies from the dark road beside it.
 
@@ -623,8 +617,7 @@ def _verge_shifts(segs: Polylines, image: np.ndarray, fine: np.ndarray | None, b
     side's is mottled (over ``max_texture``: the forest); the seg moves onto
     that dip. Without the finer image nothing moves.
     """
-    k = len(segs)
-    out = np.zeros(k)
+    out = np.zeros(len(rcs))
     if fine is None or not np.isfinite(p.max_texture):
         return out
     cand = np.flatnonzero(accepted & (b.polarity > 0) & (b.water[:, 1] < p.verge_max_side)
@@ -632,7 +625,7 @@ def _verge_shifts(segs: Polylines, image: np.ndarray, fine: np.ndarray | None, b
     if not len(cand):
         return out
     lo, hi = (m / resolution_m for m in p.verge_dip_m)
-    sub = Polylines.from_list([segs.to_list()[i] for i in cand])
+    sub = Polylines.from_list([rcs[i] for i in cand])
     pts, normal, sid = sub.sample(1.0)
     offsets, vals = _profiles(image, pts, normal, np.ceil(hi + 3.0))
     prof = np.stack([grouped_median(vals[:, j].astype(float), sid, len(cand)) for j in range(len(offsets))],
@@ -824,17 +817,17 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     segs = Polylines.from_list([a for a in segs.to_list() if len(a) >= 2])
     if not len(segs):
         return []
-    b = _measure(segs, np.asarray(image, dtype=np.float32), lm, resolution_m, p,
-                 None if fine is None else np.asarray(fine, dtype=np.float32))
+    image = np.asarray(image, dtype=np.float32)
+    fine = None if fine is None else np.asarray(fine, dtype=np.float32)
+    b = _measure(segs, image, lm, resolution_m, p, fine)
     floor = p.texture_noise_ratio * fine_noise * noise_texture(resolution_m, p.texture_band_m) \
         if fine is not None and fine_noise > 0 else 0.0
     reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m, floor)
-    shifts = _verge_shifts(segs, np.asarray(image, dtype=np.float32),
-                           None if fine is None else np.asarray(fine, dtype=np.float32), b,
-                           np.array([not r for r in reasons]), resolution_m, p) \
-        if p.verge_shift else np.zeros(len(segs))
+    rcs = segs.to_list()
+    shifts = _verge_shifts(rcs, image, fine, b, np.array([not r for r in reasons]), resolution_m, p) \
+        if p.verge_shift else np.zeros(len(rcs))
     out = []
-    for i, rc in enumerate(segs.to_list()):
+    for i, rc in enumerate(rcs):
         if shifts[i]:
             t = np.gradient(rc, axis=0)
             t /= np.maximum(np.hypot(t[:, 0], t[:, 1]), 1e-9)[:, None]
