@@ -63,7 +63,7 @@ from core.roads.network import (
 )
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
-           "parallel_duplicates"]
+           "parallel_duplicates", "wiggle_deg"]
 
 
 @dataclass(frozen=True)
@@ -127,6 +127,21 @@ class LinkerParams:
         :func:`link_segments`) at least this long is kept (and flagged)
         instead of deleted: a driveway seen only in part, a road cut off by
         canopy. ``inf`` keeps the paper's rules strict.
+    strong_spur_max_wiggle_deg : float
+        A spur made of strong segs only in part (strong segs, weak segs and
+        links) counts its strong segs' length, when it winds no more than
+        this (:func:`wiggle_deg`, degrees per 100 m): a driveway seen in
+        part bends smoothly; a field edge beside strong pieces zigzags. (It
+        counted nothing: a 48 m weak piece at the road cost a driveway's
+        135 m strong seg.) Of the spurs this spares on twenty rural scenes
+        at 4 m, the two on driveways wound 39–41°/100 m, the two off road
+        (a field edge, a forest edge) 104–137°/100 m. Rural graph at
+        ``balanced`` 0.909/0.961 → 0.912/0.962 (quality 0.880 → 0.884,
+        APLS 0.635 → 0.638, junction recall 0.790 → 0.806); held-out seeds
+        11–20 unchanged; ``conservative`` junction recall 0.692 → 0.698;
+        ``complete`` 0.908/0.786 → 0.910/0.787; mountain completeness
+        0.508 → 0.512; grid and Massachusetts unchanged. Without the bound:
+        0.915/0.960, held-out correctness 0.929 → 0.928.
     bridge_search_m : float
         Longest gap the bridge search of the augmented linker closes between
         two dead ends that continue each other (see :func:`_bridge_links`);
@@ -168,6 +183,7 @@ class LinkerParams:
     evidence_free: bool = True
     strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
+    strong_spur_max_wiggle_deg: float = 70.0
     bridge_search_m: float = 400.0
     bridge_max_turn_deg: float = 20.0
     bridge_min_radius_m: float = 200.0
@@ -220,6 +236,25 @@ class Link:
 
 def _length(rc: np.ndarray) -> float:
     return float(np.hypot(*np.diff(rc, axis=0).T).sum()) if len(rc) > 1 else 0.0
+
+
+def wiggle_deg(rc: np.ndarray, resolution_m: float, step_m: float = 8.0) -> float:
+    """How much a line winds: turning in degrees per 100 m, less its net turn.
+
+    The line is resampled every `step_m`; the absolute turns between steps
+    are summed and the absolute net turn subtracted, so a smooth bend (all
+    turns one way) scores near 0 and a zigzag scores its whole turning.
+    """
+    rc = np.asarray(rc, float)
+    length_m = _length(rc) * resolution_m
+    if len(rc) < 2 or length_m < 3 * step_m:
+        return 0.0
+    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))] * resolution_m
+    at = np.arange(0.0, arc[-1], step_m)
+    pts = np.c_[np.interp(at, arc, rc[:, 0]), np.interp(at, arc, rc[:, 1])]
+    heading = np.arctan2(*np.diff(pts, axis=0).T)
+    turns = np.angle(np.exp(1j * np.diff(heading)))
+    return float(np.degrees(np.abs(turns).sum() - abs(turns.sum())) / length_m * 100.0)
 
 
 def _end_direction(rc: np.ndarray, end: int, arc_px: float = 6.0) -> np.ndarray:
@@ -881,8 +916,16 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px))
     is_strong = set() if strong is None else {i for i, s in enumerate(strong) if s}
 
+    seg_len = {i: _length(np.asarray(seg_rcs[i], float)) for i in is_strong if i < len(seg_rcs)}
+
     def strong_len(e: PixelEdge) -> float:
-        return e.length_px if e.seg_indices and set(e.seg_indices) <= is_strong else 0.0
+        if not e.seg_indices:
+            return 0.0
+        if set(e.seg_indices) <= is_strong:
+            return e.length_px
+        if wiggle_deg(e.rc, p.resolution_m) > p.strong_spur_max_wiggle_deg:
+            return 0.0  # strong in part, and winding: a field edge or a hedgerow's shadow line
+        return min(e.length_px, sum(seg_len.get(i, 0.0) for i in set(e.seg_indices) & is_strong))
 
     net, spurs = prune_spurs(net, shape=shape, min_length_px=p.min_spur_m / p.resolution_m,
                              border_px=p.border_px,

@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.roads.linker import LinkerParams, link_segments, parallel_duplicates
+from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
 from core.roads.network import cluster_ends
 from core.roads.pipeline import PackedMask
 
@@ -122,6 +122,42 @@ def test_short_spurs_and_isolated_pieces_are_deleted():
     res = link_segments([main, spur, island], _mask([main, spur, island]), SHAPE, params=params)
     assert res.counts["spurs_deleted"] == 1 and res.counts["components_deleted"] == 1
     assert len(res.edges) == 1
+
+
+def _zigzag(r0, r1, c, amplitude=1.5, period=12.0):
+    """A triangle wave down from row r0 to r1 about column c (a field edge's line)."""
+    r = np.arange(r0, r1 + 1, 1.0)
+    phase = ((r - r0) / period) % 1.0
+    return np.column_stack([r, c + amplitude * (4 * np.abs(phase - 0.5) - 1)])
+
+
+def test_wiggle_is_small_for_a_bend_and_large_for_a_zigzag():
+    t = np.linspace(0, np.pi / 2, 80)
+    arc = np.column_stack([60 * np.sin(t), 60 * (1 - np.cos(t))])  # a quarter circle, r 240 m
+    assert wiggle_deg(arc, 4.0) < 5.0
+    assert wiggle_deg(_line(0, 0, 0, 80), 4.0) == pytest.approx(0.0, abs=1e-6)
+    assert wiggle_deg(_zigzag(0, 60, 50), 4.0) > 150.0
+
+
+@pytest.mark.parametrize(("weak", "deleted"), [(_line(101, 60, 139, 60), 0), (_zigzag(101, 139, 60), 1)])
+def test_a_spur_strong_in_part_counts_its_strong_segs_unless_it_winds(weak, deleted):
+    # a driveway: a weak 38 px piece at the road, then a strong 20 px seg (80 m of strong
+    # evidence, over strong_spur_m): a spur of 232 m kept; the same with a zigzag weak part (a
+    # field edge) deleted
+    main, strong_part = _line(100, 0, 100, 199), _line(140, 60, 160, 60)
+    segs = [main, weak, strong_part]
+    res = link_segments(segs, _mask(segs), SHAPE, params=LinkerParams(augmented=False),
+                        strong=[True, False, True])
+    assert res.counts["spurs_deleted"] == deleted
+    assert len(res.edges) == 3 - 2 * deleted  # a deleted spur leaves the road in one piece
+
+
+def test_a_spur_with_too_little_strong_evidence_is_deleted():
+    main, weak, strong_part = _line(100, 0, 100, 199), _line(101, 60, 139, 60), _line(140, 60, 150, 60)
+    segs = [main, weak, strong_part]  # 40 m of strong seg, under strong_spur_m (60 m)
+    res = link_segments(segs, _mask(segs), SHAPE, params=LinkerParams(augmented=False),
+                        strong=[True, False, True])
+    assert res.counts["spurs_deleted"] == 1
 
 
 def test_vertex_clusters_are_at_most_vertex_px_across():
