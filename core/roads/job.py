@@ -197,6 +197,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     ``complete`` quality 0.180/0.409/0.153 → 0.181/0.410/0.153, at 4 m
     unchanged.
 
+    Every point waives the filter's far-background asymmetry guard for segs
+    at least 0.9 two-sided (``asymmetry_waived_sidedness``): frontage roads
+    25 m beside a brighter main road were rejected as edges (asymmetry 5–6,
+    sidedness 0.96–0.97). Graph at ``balanced``: 0.912/0.962 → 0.914/0.962
+    (quality 0.884 → 0.886, rural seed 10 completeness 0.855 → 0.876);
+    held-out seeds 0.889/0.929 → 0.895/0.928 (quality 0.839 → 0.844);
+    ``complete`` 0.910/0.787 → 0.914/0.788 (junction recall 0.742 →
+    0.754; held-out unchanged); ``conservative`` unchanged on the ten
+    scenes, held-out 0.779/0.955 → 0.783/0.955; mountain 0.512/0.854 →
+    0.522/0.863 (APLS 0.171 → 0.184); grid and the Massachusetts tiles
+    unchanged.
+
     Raises
     ------
     InvalidParameterError
@@ -215,17 +227,18 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
                      max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03)
+                     max_texture=0.03, asymmetry_waived_sidedness=0.9)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03)
+                     max_texture=0.03, asymmetry_waived_sidedness=0.9)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
-                     max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03)
+                     max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03,
+                     asymmetry_waived_sidedness=0.9)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, tangent_ambiguity=3.0,
                      bridge_search_m=0.0, duplicate_m=0.0)

@@ -89,6 +89,7 @@ References
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import lru_cache
 
@@ -130,6 +131,12 @@ class SemanticFilterParams:
     max_asymmetry : float
         Largest |left − right background| / |centre − background| (a loose
         guard; `min_sidedness` is the edge test).
+    asymmetry_waived_sidedness : float
+        A seg at least this two-sided (sidedness) is not held to
+        `max_asymmetry`: a frontage road 25 m beside a brighter main road
+        has that road in one far band (asymmetry 5–6), yet stands out from
+        both its near sides (sidedness 0.96–0.97). ``inf`` (the default)
+        never waives it; the operating points set 0.9.
     min_sidedness : float
         Least contrast to the weaker near side over the mean near contrast.
     clear_sidedness, max_roughness_one_sided : float
@@ -219,6 +226,7 @@ class SemanticFilterParams:
     min_width_m: float = 2.0
     max_width_m: float = 18.0
     max_asymmetry: float = 3.0
+    asymmetry_waived_sidedness: float = math.inf
     min_sidedness: float = 0.5
     clear_sidedness: float = 0.85
     max_roughness_one_sided: float = float("inf")
@@ -728,7 +736,8 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
         ("short", (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
         ("too wide", b.width_m > p.max_width_m),
         ("too narrow", b.width_m < p.min_width_m),
-        ("edge", (b.asymmetry > p.max_asymmetry) | ~(b.sidedness >= p.min_sidedness)),
+        ("edge", ((b.asymmetry > p.max_asymmetry) & ~(b.sidedness >= p.asymmetry_waived_sidedness))
+         | ~(b.sidedness >= p.min_sidedness)),
         ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
         ("repeated structure", b.repetition > p.max_repetition),
         # a light line with water on one side only (a bank; both sides: a bridge), or water itself

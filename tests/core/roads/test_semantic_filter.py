@@ -163,6 +163,28 @@ def test_road_along_a_field_edge_kept():
     assert sum(s.scores.length_px for s in old if s.accepted and abs(np.median(s.rc[:, 0]) - 40) < 1.5) < 100
 
 
+@pytest.mark.parametrize(("waived", "accepted"), [(np.inf, False), (0.9, True)])
+def test_a_frontage_road_beside_a_brighter_road_is_not_an_edge_when_clearly_two_sided(waived, accepted):
+    """A light road 7 px (28 m) from a brighter main road: the main road fills one far band, so
+    the far-background asymmetry is over 3; the near sides show a line (sidedness 0.98)."""
+    img = _background((140, 300), seed=5)
+    yy = np.arange(140)[:, None]
+    img += 0.25 * (np.abs(yy - 50) < 1.25)  # the frontage road, 10 m
+    img += 0.35 * (np.abs(yy - 57) < 1.5)  # the main road, 12 m
+    segs, _ = _run(img, asymmetry_waived_sidedness=waived)
+    frontage = _near(segs, 50)
+    assert frontage and all(s.scores.asymmetry > 3.0 and s.scores.sidedness > 0.9 for s in frontage)
+    assert (sum(s.scores.length_px for s in frontage if s.accepted) > 250) == accepted
+    assert all(s.reasons == ("edge",) for s in frontage if not s.accepted)
+
+
+def test_a_step_edge_stays_an_edge_with_the_asymmetry_waived():
+    img = _background((120, 200))
+    img[60:] += 0.3
+    segs, _ = _run(img, asymmetry_waived_sidedness=0.9)
+    assert not any(s.accepted and abs(np.median(s.rc[:, 0]) - 60) < 4 for s in segs)
+
+
 def test_rough_line_along_a_field_boundary_rejected_when_asked():
     """A chain of light crowns (a hedge) on a field boundary: rough and not clearly two-sided.
 
