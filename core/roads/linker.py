@@ -142,6 +142,21 @@ class LinkerParams:
         ``complete`` 0.908/0.786 → 0.910/0.787; mountain completeness
         0.508 → 0.512; grid and Massachusetts unchanged. Without the bound:
         0.915/0.960, held-out correctness 0.929 → 0.928.
+    tangent_graze_px, tangent_graze_run_px : float
+        A dead end's tangent that runs within ``tangent_graze_px`` of a seg
+        for ``tangent_graze_run_px`` or more before its first hit makes no
+        T (0 px turns this off): an arm that curves into a road ends
+        heading along it, and its ray, running beside the road without
+        crossing it, met the end of a second arm leaving the road 128 m on
+        (held-out seed 12), joining the two arms with a link along the road
+        instead of meeting it. Refused, the arms' ends are left to the
+        other searches. Held-out seeds 11–20 at 4 m ``balanced``:
+        0.895/0.928 → 0.896/0.929, APLS 0.588 → 0.603, junction recall
+        0.720 → 0.738; ``conservative`` held-out APLS 0.480 → 0.494,
+        junction recall 0.607 → 0.625; the ten rural bench scenes, grid,
+        mountain, Massachusetts and ``complete`` unchanged (±0.0002).
+        Joining the arm to the road beside it at the foot of its end
+        instead gave junction recall 0.729.
     bridge_search_m : float
         Longest gap the bridge search of the augmented linker closes between
         two dead ends that continue each other (see :func:`_bridge_links`);
@@ -184,6 +199,8 @@ class LinkerParams:
     strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
     strong_spur_max_wiggle_deg: float = 70.0
+    tangent_graze_px: float = 1.0
+    tangent_graze_run_px: float = 4.0
     bridge_search_m: float = 400.0
     bridge_max_turn_deg: float = 20.0
     bridge_min_radius_m: float = 200.0
@@ -471,6 +488,9 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
         if not hits:
             continue
         first, j0, pt = hits[0]
+        if p.tangent_graze_px > 0 and _grazes(ends.pos[e], ends.dirs[e], first, tree, lines,
+                                              (int(ends.seg[e]), j0), p):
+            continue  # the arm runs into the road beside it, not into the one the ray hits
         # the paper asks for exactly one hit; a second seg beyond the first (a T near another
         # road, or the image corner) leaves the first as obvious as a single hit: the arm
         # cannot reach the second without meeting the first. Two segs hit at about the same
@@ -481,6 +501,24 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
         out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))
         taken.add(int(e))
     return out
+
+
+def _grazes(origin: np.ndarray, direction: np.ndarray, first: float, tree: shapely.STRtree,
+            lines: list[LineString], skip: tuple[int, int], p: LinkerParams) -> bool:
+    """Whether a dead end's tangent runs beside a seg (other than `skip`) before its first hit.
+
+    Within ``tangent_graze_px`` of it for ``tangent_graze_run_px`` or more
+    of its length (sampled every half pixel), short of the hit at `first`.
+    """
+    if first < 1.5:
+        return False
+    probe = LineString([origin + 0.5 * direction, origin + (first - 0.5) * direction])
+    pts = shapely.points(origin + np.arange(0.5, first - 0.5 + 1e-9, 0.5)[:, None] * direction)
+    for j in tree.query(probe, predicate="dwithin", distance=p.tangent_graze_px):
+        if int(j) not in skip and (shapely.distance(pts, lines[int(j)]) <= p.tangent_graze_px).sum() * 0.5 \
+                >= p.tangent_graze_run_px:
+            return True
+    return False
 
 
 def _oblique_junction(line: LineString, origin: np.ndarray, direction: np.ndarray, hit: np.ndarray,

@@ -95,6 +95,23 @@ def test_the_first_road_the_tangent_meets_is_the_junction(ambiguity, t_links):
         np.testing.assert_allclose(res.nodes[np.argmax(deg)], [50, 100], atol=1.0)
 
 
+@pytest.mark.parametrize(("graze_px", "t_links"), [(0.0, 1), (1.0, 0)])
+def test_a_tangent_running_beside_a_road_makes_no_t_with_what_lies_beyond(graze_px, t_links):
+    # an arm curving into a road ends 1.5 px above it, heading along it (2.3° in); its ray runs
+    # within a pixel of the road for 17 px, not crossing it before the end of a second arm that
+    # leaves the road on the far side 30 px on: that T joins the two arms along the road (held-out seed
+    # 12: a 128 m link) instead of meeting the road
+    road = _line(100, 0, 100, 199)
+    slope = 1.2 / 30
+    end = np.array([98.5, 60.0])
+    arm = np.vstack([end + np.array([-30.0, -20.0]), end - 6 * np.array([slope, 1.0]), end])
+    other = _line(150, 90, 99.4, 90)  # crossing the road from below, its end 0.6 px above it
+    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, tangent_graze_px=graze_px,
+                          touch_m=4.0, end_search_px=4.0)
+    res = link_segments([road, arm, other], _mask([road, other]), SHAPE, params=params)
+    assert res.counts.get("links_t-junction", 0) == t_links
+
+
 def test_two_segs_hit_at_about_the_same_place_mean_no_t_junction():
     # two lines 3 px apart (under vertex_px) across the arm's tangent: which one is the road?
     near, twin = _line(50, 0, 50, 199), _line(47, 0, 47, 199)
