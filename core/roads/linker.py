@@ -508,16 +508,23 @@ def _grazes(origin: np.ndarray, direction: np.ndarray, first: float, tree: shape
     """Whether a dead end's tangent runs beside a seg (other than `skip`) before its first hit.
 
     Within ``tangent_graze_px`` of it for ``tangent_graze_run_px`` or more
-    of its length (sampled every half pixel), short of the hit at `first`.
+    of its length (sampled every half pixel), and still beside it where the
+    ray hits at `first`: the hit then lies on the line of the road the arm
+    runs into. A ray that passes a short piece beside the road it continues
+    (a duplicate) and goes on to that road's next seg is not refused (it
+    was, at first: rural seed 1 with a 2 m second run, correctness 0.991 →
+    0.983).
     """
     if first < 1.5:
         return False
     probe = LineString([origin + 0.5 * direction, origin + (first - 0.5) * direction])
     pts = shapely.points(origin + np.arange(0.5, first - 0.5 + 1e-9, 0.5)[:, None] * direction)
     for j in tree.query(probe, predicate="dwithin", distance=p.tangent_graze_px):
-        if int(j) not in skip and (shapely.distance(pts, lines[int(j)]) <= p.tangent_graze_px).sum() * 0.5 \
-                >= p.tangent_graze_run_px:
-            return True
+        if int(j) in skip:
+            continue
+        beside = shapely.distance(pts, lines[int(j)]) <= p.tangent_graze_px
+        if beside[-1] and beside.sum() * 0.5 >= p.tangent_graze_run_px:
+            return True  # still beside it where the ray hits: the hit lies on that road's line
     return False
 
 
