@@ -209,6 +209,24 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     0.522/0.863 (APLS 0.171 → 0.184); grid and the Massachusetts tiles
     unchanged.
 
+    Every point accepts forest roads between lit verges as corridors
+    (``corridor_min_ridges`` 0.1, see
+    :class:`core.roads.semantic_filter.SemanticFilterParams`): a main road
+    through a forest is as dark as the forest, with a lit verge on each
+    side, so its centre failed the far-background tests and its verges the
+    edge test, and it was lost whole. Graph at ``balanced``: 0.9144/0.9618 →
+    0.9139/0.9627 on the ten rural scenes (junction recall 0.806 → 0.798:
+    an arm meeting a newly found road obliquely made a Y 50 m off);
+    held-out seeds 0.896/0.929 → 0.904/0.931 (quality 0.844 → 0.853, APLS
+    0.603 → 0.613, junction recall 0.738 → 0.759); ``conservative``
+    0.827/0.971 → 0.828/0.972, held-out 0.783/0.956 → 0.805/0.957
+    (junction recall 0.625 → 0.652); ``complete`` 0.914/0.788 →
+    0.913/0.790, held-out 0.909/0.768 → 0.915/0.769; grid, mountain and
+    the Massachusetts tiles at 4 m unchanged, at 2 m ``complete`` quality
+    0.181/0.410/0.153 → 0.180/0.412/0.153. Without the bound on the far
+    sides' brightness, suburban strips between lit roofs and lawns came in
+    (Massachusetts at 4 m, tile 10078735: correctness 0.775 → 0.614).
+
     Raises
     ------
     InvalidParameterError
@@ -227,18 +245,20 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
                      max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03, asymmetry_waived_sidedness=0.9)
+                     max_texture=0.03, asymmetry_waived_sidedness=0.9,
+                     corridor_min_ridges=0.1)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03, asymmetry_waived_sidedness=0.9)
+                     max_texture=0.03, asymmetry_waived_sidedness=0.9,
+                     corridor_min_ridges=0.1)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
                      max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03,
-                     asymmetry_waived_sidedness=0.9)
+                     asymmetry_waived_sidedness=0.9, corridor_min_ridges=0.1)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, tangent_ambiguity=3.0,
                      bridge_search_m=0.0, duplicate_m=0.0)

@@ -131,6 +131,22 @@ class SemanticFilterParams:
     max_asymmetry : float
         Largest |left − right background| / |centre − background| (a loose
         guard; `min_sidedness` is the edge test).
+    corridor_min_ridges, corridor_min_far_texture, corridor_max_side : float
+        A forest road between lit verges: a dark seg whose verge ridges
+        (the brightest point 1–3 px out on each side) stand at least
+        `corridor_min_ridges` above the far sides (4–6 px out), which read
+        at twice the resolution are mottled (texture at least
+        `corridor_min_far_texture` on both) and dark (the brighter side band
+        under `corridor_max_side`), is a road although no darker than the
+        forest: the far-background tests ('too narrow', 'edge',
+        'inconsistent contrast', 'rough', 'one-sided and rough', 'repeated
+        structure') are waived. ``inf`` ridges (the default) turns it off;
+        the operating points set 0.1. Without the finer image it does not
+        apply. On ten rural scenes the main roads through forests were
+        lost whole (their verge lines are one-sided, their centre has no
+        contrast to the forest); the strip between two parallel light roads
+        has ridges too, but smooth far sides (texture 0.013–0.018 against
+        0.025–0.049 for forest roads).
     asymmetry_waived_sidedness : float
         A seg at least this two-sided (sidedness) is not held to
         `max_asymmetry`: a frontage road 25 m beside a brighter main road
@@ -227,6 +243,9 @@ class SemanticFilterParams:
     max_width_m: float = 18.0
     max_asymmetry: float = 3.0
     asymmetry_waived_sidedness: float = math.inf
+    corridor_min_ridges: float = math.inf
+    corridor_min_far_texture: float = 0.025
+    corridor_max_side: float = 0.35
     min_sidedness: float = 0.5
     clear_sidedness: float = 0.85
     max_roughness_one_sided: float = float("inf")
@@ -296,6 +315,9 @@ class SegScores:
     water_centre: float
     texture: float = float("nan")
     shift_px: float = 0.0
+    corridor: float = float("nan")
+    corridor_ridges: float = float("nan")
+    corridor_far_texture: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
@@ -393,6 +415,7 @@ class _Batch:
     snr: np.ndarray
     water: np.ndarray  # (k, 3): darker side band, brighter side band, centre
     texture: np.ndarray  # NaN without a finer image
+    corridor: np.ndarray  # (k, 2): centre below the lower verge ridge; ridges above the far sides
 
 
 def _direction_consistency(segs: Polylines) -> np.ndarray:
@@ -692,6 +715,9 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     half = max(p.profile_half_px, p.max_width_m / resolution_m / 2 + 3)
     offsets, values = _profiles(image, pts, normal, half)
     xs = _cross_section(offsets, values, polarity[sid].astype(float))
+    corridor = _corridor(offsets, values, sid, k)
+    corridor[:, 2] = _far_texture(segs, fine, resolution_m, p.texture_band_m,
+                                  (polarity < 0) & (corridor[:, 1] >= p.corridor_min_ridges))
     contrast = grouped_median(xs["contrast"], sid, k)
     stands_out = (xs["contrast"] > np.maximum(1e-6, 0.25 * np.abs(contrast[sid]))) \
         & (xs["asym"] <= 2 * p.max_asymmetry)
@@ -713,7 +739,44 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         snr=snr,
         water=_water(image, pts, normal, sid, k, resolution_m, p.water_band_m),
         texture=texture,
+        corridor=corridor,
     )
+
+
+def _corridor(offsets: np.ndarray, v: np.ndarray, sid: np.ndarray, k: int) -> np.ndarray:
+    """Per seg: the profile of a road between lit verges.
+
+    Columns: how far the centre lies below the verge ridges (the brightest
+    point 1–3 px out on each side, the lower of the two), how far the lower
+    ridge stands above its far side (4–6 px out), and NaN for the far sides'
+    texture (:func:`_far_texture` fills it in).
+    """
+    v = v.astype(np.float64)
+    centre = v[:, np.abs(offsets) <= 0.5].mean(axis=1)
+    ridge_l = v[:, (offsets <= -1.0) & (offsets >= -3.0)].max(axis=1)
+    ridge_r = v[:, (offsets >= 1.0) & (offsets <= 3.0)].max(axis=1)
+    far_l = np.median(v[:, (offsets <= -4.0) & (offsets >= -6.0)], axis=1)
+    far_r = np.median(v[:, (offsets >= 4.0) & (offsets <= 6.0)], axis=1)
+    below = np.minimum(ridge_l, ridge_r) - centre
+    above = np.minimum(ridge_l - far_l, ridge_r - far_r)
+    return np.column_stack([grouped_median(below, sid, k), grouped_median(above, sid, k), np.full(k, np.nan)])
+
+
+def _far_texture(segs: Polylines, fine: np.ndarray | None, resolution_m: float,
+                 band_m: tuple[float, float], which: np.ndarray) -> np.ndarray:
+    """Per seg: the lesser texture of the lines 5 px out on either side, at twice the resolution.
+
+    NaN unless `which` and a finer image (see :func:`_texture`).
+    """
+    out = np.full(len(segs), np.nan)
+    cand = np.flatnonzero(which)
+    if fine is None or not len(cand):
+        return out
+    lines = segs.to_list()
+    sub = Polylines.from_list([lines[i] for i in cand])
+    sides = [_texture(sub, fine, resolution_m, band_m, np.full(len(cand), off)) for off in (-5.0, 5.0)]
+    out[cand] = np.minimum(*sides)
+    return out
 
 
 def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | None) -> np.ndarray:
@@ -726,6 +789,10 @@ def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | Non
         r, c = segs.points[k, 0], segs.points[k, 1]
         out |= (r - r0 < 2) | (c - c0 < 2) | (r1 - 1 - r < 2) | (c1 - 1 - c < 2)
     return out
+
+
+_CORRIDOR_WAIVES = ("too narrow", "edge", "inconsistent contrast", "repeated structure",
+                    "one-sided and rough", "rough")
 
 
 def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
@@ -764,6 +831,11 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
                 & (b.length * resolution_m >= p.texture_min_length_m))
     failed = np.column_stack([failed, textured])
     names.append("textured")
+    # a dark road between lit verges in a forest: darker than its verges, not than the forest
+    corridor = ((b.polarity < 0) & (b.corridor[:, 1] >= p.corridor_min_ridges)
+                & (b.corridor[:, 2] >= p.corridor_min_far_texture) & (b.water[:, 1] < p.corridor_max_side))
+    waived = np.isin(names, _CORRIDOR_WAIVES)
+    failed[corridor[:, None] & waived[None, :]] = False
     return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
 
 
@@ -850,6 +922,8 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             repetition=float(b.repetition[i]),
             polarity=int(b.polarity[i]), snr=float(b.snr[i]),
             water_side=float(b.water[i, 0]), water_other_side=float(b.water[i, 1]),
-            water_centre=float(b.water[i, 2]), texture=float(b.texture[i]), shift_px=float(shifts[i]))
+            water_centre=float(b.water[i, 2]), texture=float(b.texture[i]), shift_px=float(shifts[i]),
+            corridor=float(b.corridor[i, 0]), corridor_ridges=float(b.corridor[i, 1]),
+            corridor_far_texture=float(b.corridor[i, 2]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
     return out

@@ -367,3 +367,42 @@ def test_a_lit_verge_moves_onto_the_smooth_dark_road_beside_it():
                  _run_fine(img, fine, max_texture=0.03, verge_shift=False)):
         light = [s for s in segs if s.accepted and s.scores.polarity > 0 and s.scores.length_px > 250]
         assert light and all(s.scores.shift_px == 0 and abs(np.median(s.rc[:, 0]) - 60) < 0.6 for s in light)
+
+
+def _corridor_scene(mottled=True, surround=0.15):
+    """A forest road at 4 m: forest | lit verge | dark road | lit verge | forest, the verges 1 px
+    wide 2 px from the road's centre (row 80), the road as dark as the forest; at 2 m the
+    forest beyond 3.5 px is mottled."""
+    rng = np.random.default_rng(0)
+    off = np.arange(160) - 80.0
+    prof = surround + 0.3 * np.exp(-((np.abs(off) - 2.0) ** 2) / (2 * 0.5 ** 2))
+    img = (np.repeat(prof[:, None], 300, axis=1) + rng.normal(0, 0.004, (160, 300))).astype(np.float32)
+    fine = np.kron(img, np.ones((2, 2), np.float32))
+    fy, fx = np.mgrid[:320, :600]
+    crowns = (0.06 * np.sin(fx / 1.6 + 3 * np.sin(fy / 5.0))).astype(np.float32)
+    row = (fy + 0.5) / 2 - 0.5 - 80
+    return img, fine + np.where((np.abs(row) >= 3.5) & mottled, crowns, 0)
+
+
+def _road_at(segs, row=80):
+    return [s for s in segs if s.scores.length_px > 100 and abs(np.median(s.rc[:, 0]) - row) < 1.5
+            and s.scores.polarity < 0]
+
+
+def test_a_dark_road_between_lit_verges_in_a_forest_is_a_corridor():
+    img, fine = _corridor_scene()
+    road = _road_at(_run_fine(img, fine, max_texture=0.03, corridor_min_ridges=0.1))
+    assert road and all(s.accepted for s in road)
+    assert all(s.scores.corridor_ridges > 0.2 and s.scores.corridor_far_texture > 0.025 for s in road)
+    # no darker than the forest, it fails the far-background tests without the rule
+    plain = _road_at(_run_fine(img, fine, max_texture=0.03))
+    assert plain and not any(s.accepted for s in plain)
+    assert all("inconsistent contrast" in s.reasons for s in plain)
+
+
+@pytest.mark.parametrize(("mottled", "surround"), [(False, 0.15), (True, 0.45)])
+def test_no_corridor_without_a_mottled_dark_forest_beyond_the_verges(mottled, surround):
+    # smooth far sides (the strip between two light roads) or bright ones (a suburb's lawns)
+    img, fine = _corridor_scene(mottled=mottled, surround=surround)
+    road = _road_at(_run_fine(img, fine, max_texture=0.03, corridor_min_ridges=0.1))
+    assert road and not any(s.accepted for s in road)
