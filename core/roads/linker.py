@@ -59,6 +59,7 @@ from core.roads.network import (
     build_network,
     cluster_ends,
     drop_small_components,
+    merge_parallel_edges,
     prune_spurs,
 )
 
@@ -174,6 +175,19 @@ class LinkerParams:
         forest edge or a field boundary beside a wide road lies farther out
         than a verge; a second road, which stands out from both its sides,
         keeps the 14 m bound).
+    parallel_merge_px : float
+        Two edges between the same two vertices within this Hausdorff
+        distance of each other are one road traced twice, and one goes (see
+        :func:`~core.roads.network.merge_parallel_edges`); 0 turns it off.
+        Merged before the spur and component rules, which then see one
+        road, not a braid. On the ten rural bench scenes at 4 m
+        ``balanced`` the graphs held 292 junctions for 121 true ones
+        (precision 0.33), half of them braid vertices; merged, 139
+        (precision 0.69), recall 0.798 → 0.790, 0.914/0.963 → 0.915/0.962;
+        held-out seeds 11–20: 309 → 139 junctions, recall 0.759 → 0.718,
+        0.904/0.931 → 0.899/0.929 (doubled arms had escaped the spur rule,
+        and braid vertices near true junctions had matched them);
+        ``complete`` 0.913/0.790 → 0.914/0.803 (728 → 267 junctions).
     """
 
     resolution_m: float = 4.0
@@ -208,6 +222,7 @@ class LinkerParams:
     duplicate_m: float = 14.0
     duplicate_cover: float = 0.6
     duplicate_one_sided_m: float = 20.0
+    parallel_merge_px: float = 1.5
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -231,6 +246,9 @@ class LinkerParams:
                 f"{self.oblique_t_pull}")
         if not self.tangent_ambiguity >= 0:
             raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
+        if not 0 <= self.parallel_merge_px < float("inf"):
+            raise InvalidParameterError(
+                f"parallel_merge_px must be >= 0 and finite, got {self.parallel_merge_px}")
 
     @property
     def touch_px(self) -> float:
@@ -959,6 +977,9 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         if r > 0 and not links:
             break
     net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px))
+    counts["parallel_edges_merged"] = 0
+    if p.parallel_merge_px > 0:
+        net, counts["parallel_edges_merged"] = merge_parallel_edges(net, within_px=p.parallel_merge_px)
     is_strong = set() if strong is None else {i for i, s in enumerate(strong) if s}
 
     seg_len = {i: _length(np.asarray(seg_rcs[i], float)) for i in is_strong if i < len(seg_rcs)}

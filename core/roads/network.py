@@ -10,6 +10,11 @@ about road networks (Appendix 2 §2, §3; Definitions):
   shorter than ``min_seg_px``;
 * :func:`build_network` — crossings and T-junctions noded, vertices of
   degree 2 contracted, each edge knowing which segs and links made it;
+* :func:`merge_parallel_edges` — two edges between the same two vertices
+  that run within a pixel or two of each other are one road traced twice
+  (two segs or a seg and a link winding about one centre line, noded at
+  every crossing into a braid of doubled edges): one of each pair stays, and
+  a loop that never leaves its vertex goes;
 * :func:`drop_small_components` — "a completely isolated road-like object is
   not a road": pieces with less road than a bound go, unless they reach the
   image border (the network continues outside);
@@ -32,7 +37,7 @@ from core.linework import build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "prune_spurs",
+    "merge_parallel_edges", "prune_spurs",
 ]
 
 
@@ -246,6 +251,56 @@ def _touches_border(rc: np.ndarray, shape: tuple[int, int], border_px: float) ->
     h, w = shape
     return ((rc[:, 0] < border_px) | (rc[:, 1] < border_px)
             | (rc[:, 0] > h - 1 - border_px) | (rc[:, 1] > w - 1 - border_px))
+
+
+def merge_parallel_edges(net: LinkerResult, *, within_px: float) -> tuple[LinkerResult, int]:
+    """Keep one of each set of parallel edges that lie within `within_px` of each other.
+
+    Two lines along one road (a seg and a stretch of another seg that
+    overshoots along it, or a link drawn beside a seg) cross each other every
+    few pixels where they wind about the centre line; noded, they become a
+    chain of doubled edges whose vertices all look like junctions. Between
+    two vertices, an edge within `within_px` (Hausdorff distance) of another
+    edge between the same vertices goes; of such a pair the edge made of
+    more segs, then with more evidence, then the longer stays. A loop whose
+    every point lies within `within_px` of its vertex goes too. Contracting
+    the vertices left with degree 2 may bring further pairs together, so this
+    repeats until nothing changes. Ours, not the paper's: its linker works on
+    segs, not on a noded graph.
+
+    Returns
+    -------
+    (LinkerResult, int)
+        The graph and the number of edges removed.
+    """
+    removed = 0
+    while True:
+        edges = list(net.edges)
+        groups: dict[tuple[int, int], list[int]] = {}
+        gone: set[int] = set()
+        for i, e in enumerate(edges):
+            if e.u == e.v:
+                if np.hypot(*(e.rc - net.nodes[e.u]).T).max() <= within_px:
+                    gone.add(i)
+                continue
+            groups.setdefault((min(e.u, e.v), max(e.u, e.v)), []).append(i)
+        for idx in groups.values():
+            if len(idx) < 2:
+                continue
+            kept: list[LineString] = []
+            for i in sorted(idx, key=lambda k: (-len(edges[k].seg_indices),
+                                                -np.nan_to_num(edges[k].evidence, nan=-1.0),
+                                                -edges[k].length_px, k)):
+                line = LineString(edges[i].rc)
+                if any(line.hausdorff_distance(other) <= within_px for other in kept):
+                    gone.add(i)
+                else:
+                    kept.append(line)
+        if not gone:
+            return net, removed
+        removed += len(gone)
+        rest = [e for i, e in enumerate(edges) if i not in gone]
+        net = _finish(_graph_of(rest, len(net.nodes)), net.nodes, net.counts)
 
 
 def drop_small_components(net: LinkerResult, *, shape: tuple[int, int], min_length_px: float,

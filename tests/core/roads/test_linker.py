@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
-from core.roads.network import cluster_ends
+from core.roads.network import LinkerResult, PixelEdge, cluster_ends, merge_parallel_edges
 from core.roads.pipeline import PackedMask
 
 SHAPE = (200, 200)
@@ -318,3 +318,46 @@ def test_a_one_sided_line_farther_beside_a_road_is_a_duplicate_a_second_road_is_
     assert res.counts["duplicates_dropped"] == dropped
     assert parallel_duplicates([ROAD, beside], [5.0, 1.0], within_px=3.5, cover=0.6,
                                reach_px=[0.0, 5.0 if one_sided else 0.0]) == ({1} if one_sided else set())
+
+
+def _braid(c0=40, c1=160, amplitude=0.8, half_period=10.0):
+    """A line winding about row 100 from column c0 to c1, crossing it every `half_period` px."""
+    c = np.arange(c0, c1 + 0.5, 0.5)
+    return np.column_stack([100 + amplitude * np.sin(np.pi * (c - c0) / half_period), c])
+
+
+@pytest.mark.parametrize(("merge_px", "junctions"), [(0.0, range(10, 20)), (1.5, range(1, 2))])
+def test_a_road_traced_twice_is_one_chain_of_edges_not_a_braid(merge_px, junctions):
+    # a seg winding 0.8 px about a road crosses it every 10 px; noded, the two made a chain of
+    # doubled edges with a junction at every crossing (half the rural scenes' junctions); merged,
+    # one road remains, and the arm leaving it at column 100 is the one junction
+    road, arm = _line(100, 0, 100, 199), _line(100, 100, 199, 100)
+    segs = [road, _braid(), arm]
+    params = LinkerParams(min_spur_m=0, min_component_m=0, parallel_merge_px=merge_px)
+    res = link_segments(segs, _mask(segs), SHAPE, params=params)
+    deg = _degrees(res)
+    assert (deg >= 3).sum() in junctions
+    if merge_px:
+        assert res.counts["parallel_edges_merged"] >= 12 and len(res.edges) == 3
+        np.testing.assert_allclose(res.nodes[deg == 3][0], [100, 100], atol=0.5)
+        assert all(np.abs(e.rc[:, 0] - 100).max() <= 1.0 for e in res.edges if e.rc[:, 0].max() < 101)
+
+
+def test_parallel_edges_apart_are_two_roads_and_a_loop_at_its_vertex_goes():
+    nodes = np.array([[0.0, 0.0], [0.0, 50.0], [30.0, 0.0]])
+    c = np.linspace(0, 50, 51)
+
+    def edge(u, v, rc):
+        return PixelEdge(u, v, rc, ("seg",), (0,), 1.0)
+
+    straight = edge(0, 1, np.column_stack([np.zeros_like(c), c]))
+    beside = edge(0, 1, np.column_stack([np.sin(np.pi * c / 50), c]))  # 1 px off at most
+    around = edge(0, 1, np.column_stack([6 * np.sin(np.pi * c / 50), c]))  # a second road, 6 px off
+    knot = edge(1, 1, np.array([[0.0, 50.0], [0.6, 50.6], [0.9, 50.0], [0.0, 50.0]]))
+    stem = edge(0, 2, _line(0, 0, 30, 0))
+    edges = (straight, beside, around, knot, stem)
+    net, removed = merge_parallel_edges(LinkerResult(nodes, edges), within_px=1.5)
+    # left with degree 2, the far vertex goes: the road and the second one are a loop at the stem
+    assert removed == 2 and len(net.edges) == 2
+    loop, = (e for e in net.edges if e.u == e.v)
+    assert np.abs(loop.rc[:, 0]).max() == pytest.approx(6.0, abs=0.01) and loop.length_px > 100
