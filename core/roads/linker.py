@@ -61,6 +61,7 @@ from core.roads.network import (
     drop_small_components,
     merge_parallel_edges,
     prune_spurs,
+    refine_junctions,
 )
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
@@ -188,6 +189,23 @@ class LinkerParams:
         0.904/0.931 → 0.899/0.929 (doubled arms had escaped the spur rule,
         and braid vertices near true junctions had matched them);
         ``complete`` 0.913/0.790 → 0.914/0.803 (728 → 267 junctions).
+    junction_fit_near_px, junction_fit_far_px : float
+        Each junction moves to where straight lines fitted to its arms
+        between these arc lengths from it meet, by at most
+        ``junction_fit_near_px`` (see
+        :func:`~core.roads.network.refine_junctions`); a far bound of 0
+        turns it off. In pixels, because what displaces a vertex (an arm's
+        trace curving into its road, or running along the verge for its
+        last pixels) is a matter of the detector's scale in pixels. On the
+        ten rural bench scenes at 4 m ``balanced`` junction recall 0.790 →
+        0.813 (96 → 99 of 121), APLS 0.637 → 0.641, 0.915/0.962 as before;
+        held-out seeds 11–20 0.718 → 0.743 (76 → 79 of 108), APLS 0.608 →
+        0.613; ``conservative`` 0.682 → 0.705, ``complete`` 0.747 → 0.759;
+        grid 0.996 as before (APLS 0.981 → 0.983); mountain 0.238 → 0.258.
+        The same bounds in metres (12–40 m) cost APLS on the Massachusetts
+        tiles at 2 m (0.070 → 0.059 on 10528795); in pixels their quality
+        and APLS stay within ±0.005 and junction recall rises (0.125 →
+        0.188, 0.222 → 0.250).
     """
 
     resolution_m: float = 4.0
@@ -223,6 +241,8 @@ class LinkerParams:
     duplicate_cover: float = 0.6
     duplicate_one_sided_m: float = 20.0
     parallel_merge_px: float = 1.5
+    junction_fit_near_px: float = 3.0
+    junction_fit_far_px: float = 10.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -249,6 +269,11 @@ class LinkerParams:
         if not 0 <= self.parallel_merge_px < float("inf"):
             raise InvalidParameterError(
                 f"parallel_merge_px must be >= 0 and finite, got {self.parallel_merge_px}")
+        if self.junction_fit_far_px != 0 and not (
+                0 < self.junction_fit_near_px < self.junction_fit_far_px < float("inf")):
+            raise InvalidParameterError(
+                "need 0 < junction_fit_near_px < junction_fit_far_px (finite), or junction_fit_far_px 0 "
+                f"(off); got {self.junction_fit_near_px}, {self.junction_fit_far_px}")
 
     @property
     def touch_px(self) -> float:
@@ -1001,6 +1026,11 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.strong_component_m)
     counts["spurs_deleted"] = spurs
     counts["components_deleted"] = counts.get("components_deleted", 0) + dropped
+    counts["junctions_refined"] = 0
+    if p.junction_fit_far_px > 0:
+        net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit_near_px,
+                                                            far_px=p.junction_fit_far_px,
+                                                            max_move_px=p.junction_fit_near_px)
     counts["rounds"] = rounds
     counts["vertices"] = len({e.u for e in net.edges} | {e.v for e in net.edges})
     counts["edges"] = len(net.edges)

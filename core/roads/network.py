@@ -19,7 +19,11 @@ about road networks (Appendix 2 §2, §3; Definitions):
   not a road": pieces with less road than a bound go, unless they reach the
   image border (the network continues outside);
 * :func:`prune_spurs` — "a spur is considered to be a road if it is at least
-  300 m long": shorter dead-end edges go, repeatedly.
+  300 m long": shorter dead-end edges go, repeatedly;
+* :func:`refine_junctions` — a junction moves to where the straight lines
+  its arms follow a little way out meet (ours: the paper's vertex is where
+  the seg ends were clustered, and an arm traced into a road obliquely or
+  along its verge ends metres from the true crossing).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ from core.linework import build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "merge_parallel_edges", "prune_spurs",
+    "merge_parallel_edges", "prune_spurs", "refine_junctions",
 ]
 
 
@@ -362,3 +366,113 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
         edges = list(net.edges)
         at_border = _touches_border(net.nodes, shape, border_px) if len(net.nodes) else np.zeros(0, bool)
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
+
+
+def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The straight line an arm follows between arc `near_px` and `far_px` from its start.
+
+    Returns (a point on it, its unit direction), or None when the arm is
+    shorter than `near_px` plus a pixel (no evidence of a direction).
+    """
+    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
+    if len(rc) < 2 or arc[-1] < near_px + 1.0:
+        return None
+    at = np.linspace(near_px, min(far_px, arc[-1]), 8)
+    pts = np.c_[np.interp(at, arc, rc[:, 0]), np.interp(at, arc, rc[:, 1])]
+    centre = pts.mean(axis=0)
+    _, _, vt = np.linalg.svd(pts - centre)
+    return centre, vt[0]
+
+
+def _meeting_point(lines: list[tuple[np.ndarray, np.ndarray]], at: np.ndarray) -> np.ndarray:
+    """The point nearest (least squares) to all the lines; only across them when they are all parallel."""
+    a = np.zeros((2, 2))
+    b = np.zeros(2)
+    for centre, direction in lines:
+        normal = np.array([-direction[1], direction[0]])
+        proj = np.outer(normal, normal)
+        a += proj
+        b += proj @ centre
+    w, vecs = np.linalg.eigh(a)
+    if w[0] < 0.05 * w[1]:  # arms (nearly) parallel: their meeting point along them is undefined
+        across = vecs[:, 1]
+        target = np.linalg.lstsq(a, b, rcond=None)[0]
+        return at + across * float(across @ (target - at))
+    return np.linalg.solve(a, b)
+
+
+def _reshaped(rc: np.ndarray, start: np.ndarray | None, end: np.ndarray | None, cut_px: float) -> np.ndarray:
+    """`rc` with its first (last) `cut_px` of arc replaced by a straight piece from `start` (to `end`)."""
+    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
+    total = arc[-1]
+    s0 = min(cut_px, total / 3) if start is not None else 0.0
+    s1 = max(total - cut_px, 2 * total / 3) if end is not None else total
+
+    def point(s: float) -> np.ndarray:
+        return np.array([np.interp(s, arc, rc[:, 0]), np.interp(s, arc, rc[:, 1])])
+
+    inner = rc[(arc > s0) & (arc < s1)]
+    head = [start, point(s0)] if start is not None else [rc[0]]
+    tail = [point(s1), end] if end is not None else [rc[-1]]
+    out = np.vstack([*head, inner, *tail]) if len(inner) else np.vstack([*head, *tail])
+    keep = np.r_[True, np.hypot(*np.diff(out, axis=0).T) > 1e-9]
+    return out[keep]
+
+
+def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
+                     max_move_px: float) -> tuple[LinkerResult, int]:
+    """Move each junction to where its arms' lines meet.
+
+    A vertex holds the seg ends the linker clustered, or the point where a
+    tangent hit a road: an arm that curves into its road, or was traced
+    along the road's verge for its last metres, puts it metres from where
+    the centre lines cross. Here every arm (an edge end at a vertex of
+    degree 3 or more) is fitted with a straight line between arc `near_px`
+    and `far_px` from the vertex (total least squares), the vertex moves to
+    the point nearest all the lines (across them only, when all are
+    parallel), by at most `max_move_px`, and each arm's first `max_move_px`
+    of arc is replaced by a straight piece to it (at most a third of an
+    edge). Vertices with fewer than three arms long enough to fit stay.
+    Ours, not the paper's.
+
+    Returns
+    -------
+    (LinkerResult, int)
+        The graph (same vertices and edges, reshaped) and the number of
+        vertices moved.
+    """
+    arms: dict[int, list[tuple[int, int]]] = {}
+    for i, e in enumerate(net.edges):
+        arms.setdefault(e.u, []).append((i, 0))
+        arms.setdefault(e.v, []).append((i, 1))
+    nodes = np.array(net.nodes, float, copy=True)
+    moved: dict[int, np.ndarray] = {}
+    for n, ends in arms.items():
+        if len(ends) < 3:
+            continue
+        lines = [fit for i, end in ends
+                 if (fit := _arm_line(net.edges[i].rc if end == 0 else net.edges[i].rc[::-1],
+                                      near_px, far_px)) is not None]
+        if len(lines) < 3:
+            continue
+        at = nodes[n]
+        target = _meeting_point(lines, at)
+        step = target - at
+        dist = float(np.hypot(*step))
+        if not np.isfinite(dist) or dist < 1e-6:
+            continue
+        if dist > max_move_px:
+            step *= max_move_px / dist
+        moved[n] = at + step
+    if not moved:
+        return net, 0
+    edges = []
+    for e in net.edges:
+        if e.u not in moved and e.v not in moved:
+            edges.append(e)
+            continue
+        rc = _reshaped(e.rc, moved.get(e.u), moved.get(e.v), max_move_px)
+        edges.append(PixelEdge(e.u, e.v, rc, e.sources, e.seg_indices, e.evidence))
+    for n, q in moved.items():
+        nodes[n] = q
+    return LinkerResult(nodes, tuple(edges), dict(net.counts)), len(moved)

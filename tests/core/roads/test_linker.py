@@ -3,8 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from core.errors import InvalidParameterError
 from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
-from core.roads.network import LinkerResult, PixelEdge, cluster_ends, merge_parallel_edges
+from core.roads.network import LinkerResult, PixelEdge, cluster_ends, merge_parallel_edges, refine_junctions
 from core.roads.pipeline import PackedMask
 
 SHAPE = (200, 200)
@@ -72,7 +73,8 @@ def test_an_oblique_t_junction_is_pulled_back_from_the_tangent_hit(oblique_deg, 
     end = np.array([106.0, 100.0])
     u = np.array([-np.sin(np.radians(30)), np.cos(np.radians(30))])
     main, arm = _line(100, 0, 100, 199), np.vstack([end - 40 * u, end])
-    params = LinkerParams(min_spur_m=0, min_component_m=0, oblique_t_deg=oblique_deg)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, oblique_t_deg=oblique_deg,
+                          junction_fit_far_px=0)  # the pull alone, before the junction refinement
     res = link_segments([main, _line(*arm[0], *arm[1])], _mask([main]), SHAPE, params=params)
     deg = _degrees(res)
     assert (deg == 3).sum() == 1 and res.counts.get("links_t-junction") == 1
@@ -361,3 +363,59 @@ def test_parallel_edges_apart_are_two_roads_and_a_loop_at_its_vertex_goes():
     assert removed == 2 and len(net.edges) == 2
     loop, = (e for e in net.edges if e.u == e.v)
     assert np.abs(loop.rc[:, 0]).max() == pytest.approx(6.0, abs=0.01) and loop.length_px > 100
+
+
+def _hooked_arm(hook_px: float) -> np.ndarray:
+    """An arm coming up column 100 to a road on row 100, its last pixels traced along the verge."""
+    up = _line(160, 100, 103, 100)
+    hook = _line(103, 100 + 1, 101.5, 100 + hook_px, n=int(hook_px) + 1)
+    return np.vstack([up, hook])
+
+
+@pytest.mark.parametrize(("far_px", "col"), [(10.0, 100.0), (0.0, 102.0)])
+def test_a_junction_moves_to_where_its_arms_lines_meet(far_px, col):
+    # the arm's trace bends towards the road's verge for its last 2 px, so its end (and the T)
+    # lies 2 px (8 m) along the road from where the arm's own line meets it; refined, the vertex
+    # moves there (within a pixel: the fit, from 3 px out, still sees the hook's start)
+    main = _line(100, 0, 100, 199)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, junction_fit_far_px=far_px)
+    res = link_segments([main, _hooked_arm(2)], _mask([main]), SHAPE, params=params)
+    deg = _degrees(res)
+    assert (deg == 3).sum() == 1
+    np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, col], atol=0.9)
+    assert res.counts["junctions_refined"] == (1 if far_px else 0)
+    for e in res.edges:  # every edge still runs from its vertex to its vertex
+        np.testing.assert_allclose(e.rc[0], res.nodes[e.u], atol=1e-6)
+        np.testing.assert_allclose(e.rc[-1], res.nodes[e.v], atol=1e-6)
+
+
+def test_a_clean_crossing_and_an_arm_too_short_to_fit_stay_where_they_are():
+    segs = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
+    res = link_segments(segs, _mask(segs), SHAPE, params=P)
+    np.testing.assert_allclose(res.nodes[np.argmax(_degrees(res))], [100, 100], atol=0.5)
+    # three arms at a vertex, one of them 2 px long: two lines cannot place a junction
+    edges = (PixelEdge(0, 1, _line(50, 50, 50, 10), ("seg",), (0,), 1.0),
+             PixelEdge(0, 2, _line(50, 50, 50, 90), ("seg",), (1,), 1.0),
+             PixelEdge(0, 3, _line(50, 50, 52, 53), ("seg",), (2,), 1.0))
+    net = LinkerResult(np.array([[50.0, 50.0], [50, 10], [50, 90], [52, 53]]), edges, {})
+    out, moved = refine_junctions(net, near_px=3, far_px=10, max_move_px=3)
+    assert moved == 0 and out is net
+
+
+def test_a_junction_moves_at_most_its_bound_and_only_across_parallel_arms():
+    # a road, and two arms leaving it side by side 8 px away and parallel to it: the lines are
+    # all parallel, so the vertex moves across them only, and by max_move_px at most
+    edges = (PixelEdge(0, 1, _line(50, 50, 50, 10), ("seg",), (0,), 1.0),
+             PixelEdge(0, 2, _line(50, 50, 50, 90), ("seg",), (1,), 1.0),
+             PixelEdge(0, 3, np.vstack([[50, 50], _line(58, 52, 58, 90)]), ("seg",), (2,), 1.0))
+    net = LinkerResult(np.array([[50.0, 50.0], [50, 10], [50, 90], [58, 90]]), edges, {})
+    out, moved = refine_junctions(net, near_px=9, far_px=30, max_move_px=2)
+    assert moved == 1
+    np.testing.assert_allclose(out.nodes[0], [52, 50], atol=1e-6)
+    assert all(np.allclose(e.rc[0], out.nodes[0]) for e in out.edges)
+
+
+@pytest.mark.parametrize(("near", "far"), [(10.0, 3.0), (0.0, 10.0), (3.0, float("inf"))])
+def test_junction_fit_bounds_are_checked(near, far):
+    with pytest.raises(InvalidParameterError, match="junction_fit"):
+        LinkerParams(junction_fit_near_px=near, junction_fit_far_px=far)
