@@ -6,7 +6,8 @@ the three Massachusetts tiles (Mnih 2013; 1 m, no-data masked out) and the
 SpaceNet 3 Las Vegas chip (CC BY-SA 4.0). The tolerance is 2 LD pixels (8 m
 at 4 m). Prints JSON: per scene and mean completeness, correctness,
 quality, APLS and junction recall, for segments and graph; on Massachusetts
-also the plain scikit-image skeleton pipeline the issues compare against
+(and on the Vegas chip, warped to 1 m UTM) also the plain scikit-image
+skeleton pipeline the issues compare against
 (sato ridges at σ 3, 5, 8 px, Otsu, small objects removed, skeleton, spurs
 pruned, ends bridged within 20 px), scored at 8 m; so each of our settings on
 those tiles is also scored at 8 m (``graph_at_8m``) to compare like with like.
@@ -84,21 +85,51 @@ def _mean(rows: list[dict[str, Any]], stage: str) -> dict[str, float | None]:
     return out
 
 
-def skimage_baseline(tile: Any) -> dict[str, Any]:
-    """The plain scikit-image pipeline of the issue, scored by our evaluation."""
+def _read_metric(tile: Any) -> tuple[np.ndarray, np.ndarray, Any, list[Any], list[Any]]:
+    """The tile's RGB and valid mask on a 1 m grid in a metric CRS, with reference and don't-evaluate there.
+
+    The Massachusetts tiles are 1 m UTM already; the Vegas chip (0.3 m,
+    lon/lat) is warped to its UTM zone at 1 m, so the pipeline's scales mean
+    the same metres on both.
+    """
     import rasterio
+    from rasterio.warp import Resampling, calculate_default_transform, reproject
+
+    from core.raster import Grid
+    from core.vector import local_metric_crs
+    from core.vector import reproject as reproject_geoms
+
+    with rasterio.open(tile.image) as ds:
+        rgb = ds.read([1, 2, 3]).astype(np.float32)
+        valid = ds.dataset_mask() > 0
+        if ds.crs.is_projected and abs(ds.res[0] - 1.0) < 1e-6:
+            grid = Grid(tile.reference_crs, ds.transform, ds.width, ds.height)
+            return rgb, valid, grid, tile.reference, tile.dont_evaluate
+        dst = local_metric_crs(tile.reference, tile.reference_crs)
+        transform, width, height = calculate_default_transform(ds.crs, dst, ds.width, ds.height,
+                                                               *ds.bounds, resolution=1.0)
+        out = np.zeros((3, height, width), np.float32)
+        for b in range(3):
+            reproject(rgb[b], out[b], src_transform=ds.transform, src_crs=ds.crs, dst_transform=transform,
+                      dst_crs=dst, resampling=Resampling.average)
+        ok = np.zeros((height, width), np.uint8)
+        reproject(valid.astype(np.uint8), ok, src_transform=ds.transform, src_crs=ds.crs,
+                  dst_transform=transform, dst_crs=dst, resampling=Resampling.nearest)
+    grid = Grid(dst, transform, width, height)
+    return (out, ok > 0, grid, reproject_geoms(tile.reference, tile.reference_crs, dst),
+            reproject_geoms(tile.dont_evaluate, tile.reference_crs, dst) if tile.dont_evaluate else [])
+
+
+def skimage_baseline(tile: Any) -> dict[str, Any]:
+    """The plain scikit-image pipeline of the issue, scored by our evaluation (on a 1 m grid)."""
     from realdata import mask_centrelines
     from scipy import ndimage
     from skimage.filters import sato, threshold_otsu
     from skimage.morphology import remove_small_objects, skeletonize
 
     from core.evaluation import evaluate
-    from core.raster import Grid
 
-    with rasterio.open(tile.image) as ds:
-        rgb = ds.read().astype(np.float32)
-        valid = ds.dataset_mask() > 0
-        grid = Grid(tile.reference_crs, ds.transform, ds.width, ds.height)
+    rgb, valid, grid, reference, dont = _read_metric(tile)
     grey = (0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]) / 255.0
     ridge = sato(grey, sigmas=(3, 5, 8), black_ridges=False)
     ridge[~valid] = 0
@@ -108,7 +139,7 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
     # bridge ends within 20 px: dilate the skeleton by 10 px and thin it again
     bridged = skeletonize(ndimage.binary_dilation(skel, iterations=10))
     lines = mask_centrelines(bridged, grid)
-    rep = evaluate(lines, tile.reference, tolerance_m=8.0, dont_evaluate=tile.dont_evaluate)
+    rep = evaluate(lines, reference, tolerance_m=8.0, dont_evaluate=dont or None)
     return _scores(rep)
 
 
@@ -134,8 +165,10 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
         out[tile.name] = row
     vegas = realdata.spacenet_vegas()
     out[vegas.name] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
-                                   resolution=2.0, operating_point_name=operating_point_name)
-    out[vegas.name]["note"] = "0.3 m chip of 390 m: run at the finest LD resolution (2 m)"
+                                   resolution=2.0, operating_point_name=operating_point_name, also_at_m=8.0)
+    out[vegas.name]["skimage_baseline"] = skimage_baseline(vegas)
+    out[vegas.name]["note"] = ("0.3 m chip of 390 m: run at the finest LD resolution (2 m); the baseline "
+                               "on the chip warped to 1 m UTM")
     return out
 
 
