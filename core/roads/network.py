@@ -432,8 +432,9 @@ def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
     the point nearest all the lines (across them only, when all are
     parallel), by at most `max_move_px`, and each arm's first `max_move_px`
     of arc is replaced by a straight piece to it (at most a third of an
-    edge). Vertices with fewer than three arms long enough to fit stay.
-    Ours, not the paper's.
+    edge). Vertices with fewer than three arms long enough to fit stay, and
+    so do two junctions joined by an edge that moving would pull onto each
+    other. Ours, not the paper's.
 
     Returns
     -------
@@ -464,15 +465,24 @@ def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
         if dist > max_move_px:
             step *= max_move_px / dist
         moved[n] = at + step
-    if not moved:
-        return net, 0
-    edges = []
-    for e in net.edges:
-        if e.u not in moved and e.v not in moved:
-            edges.append(e)
-            continue
-        rc = _reshaped(e.rc, moved.get(e.u), moved.get(e.v), max_move_px)
-        edges.append(PixelEdge(e.u, e.v, rc, e.sources, e.seg_indices, e.evidence))
+    while True:  # two junctions joined by an edge must not be pulled onto each other: those two stay
+        if not moved:
+            return net, 0
+        edges = []
+        collapsed: set[int] = set()
+        for e in net.edges:
+            if e.u not in moved and e.v not in moved:
+                edges.append(e)
+                continue
+            rc = _reshaped(e.rc, moved.get(e.u), moved.get(e.v), max_move_px)
+            if e.u != e.v and (len(rc) < 2 or np.hypot(*(rc[-1] - rc[0])) < 0.5) and (
+                    np.hypot(*(e.rc[-1] - e.rc[0])) >= 0.5):
+                collapsed.update((e.u, e.v))
+            edges.append(PixelEdge(e.u, e.v, rc, e.sources, e.seg_indices, e.evidence))
+        if not collapsed:
+            break
+        for n in collapsed:
+            moved.pop(n, None)
     for n, q in moved.items():
         nodes[n] = q
     return LinkerResult(nodes, tuple(edges), dict(net.counts)), len(moved)

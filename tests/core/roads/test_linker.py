@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from shapely import LineString
 
 from core.errors import InvalidParameterError
 from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
@@ -419,3 +420,24 @@ def test_a_junction_moves_at_most_its_bound_and_only_across_parallel_arms():
 def test_junction_fit_bounds_are_checked(near, far):
     with pytest.raises(InvalidParameterError, match="junction_fit"):
         LinkerParams(junction_fit_near_px=near, junction_fit_far_px=far)
+
+
+def test_two_junctions_whose_arms_meet_at_one_point_are_not_pulled_onto_each_other():
+    # two degree-4 vertices 1 px apart on a road (row 50), their other arms (a north and a south one
+    # along col 50.5, a diagonal through (50, 50.5) each) all on lines through (50, 50.5): moving
+    # both there would shrink the edge between them to a point
+    d = np.array([1.0, 1.0]) / np.sqrt(2)
+    p = np.array([50.0, 50.5])
+    edges = (PixelEdge(0, 2, _line(50, 50, 50, 10), ("seg",), (0,), 1.0),
+             PixelEdge(0, 4, np.vstack([[50, 50], _line(48, 50.5, 10, 50.5)]), ("seg",), (1,), 1.0),
+             PixelEdge(0, 6, np.vstack([[50, 50], p - 2 * d, p - 30 * d]), ("seg",), (2,), 1.0),
+             PixelEdge(0, 1, _line(50, 50, 50, 51), ("seg",), (3,), 1.0),
+             PixelEdge(1, 3, _line(50, 51, 50, 90), ("seg",), (4,), 1.0),
+             PixelEdge(1, 5, np.vstack([[50, 51], _line(52, 50.5, 90, 50.5)]), ("seg",), (5,), 1.0),
+             PixelEdge(1, 7, np.vstack([[50, 51], p + 2 * d, p + 30 * d]), ("seg",), (6,), 1.0))
+    nodes = np.array([[50.0, 50.0], [50, 51], [50, 10], [50, 90], [10, 50.5], [90, 50.5], p - 30 * d,
+                      p + 30 * d])
+    out, moved = refine_junctions(LinkerResult(nodes, edges, {}), near_px=3, far_px=10, max_move_px=3)
+    assert moved == 0
+    np.testing.assert_allclose(out.nodes[:2], nodes[:2])
+    assert all(len(e.rc) >= 2 and LineString(e.rc).length > 0.5 for e in out.edges)
