@@ -368,17 +368,30 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
 
 
+def _arc(rc: np.ndarray) -> np.ndarray:
+    """Arc length at every point of a polyline."""
+    out = np.zeros(len(rc))
+    if len(rc) > 1:
+        np.cumsum(np.hypot(rc[1:, 0] - rc[:-1, 0], rc[1:, 1] - rc[:-1, 1]), out=out[1:])
+    return out
+
+
 def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The straight line an arm follows between arc `near_px` and `far_px` from its start.
 
     Returns (a point on it, its unit direction), or None when the arm is
     shorter than `near_px` plus a pixel (no evidence of a direction).
     """
-    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
-    if len(rc) < 2 or arc[-1] < near_px + 1.0:
+    if len(rc) < 2:
+        return None
+    head = rc[: int(4 * far_px) + 2]  # enough for `far_px` of arc unless the points lie closer than 1/4 px
+    arc = _arc(head)
+    if arc[-1] < far_px and len(head) < len(rc):
+        head, arc = rc, _arc(rc)
+    if arc[-1] < near_px + 1.0:
         return None
     at = np.linspace(near_px, min(far_px, arc[-1]), 8)
-    pts = np.c_[np.interp(at, arc, rc[:, 0]), np.interp(at, arc, rc[:, 1])]
+    pts = np.column_stack([np.interp(at, arc, head[:, 0]), np.interp(at, arc, head[:, 1])])
     centre = pts.mean(axis=0)
     _, _, vt = np.linalg.svd(pts - centre)
     return centre, vt[0]
@@ -403,7 +416,7 @@ def _meeting_point(lines: list[tuple[np.ndarray, np.ndarray]], at: np.ndarray) -
 
 def _reshaped(rc: np.ndarray, start: np.ndarray | None, end: np.ndarray | None, cut_px: float) -> np.ndarray:
     """`rc` with its first (last) `cut_px` of arc replaced by a straight piece from `start` (to `end`)."""
-    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
+    arc = _arc(rc)
     total = arc[-1]
     s0 = min(cut_px, total / 3) if start is not None else 0.0
     s1 = max(total - cut_px, 2 * total / 3) if end is not None else total
