@@ -1030,7 +1030,7 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     if p.junction_fit_far_px > 0:
         net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit_near_px,
                                                             far_px=p.junction_fit_far_px,
-                                                            max_move_px=p.junction_fit_near_px)
+                                                            max_move_px=p.junction_fit_near_px, shape=shape)
     counts["rounds"] = rounds
     counts["vertices"] = len({e.u for e in net.edges} | {e.v for e in net.edges})
     counts["edges"] = len(net.edges)

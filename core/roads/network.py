@@ -432,8 +432,8 @@ def _reshaped(rc: np.ndarray, start: np.ndarray | None, end: np.ndarray | None, 
     return out[keep]
 
 
-def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
-                     max_move_px: float) -> tuple[LinkerResult, int]:
+def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float, max_move_px: float,
+                     shape: tuple[int, int] | None = None) -> tuple[LinkerResult, int]:
     """Move each junction to where its arms' lines meet.
 
     A vertex holds the seg ends the linker clustered, or the point where a
@@ -447,7 +447,7 @@ def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
     of arc is replaced by a straight piece to it (at most a third of an
     edge). Vertices with fewer than three arms long enough to fit stay, and
     so do two junctions joined by an edge that moving would pull onto each
-    other. Ours, not the paper's.
+    other; with `shape`, no vertex leaves the image. Ours, not the paper's.
 
     Returns
     -------
@@ -477,7 +477,10 @@ def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float,
             continue
         if dist > max_move_px:
             step *= max_move_px / dist
-        moved[n] = at + step
+        q = at + step
+        if shape is not None:
+            q = np.clip(q, 0.0, np.array(shape, float) - 1.0)
+        moved[n] = q
     while True:  # two junctions joined by an edge must not be pulled onto each other: those two stay
         if not moved:
             return net, 0

@@ -441,3 +441,15 @@ def test_two_junctions_whose_arms_meet_at_one_point_are_not_pulled_onto_each_oth
     assert moved == 0
     np.testing.assert_allclose(out.nodes[:2], nodes[:2])
     assert all(len(e.rc) >= 2 and LineString(e.rc).length > 0.5 for e in out.edges)
+
+
+def test_a_junction_at_the_image_edge_stays_in_the_image():
+    # a T on row 1 whose arms' lines meet on row -1: the vertex stops at row 0
+    edges = (PixelEdge(0, 1, np.vstack([[1, 50], _line(-1, 48, -1, 10)]), ("seg",), (0,), 1.0),
+             PixelEdge(0, 2, np.vstack([[1, 50], _line(-1, 52, -1, 90)]), ("seg",), (1,), 1.0),
+             PixelEdge(0, 3, _line(1, 50, 40, 50), ("seg",), (2,), 1.0))
+    net = LinkerResult(np.array([[1.0, 50.0], [-1, 10], [-1, 90], [40, 50]]), edges, {})
+    free, _ = refine_junctions(net, near_px=3, far_px=10, max_move_px=3)
+    held, moved = refine_junctions(net, near_px=3, far_px=10, max_move_px=3, shape=SHAPE)
+    assert free.nodes[0][0] < -0.5 and moved == 1
+    np.testing.assert_allclose(held.nodes[0], [0, 50], atol=0.1)
