@@ -76,6 +76,14 @@ the image across the seg:
   from the road centre, just outside an 8 m tolerance; after the move
   0.3–1.6 m.
 
+A long seg is judged as a whole, and one stretch can sink it: a road that
+runs along a forest for part of its length stands out from one side only
+there, and 708 m of main road were rejected as an edge. A seg of at least
+``piece_min_px`` rejected only for reasons of that kind (:data:`PIECEWISE`:
+edge, roughness, inconsistent contrast) is judged again in pieces of at
+most ``piece_px``, and the pieces that pass are road-segs (ours: the paper
+judges a seg once).
+
 Salient points are local maxima of the turning angle measured over
 ``split_window_px`` of arc on each side (a robust stand-in for the
 Fischler–Wolf 1994 partitioning the paper cites).
@@ -89,8 +97,9 @@ References
 
 from __future__ import annotations
 
+import itertools
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
 import cv2
@@ -101,7 +110,12 @@ from core.roads.line_mask import LineMask
 from core.roads.paths import RPath
 from core.roads.ragged import Polylines, grouped_mean, grouped_median
 
-__all__ = ["Seg", "SegScores", "SemanticFilterParams", "semantic_filter", "split_at_salient_points"]
+__all__ = ["PIECEWISE", "Seg", "SegScores", "SemanticFilterParams", "semantic_filter",
+           "split_at_salient_points"]
+
+#: Reasons of rejection that one stretch of a long seg can bring about alone; a long seg rejected
+#: only for these is judged again in pieces (``SemanticFilterParams.piece_px``).
+PIECEWISE = frozenset({"edge", "rough", "inconsistent contrast", "one-sided and rough"})
 
 
 @dataclass(frozen=True)
@@ -231,6 +245,20 @@ class SemanticFilterParams:
         surroundings), its sidedness (not clearly two-sided), how far out
         the road's dark centre may lie (metres), and the texture under which
         that side is a road surface.
+    piece_px, piece_min_px : float
+        A seg of at least ``piece_min_px`` rejected only for
+        :data:`PIECEWISE` reasons is judged again in pieces of at most
+        ``piece_px`` (equal pieces); 0 turns this off. On 50 rural scenes
+        (seeds 1–50) at 4 m ``balanced``: 0.905/0.934 → 0.908/0.933,
+        quality 0.853 → 0.855, APLS 0.610 → 0.613, junctions 433 → 437 of
+        589 (seeds 1–20 unchanged; seed 27, where 708 m of main road along
+        a forest had been an edge, 0.879/0.959 → 0.898/0.961);
+        ``conservative`` quality 0.783 → 0.789, ``complete`` 0.738 → 0.740;
+        the ten bench scenes at 3 m correctness 0.859 → 0.856; mountain
+        quality 0.480 → 0.481, APLS 0.186 → 0.181; grid unchanged;
+        Massachusetts at 4 m, tile 10528795, quality 0.218 → 0.237, APLS
+        0.058 → 0.070 (correctness 0.734 → 0.689), the other tiles and 2 m
+        ``complete`` unchanged.
     """
 
     split_turn_deg: float = 40.0
@@ -272,10 +300,15 @@ class SemanticFilterParams:
     verge_max_sidedness: float = 0.86
     verge_dip_m: tuple[float, float] = (4.0, 10.0)
     verge_smooth: float = 0.02
+    piece_px: float = 100.0
+    piece_min_px: float = 120.0
 
     def __post_init__(self) -> None:
         if self.min_length_px <= 0 or self.sure_length_px < self.min_length_px:
             raise InvalidParameterError("need 0 < min_length_px <= sure_length_px")
+        if not (0 <= self.piece_px < math.inf and 0 <= self.piece_min_px < math.inf):
+            raise InvalidParameterError(
+                f"need piece_px and piece_min_px >= 0 and finite, got {self.piece_px}, {self.piece_min_px}")
         if not 0 < self.min_width_m < self.max_width_m:
             raise InvalidParameterError("need 0 < min_width_m < max_width_m")
         for name in ("min_direction_consistency", "min_contrast_consistency", "max_repetition"):
@@ -926,4 +959,23 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             corridor=float(b.corridor[i, 0]), corridor_ridges=float(b.corridor[i, 1]),
             corridor_far_texture=float(b.corridor[i, 2]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
+    if p.piece_px > 0:
+        again = [i for i, q in enumerate(out) if not q.accepted and q.scores.length_px >= p.piece_min_px
+                 and set(q.reasons) <= PIECEWISE]
+        if again:
+            pieces = [RPath(np.zeros(len(piece), np.int64), piece)
+                      for i in again for piece in _pieces(out[i].rc, p.piece_px)]
+            redone = semantic_filter(pieces, image, lm, resolution_m=resolution_m,
+                                     params=replace(p, piece_px=0.0), image_box=image_box, fine=fine,
+                                     fine_noise=fine_noise)
+            gone = set(again)
+            out = [q for i, q in enumerate(out) if i not in gone] + redone
     return out
+
+
+def _pieces(rc: np.ndarray, most_px: float) -> list[np.ndarray]:
+    """`rc` cut into equal pieces of at most `most_px` of arc (a cut point ends one, starts the next)."""
+    arc = _arc_positions(rc)
+    n = max(1, math.ceil(arc[-1] / most_px))
+    cuts = [0, *(int(np.searchsorted(arc, arc[-1] * k / n)) for k in range(1, n)), len(rc) - 1]
+    return [rc[a:b + 1] for a, b in itertools.pairwise(cuts) if b > a]

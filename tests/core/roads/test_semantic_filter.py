@@ -406,3 +406,31 @@ def test_no_corridor_without_a_mottled_dark_forest_beyond_the_verges(mottled, su
     img, fine = _corridor_scene(mottled=mottled, surround=surround)
     road = _road_at(_run_fine(img, fine, max_texture=0.03, corridor_min_ridges=0.1))
     assert road and not any(s.accepted for s in road)
+
+
+@pytest.mark.parametrize(("piece_px", "accepted_from"), [(100.0, 336), (0.0, None)])
+def test_a_long_road_one_sided_along_a_forest_is_judged_again_in_pieces(piece_px, accepted_from):
+    # a dark road along row 60, with a forest as dark as the road above it for its first 300 px: as
+    # a whole it stands out from one side only and is an edge; in pieces of at most 100 px the
+    # last one, clear of the forest, is a road
+    img = _background((120, 420), seed=5)
+    yy, xx = np.mgrid[:120, :420]
+    img -= 0.25 * ((yy < 58) & (xx < 300))
+    img -= 0.25 * (np.abs(yy - 60) < 1.25)
+    rc = np.column_stack([np.full(420, 60.0), np.arange(420.0)])
+    segs = semantic_filter([RPath(np.zeros(420, np.int64), rc)], img, line_mask(img), resolution_m=4.0,
+                           params=SemanticFilterParams(piece_px=piece_px))
+    accepted = [s for s in segs if s.accepted]
+    assert all(set(s.reasons) == {"edge"} for s in segs if not s.accepted)
+    if accepted_from is None:
+        assert len(segs) == 1 and not accepted
+    else:
+        assert len(segs) == 5 and len(accepted) == 1
+        assert accepted[0].rc[0, 1] == pytest.approx(accepted_from, abs=2) and accepted[0].rc[-1, 1] == 419
+        # the pieces cover the seg once: each cut point ends one piece and starts the next
+        assert sum(s.scores.length_px for s in segs) == pytest.approx(419, abs=0.5)
+
+
+def test_piece_bounds_are_checked():
+    with pytest.raises(InvalidParameterError, match="piece_px"):
+        SemanticFilterParams(piece_px=-1.0)
