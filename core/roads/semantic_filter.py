@@ -258,7 +258,8 @@ class SemanticFilterParams:
         quality 0.480 → 0.481, APLS 0.186 → 0.181; grid unchanged;
         Massachusetts at 4 m, tile 10528795, quality 0.218 → 0.237, APLS
         0.058 → 0.070 (correctness 0.734 → 0.689), the other tiles and 2 m
-        ``complete`` unchanged.
+        ``complete`` unchanged. It takes 1.05 times the LD → SF time of a
+        4096² rural scene (medians of three paired runs).
     """
 
     split_turn_deg: float = 40.0
