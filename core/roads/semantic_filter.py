@@ -252,7 +252,7 @@ class SemanticFilterParams:
         (seeds 1–50) at 4 m ``balanced``: 0.905/0.934 → 0.908/0.933,
         quality 0.853 → 0.855, APLS 0.610 → 0.613, junctions 433 → 437 of
         589 (seeds 1–20 unchanged; seed 27, where 708 m of main road along
-        a forest had been an edge, 0.879/0.959 → 0.898/0.961);
+        a forest had been an edge, 0.879/0.959 → 0.927/0.970);
         ``conservative`` quality 0.783 → 0.789, ``complete`` 0.738 → 0.740;
         the ten bench scenes at 3 m correctness 0.859 → 0.856; mountain
         quality 0.480 → 0.481, APLS 0.186 → 0.181; grid unchanged;
