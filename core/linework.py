@@ -32,8 +32,8 @@ from shapely import LineString, MultiLineString
 
 from core.errors import InvalidParameterError
 
-__all__ = ["Edge", "LineGraph", "acute_angle_deg", "build_line_graph", "chord_at", "chords_at",
-           "split_line"]
+__all__ = ["Edge", "LineGraph", "acute_angle_deg", "arc_lengths", "build_line_graph", "chord_at",
+           "chords_at", "split_line"]
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,15 @@ class LineGraph:
         for e in self.edges:
             g.add_edge(e.u, e.v, geometry=e.geometry, length=e.length)
         return g
+
+
+def arc_lengths(coords: np.ndarray) -> np.ndarray:
+    """Arc length from the first point at every point of a polyline ((N, 2+) array; 0 for one point)."""
+    coords = np.asarray(coords, float)
+    out = np.zeros(len(coords))
+    if len(coords) > 1:
+        np.cumsum(np.hypot(coords[1:, 0] - coords[:-1, 0], coords[1:, 1] - coords[:-1, 1]), out=out[1:])
+    return out
 
 
 def chords_at(line: LineString, at: np.ndarray, reach: float = 2.0) -> np.ndarray:

@@ -50,7 +50,7 @@ from scipy.spatial import cKDTree
 from shapely import LineString
 
 from core.errors import InvalidParameterError
-from core.linework import acute_angle_deg, chord_at, chords_at
+from core.linework import acute_angle_deg, arc_lengths, chord_at, chords_at
 from core.roads.costpath import least_cost_path, mask_cost
 from core.roads.network import (
     LinkerResult,
@@ -309,7 +309,7 @@ def wiggle_deg(rc: np.ndarray, resolution_m: float, step_m: float = 8.0) -> floa
     length_m = _length(rc) * resolution_m
     if len(rc) < 2 or length_m < 3 * step_m:
         return 0.0
-    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))] * resolution_m
+    arc = arc_lengths(rc) * resolution_m
     at = np.arange(0.0, arc[-1], step_m)
     pts = np.c_[np.interp(at, arc, rc[:, 0]), np.interp(at, arc, rc[:, 1])]
     heading = np.arctan2(*np.diff(pts, axis=0).T)
@@ -739,7 +739,7 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         if _min_radius(rc) * p.resolution_m < p.bridge_min_radius_m:
             continue
         keep = p.touch_px + 1.0
-        arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
+        arc = arc_lengths(rc)
         inner = rc[(arc > keep) & (arc < arc[-1] - keep)]
         if len(inner) >= 2 and any(int(k) not in (sa, sb) for k in tree.query(
                 LineString(inner), predicate="dwithin", distance=1.0)):

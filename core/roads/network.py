@@ -37,7 +37,7 @@ import shapely
 from scipy.spatial import cKDTree
 from shapely import LineString
 
-from core.linework import build_line_graph
+from core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
@@ -368,14 +368,6 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
 
 
-def _arc(rc: np.ndarray) -> np.ndarray:
-    """Arc length at every point of a polyline."""
-    out = np.zeros(len(rc))
-    if len(rc) > 1:
-        np.cumsum(np.hypot(rc[1:, 0] - rc[:-1, 0], rc[1:, 1] - rc[:-1, 1]), out=out[1:])
-    return out
-
-
 def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray, np.ndarray] | None:
     """The straight line an arm follows between arc `near_px` and `far_px` from its start.
 
@@ -385,9 +377,9 @@ def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray
     if len(rc) < 2:
         return None
     head = rc[: int(4 * far_px) + 2]  # enough for `far_px` of arc unless the points lie closer than 1/4 px
-    arc = _arc(head)
+    arc = arc_lengths(head)
     if arc[-1] < far_px and len(head) < len(rc):
-        head, arc = rc, _arc(rc)
+        head, arc = rc, arc_lengths(rc)
     if arc[-1] < near_px + 1.0:
         return None
     at = np.linspace(near_px, min(far_px, arc[-1]), 8)
@@ -416,7 +408,7 @@ def _meeting_point(lines: list[tuple[np.ndarray, np.ndarray]], at: np.ndarray) -
 
 def _reshaped(rc: np.ndarray, start: np.ndarray | None, end: np.ndarray | None, cut_px: float) -> np.ndarray:
     """`rc` with its first (last) `cut_px` of arc replaced by a straight piece from `start` (to `end`)."""
-    arc = _arc(rc)
+    arc = arc_lengths(rc)
     total = arc[-1]
     s0 = min(cut_px, total / 3) if start is not None else 0.0
     s1 = max(total - cut_px, 2 * total / 3) if end is not None else total

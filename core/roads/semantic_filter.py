@@ -106,6 +106,7 @@ import cv2
 import numpy as np
 
 from core.errors import InvalidInputError, InvalidParameterError
+from core.linework import arc_lengths
 from core.roads.line_mask import LineMask
 from core.roads.paths import RPath
 from core.roads.ragged import Polylines, grouped_mean, grouped_median
@@ -372,10 +373,6 @@ class Seg:
     scores: SegScores
     accepted: bool
     reasons: tuple[str, ...] = field(default=())
-
-
-def _arc_positions(rc: np.ndarray) -> np.ndarray:
-    return np.r_[0.0, np.cumsum(np.hypot(*np.diff(rc, axis=0).T))]
 
 
 def _salient_cuts(lines: Polylines, turn_deg: float, window_px: float) -> np.ndarray:
@@ -976,7 +973,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
 
 def _pieces(rc: np.ndarray, most_px: float) -> list[np.ndarray]:
     """`rc` cut into equal pieces of at most `most_px` of arc (a cut point ends one, starts the next)."""
-    arc = _arc_positions(rc)
+    arc = arc_lengths(rc)
     n = max(1, math.ceil(arc[-1] / most_px))
     cuts = [0, *(int(np.searchsorted(arc, arc[-1] * k / n)) for k in range(1, n)), len(rc) - 1]
     return [rc[a:b + 1] for a, b in itertools.pairwise(cuts) if b > a]
