@@ -62,6 +62,7 @@ from core.roads.network import (
     merge_parallel_edges,
     prune_spurs,
     refine_junctions,
+    zip_shared_arms,
 )
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
@@ -206,6 +207,25 @@ class LinkerParams:
         tiles at 2 m (0.070 → 0.059 on 10528795); in pixels their quality
         and APLS stay within ±0.005 and junction recall rises (0.125 →
         0.188, 0.222 → 0.250).
+    zip_within_px, zip_min_run_px, zip_max_run_px : float
+        Two arms of a junction that stay within ``zip_within_px`` of each
+        other for ``zip_min_run_px`` to ``zip_max_run_px`` of arc from it
+        are one stretch of road traced twice (a side road's trace that ran
+        along its road's verge before it ended): the junction moves to
+        where they part (see :func:`~core.roads.network.zip_shared_arms`),
+        before the refinement; ``zip_within_px`` 0 turns it off. Longer
+        runs are left alone (a seg that follows a road for 40 m and more
+        is a road beside it or the road itself, and its junction a matter
+        for the spur and duplicate rules); 2 px instead of 4 moved true
+        junctions of frontage roads, which meet their road at a shallow
+        angle, up the road. Rural bench scenes at 4 m ``balanced``:
+        junction recall 0.813 → 0.820 (99 → 100 of 121), 0.915/0.962,
+        APLS 0.641 as before; held-out seeds 11–20 unchanged (79 of 108);
+        50 rural scenes 437 → 441 of 589 junctions, quality 0.855, APLS
+        0.613 as before; ``conservative`` 0.705 → 0.712, ``complete``
+        0.759 → 0.767; grid and mountain unchanged; Massachusetts at 2 m
+        ``complete`` quality −0.001 to 0, APLS 0.055 → 0.059 on 10078735
+        (the doubled stretch kept once is a little less correct length).
     """
 
     resolution_m: float = 4.0
@@ -243,6 +263,9 @@ class LinkerParams:
     parallel_merge_px: float = 1.5
     junction_fit_near_px: float = 3.0
     junction_fit_far_px: float = 10.0
+    zip_within_px: float = 1.0
+    zip_min_run_px: float = 4.0
+    zip_max_run_px: float = 10.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -266,6 +289,10 @@ class LinkerParams:
                 f"{self.oblique_t_pull}")
         if not self.tangent_ambiguity >= 0:
             raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
+        if not (0 <= self.zip_within_px < float("inf") and 0 <= self.zip_min_run_px <= self.zip_max_run_px):
+            raise InvalidParameterError(
+                f"need zip_within_px >= 0 (finite) and 0 <= zip_min_run_px <= zip_max_run_px, got "
+                f"{self.zip_within_px}, {self.zip_min_run_px}, {self.zip_max_run_px}")
         if not 0 <= self.parallel_merge_px < float("inf"):
             raise InvalidParameterError(
                 f"parallel_merge_px must be >= 0 and finite, got {self.parallel_merge_px}")
@@ -1026,6 +1053,10 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.strong_component_m)
     counts["spurs_deleted"] = spurs
     counts["components_deleted"] = counts.get("components_deleted", 0) + dropped
+    counts["arms_unzipped"] = 0
+    if p.zip_within_px > 0:
+        net, counts["arms_unzipped"] = zip_shared_arms(
+            net, within_px=p.zip_within_px, min_run_px=p.zip_min_run_px, max_run_px=p.zip_max_run_px)
     counts["junctions_refined"] = 0
     if p.junction_fit_far_px > 0:
         net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit_near_px,

@@ -20,6 +20,9 @@ about road networks (Appendix 2 §2, §3; Definitions):
   image border (the network continues outside);
 * :func:`prune_spurs` — "a spur is considered to be a road if it is at least
   300 m long": shorter dead-end edges go, repeatedly;
+* :func:`zip_shared_arms` — two arms that leave a junction along one line
+  for a few pixels are one stretch traced twice: the junction moves to
+  where they part (ours);
 * :func:`refine_junctions` — a junction moves to where the straight lines
   its arms follow a little way out meet (ours: the paper's vertex is where
   the seg ends were clustered, and an arm traced into a road obliquely or
@@ -41,7 +44,7 @@ from core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "merge_parallel_edges", "prune_spurs", "refine_junctions",
+    "merge_parallel_edges", "prune_spurs", "refine_junctions", "zip_shared_arms",
 ]
 
 
@@ -366,6 +369,111 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
         edges = list(net.edges)
         at_border = _touches_border(net.nodes, shape, border_px) if len(net.nodes) else np.zeros(0, bool)
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
+
+
+def _shared_run(a: np.ndarray, b: np.ndarray, within_px: float, step_px: float = 0.5) -> float:
+    """Arc from the common start of `a` and `b` over which each stays within `within_px` of the other."""
+    la, lb = LineString(a), LineString(b)
+    runs = []
+    for line, other in ((la, lb), (lb, la)):
+        at = np.arange(0.0, line.length + 1e-9, step_px)
+        far = shapely.distance(shapely.line_interpolate_point(line, at), other) > within_px
+        runs.append(float(at[np.argmax(far)]) if far.any() else float(line.length))
+    return min(runs)
+
+
+def _split_at(rc: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+    """`rc` cut at arc `s` into the part before and the part after."""
+    arc = arc_lengths(rc)
+    p = np.array([np.interp(s, arc, rc[:, 0]), np.interp(s, arc, rc[:, 1])])
+    return np.vstack([rc[arc < s], p]), np.vstack([p, rc[arc > s]])
+
+
+def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
+                    max_run_px: float = float("inf")) -> tuple[LinkerResult, int]:
+    """Unzip two arms of a junction that leave it along one line: the junction is where they part.
+
+    Two segs that overlap along a road for a few pixels before one turns off
+    (an arm traced along its road's verge, or two traces of one stretch) are
+    noded at their common end, not where they part: both edges leave that
+    vertex together and the junction sits metres up the road from the true
+    one. Here, at every vertex of degree 3 or more, the pair of arms that
+    stay within `within_px` of each other the longest (`min_run_px` to
+    `max_run_px` of arc, and each arm longer than the shared part by a
+    pixel) is cut where they part: the shared stretch becomes one edge (the
+    arm with more segs gives its shape; sources and segs of both), and a new
+    vertex between the two cut points takes the two remainders. One pair per
+    edge per pass; passes repeat until nothing changes, then degree-2
+    vertices are contracted. Ours, not the paper's (its linker works on
+    segs, not on a noded graph). The linker runs it after the spur and
+    component rules (which see the graph as noded) and before
+    :func:`refine_junctions`, which then moves the new vertex onto the
+    arms' meeting point.
+
+    Returns
+    -------
+    (LinkerResult, int)
+        The graph and the number of pairs unzipped.
+    """
+    total = 0
+    for _ in range(8):
+        edges = list(net.edges)
+        nodes = [np.asarray(q, float) for q in net.nodes]
+        arms: dict[int, list[tuple[int, int]]] = {}
+        for i, e in enumerate(edges):
+            if e.u == e.v:
+                continue
+            arms.setdefault(e.u, []).append((i, 0))
+            arms.setdefault(e.v, []).append((i, 1))
+        busy: set[int] = set()
+        made: list[PixelEdge] = []
+        for n, ends in arms.items():
+            if len(ends) < 3:
+                continue
+            best = None
+            for x in range(len(ends)):
+                for y in range(x + 1, len(ends)):
+                    (i, ei), (j, ej) = ends[x], ends[y]
+                    if i in busy or j in busy:
+                        continue
+                    a = edges[i].rc if ei == 0 else edges[i].rc[::-1]
+                    b = edges[j].rc if ej == 0 else edges[j].rc[::-1]
+                    s = _shared_run(a, b, within_px)
+                    if not min_run_px <= s <= max_run_px or (best is not None and s <= best[0]):
+                        continue
+                    sb = float(LineString(b).project(shapely.Point(*_split_at(a, s)[1][0])))
+                    if s > edges[i].length_px - 1.0 or sb > edges[j].length_px - 1.0 or sb < min_run_px / 2:
+                        continue
+                    best = (s, sb, i, j, ei, ej, a, b)
+            if best is None:
+                continue
+            s, sb, i, j, ei, ej, a, b = best
+            if len(edges[j].seg_indices) > len(edges[i].seg_indices):
+                s, sb, i, j, ei, ej, a, b = sb, s, j, i, ej, ei, b, a
+            head_a, rest_a = _split_at(a, s)
+            _, rest_b = _split_at(b, sb)
+            q = 0.5 * (rest_a[0] + rest_b[0])
+            m = len(nodes)
+            nodes.append(q)
+            head_a[-1], rest_a[0], rest_b[0] = q, q, q
+            ea, eb = edges[i], edges[j]
+            far_a = ea.v if ei == 0 else ea.u
+            far_b = eb.v if ej == 0 else eb.u
+            ev = [ea.evidence, eb.evidence]
+            made += [
+                PixelEdge(n, m, head_a, tuple(dict.fromkeys(ea.sources + eb.sources)),
+                          tuple(sorted(set(ea.seg_indices) | set(eb.seg_indices))),
+                          float(np.nan if np.isnan(ev).all() else np.nanmin(ev))),
+                PixelEdge(m, far_a, rest_a, ea.sources, ea.seg_indices, ea.evidence),
+                PixelEdge(m, far_b, rest_b, eb.sources, eb.seg_indices, eb.evidence),
+            ]
+            busy.update((i, j))
+        if not made:
+            break
+        total += len(made) // 3
+        rest = [e for i, e in enumerate(edges) if i not in busy] + made
+        net = _finish(_graph_of(rest, len(nodes)), np.array(nodes), net.counts)
+    return net, total
 
 
 def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray, np.ndarray] | None:

@@ -6,7 +6,14 @@ from shapely import LineString
 
 from core.errors import InvalidParameterError
 from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
-from core.roads.network import LinkerResult, PixelEdge, cluster_ends, merge_parallel_edges, refine_junctions
+from core.roads.network import (
+    LinkerResult,
+    PixelEdge,
+    cluster_ends,
+    merge_parallel_edges,
+    refine_junctions,
+    zip_shared_arms,
+)
 from core.roads.pipeline import PackedMask
 
 SHAPE = (200, 200)
@@ -453,3 +460,60 @@ def test_a_junction_at_the_image_edge_stays_in_the_image():
     held, moved = refine_junctions(net, near_px=3, far_px=10, max_move_px=3, shape=SHAPE)
     assert free.nodes[0][0] < -0.5 and moved == 1
     np.testing.assert_allclose(held.nodes[0], [0, 50], atol=0.1)
+
+
+def _side_road_along_the_verge(run_px: float) -> np.ndarray:
+    """A side road down column 106 from a road on row 100, its trace running `run_px` along the road first."""
+    along = _line(100.4, 106 - run_px, 100.4, 106, n=int(run_px) * 2 + 1)
+    return np.vstack([[100, 106 - run_px], along, _line(101.5, 106, 160, 106)])
+
+
+@pytest.mark.parametrize(("zip_px", "expect_col"), [(1.0, 106.0), (0.0, 103.0)])
+def test_arms_that_leave_a_junction_together_are_unzipped_to_where_they_part(zip_px, expect_col):
+    # the side road's trace ends on the road 6 px before the true junction, running along the
+    # verge: the T is noded at its end (col 100), where both arms leave along row 100; unzipped,
+    # the junction is where they part (col 106), and refinement has nothing left to do; without,
+    # refinement alone moves it its 3 px at most
+    main = _line(100, 0, 100, 199)
+    side = _side_road_along_the_verge(6)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, zip_within_px=zip_px)
+    res = link_segments([main, side], _mask([main, side]), SHAPE, params=params)
+    deg = _degrees(res)
+    assert (deg >= 3).sum() == 1
+    np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, expect_col], atol=0.6)
+    assert res.counts["arms_unzipped"] == (1 if zip_px else 0)
+    doubled = sum(e.length_px for e in res.edges) - (199 + 60)  # the run along the road, kept twice
+    assert (abs(doubled) < 1.5) == bool(zip_px), doubled
+    for e in res.edges:
+        np.testing.assert_allclose(e.rc[0], res.nodes[e.u], atol=1e-6)
+        np.testing.assert_allclose(e.rc[-1], res.nodes[e.v], atol=1e-6)
+
+
+def test_only_runs_between_the_bounds_are_unzipped():
+    # arms that part at once (a plain T), and a seg that runs 30 px along its road before it
+    # turns off (a second road beside the first, not a trace along a verge), stay as they are
+    def t_net(run_px: float) -> LinkerResult:
+        side = _side_road_along_the_verge(run_px) if run_px else _line(100, 106, 160, 106)
+        c0 = 106 - run_px
+        edges = (PixelEdge(0, 1, _line(100, c0, 100, 0), ("seg",), (0,), 1.0),
+                 PixelEdge(0, 2, _line(100, c0, 100, 199), ("seg",), (0,), 1.0),
+                 PixelEdge(0, 3, side, ("seg",), (1,), 1.0))
+        return LinkerResult(np.array([[100.0, c0], [100, 0], [100, 199], [160, 106]]), edges, {})
+
+    for run_px, unzipped in ((0.0, 0), (2.0, 0), (6.0, 1), (30.0, 0)):
+        net = t_net(run_px)
+        out, n = zip_shared_arms(net, within_px=1.0, min_run_px=4.0, max_run_px=10.0)
+        assert n == unzipped, run_px
+        if not unzipped:
+            assert out is net
+        else:
+            junction, = [i for i, d in enumerate(_degrees(out)) if d == 3]
+            np.testing.assert_allclose(out.nodes[junction], [100.2, 106], atol=0.6)
+            # the shared stretch keeps the segs of both arms
+            assert sorted({i for e in out.edges for i in e.seg_indices}) == [0, 1]
+
+
+@pytest.mark.parametrize("field", ["zip_within_px", "zip_min_run_px", "zip_max_run_px"])
+def test_zip_bounds_are_checked(field):
+    with pytest.raises(InvalidParameterError, match="zip_"):
+        LinkerParams(**{field: -1.0})
