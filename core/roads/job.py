@@ -390,7 +390,7 @@ def _is_strong(s: RoadSeg) -> bool:
     """A road-seg whose own evidence is strong: a clear, consistent, smooth line.
 
     The linker spares spurs and isolated pieces made of strong segs (see
-    ``LinkerParams.strong_spur_m``). SNR 3.5, contrast consistency 0.7, 15 px
+    ``LinkerParams.strong_spur_m``). SNR 3.0 (below), contrast consistency 0.7, 15 px
     and roughness 0.10 (was 4, 0.85, 20 px and 0.07): of the spurs the
     linker deleted on ten rural scenes at 4 m, 2.68 km lay on road and
     2.31 km off it, and most of the road ones failed the old bounds narrowly
@@ -400,9 +400,20 @@ def _is_strong(s: RoadSeg) -> bool:
     0.798 → 0.809, junction recall 0.662 → 0.701); Massachusetts at 2 m
     complete and 4 m balanced within ±0.001 quality but tile 10528795 at
     4 m (0.170 → 0.177).
+
+    SNR 3.0 since (was 3.5): a driveway of 104 m at SNR 3.2 lost its
+    junction with the spur rule (rural seed 6), and of the spurs deleted on
+    50 rural scenes none off road had an SNR in 3.0–3.5 and length enough
+    to be spared. Rural bench scenes at 4 m ``balanced`` 0.915/0.962 →
+    0.916/0.962, junction recall 0.820 → 0.827 (100 → 101 of 121), APLS
+    0.641 → 0.642; held-out seeds 11–20 unchanged; 50 rural scenes 441 →
+    443 of 589 junctions, quality 0.855, APLS 0.613 → 0.614;
+    ``conservative`` junction recall 0.712 → 0.718, ``complete`` 0.767 →
+    0.773; grid unchanged; mountain quality 0.481 → 0.485 (correctness
+    0.865 → 0.856); Massachusetts unchanged.
     """
     sc = s.scores
-    return sc.snr >= 3.5 and sc.contrast_consistency >= 0.7 and sc.length_px >= 15 and not (
+    return sc.snr >= 3.0 and sc.contrast_consistency >= 0.7 and sc.length_px >= 15 and not (
         sc.roughness > 0.10)
 
 

@@ -148,3 +148,29 @@ def test_a_finer_second_run_adds_the_arms_the_first_missed(scenes):
     alone, both = scores(None), scores(2.0)
     assert both[2] > alone[2]  # segs were added
     assert both[0] > alone[0] + 0.01 and both[1] > alone[1] - 0.005
+
+
+def _scored_seg(**over):
+    from dataclasses import replace
+
+    from shapely import LineString
+
+    from core.roads.pipeline import RoadSeg
+    from core.roads.semantic_filter import SegScores
+
+    base = SegScores(length_px=26.0, direction_consistency=1.0, arc_rms_px=0.2, width_m=6.0, asymmetry=0.1,
+                     contrast=0.3, contrast_consistency=0.8, uniformity=0.2, roughness=0.08, sidedness=0.9,
+                     repetition=0.0, polarity=-1, snr=3.2, water_side=0.5, water_other_side=0.5,
+                     water_centre=0.3)
+    rc = np.column_stack([np.zeros(27), np.arange(27.0)])
+    return RoadSeg(LineString(rc[:, ::-1]), rc, replace(base, **over))
+
+
+@pytest.mark.parametrize(("over", "strong"), [
+    ({}, True),  # a driveway at SNR 3.2 (rural seed 6) is strong evidence of its own
+    ({"snr": 2.9}, False), ({"contrast_consistency": 0.65}, False), ({"length_px": 14.0}, False),
+    ({"roughness": 0.11}, False)])
+def test_which_segs_are_strong_enough_to_spare_a_spur(over, strong):
+    from core.roads.job import _is_strong
+
+    assert _is_strong(_scored_seg(**over)) is strong
