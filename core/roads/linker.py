@@ -144,7 +144,15 @@ class LinkerParams:
         11–20 unchanged; ``conservative`` junction recall 0.692 → 0.698;
         ``complete`` 0.908/0.786 → 0.910/0.787; mountain completeness
         0.508 → 0.512; grid and Massachusetts unchanged. Without the bound:
-        0.915/0.960, held-out correctness 0.929 → 0.928.
+        0.915/0.960, held-out correctness 0.929 → 0.928. 90° since (was
+        70°, the middle of the gap): still below the off-road spurs, and
+        over 50 rural scenes it spares one more spur, a 106 m arm of a
+        junction (seed 39). Rural bench at 4 m ``balanced`` 0.916/0.962 →
+        0.919/0.962 (quality 0.886 → 0.888, APLS 0.642 as before, junction
+        recall 0.827 as before); held-out unchanged; 50 rural scenes 443 →
+        444 of 589 junctions, quality 0.855 → 0.856; ``complete`` 0.915/0.802
+        → 0.916/0.802; mountain quality 0.485 → 0.487 (correctness 0.856 →
+        0.854); grid and Massachusetts unchanged.
     tangent_graze_px, tangent_graze_run_px : float
         A dead end's tangent that runs within ``tangent_graze_px`` of a seg
         for ``tangent_graze_run_px`` or more before its first hit makes no
@@ -250,7 +258,7 @@ class LinkerParams:
     evidence_free: bool = True
     strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
-    strong_spur_max_wiggle_deg: float = 70.0
+    strong_spur_max_wiggle_deg: float = 90.0
     tangent_graze_px: float = 1.0
     tangent_graze_run_px: float = 4.0
     bridge_search_m: float = 400.0
