@@ -27,6 +27,9 @@ throw out what cannot be road. This module follows its design:
   most ``vertex_px`` (5 px, 25 m) across, and a vertex never holds both ends
   of a seg shorter than ``min_seg_px`` (5 px); clusters that would break
   either rule are split (complete-linkage agglomeration);
+* **traces that run on along a road** (ours): a seg whose end runs beside
+  another seg for a while before turning away is cut back to where it
+  turns, so the linker meets the road where the side road does;
 * **network semantics**: small isolated components go (unless they reach the
   image border: the network continues outside), spurs shorter than
   ``min_spur_m`` (300 m) go, and the linker runs again until nothing changes
@@ -66,7 +69,7 @@ from core.roads.network import (
 )
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
-           "parallel_duplicates", "wiggle_deg"]
+           "parallel_duplicates", "trim_parallel_tails", "wiggle_deg"]
 
 
 @dataclass(frozen=True)
@@ -215,6 +218,27 @@ class LinkerParams:
         tiles at 2 m (0.070 → 0.059 on 10528795); in pixels their quality
         and APLS stay within ±0.005 and junction recall rises (0.125 →
         0.188, 0.222 → 0.250).
+    tail_trim_px, tail_trim_min_px, tail_trim_margin_px : float
+        A seg's end that runs within ``tail_trim_px`` of another seg and
+        parallel to it for ``tail_trim_min_px`` or more, where the other
+        runs on ``tail_trim_margin_px`` past it, is cut back to where it
+        departs (see :func:`trim_parallel_tails`); 0 turns it off. A side
+        road's trace that turned at the junction and ran on beside the main
+        road put the junction tens of metres up the road (rural seed 14:
+        92 m) or left a spur beside it. Rural bench scenes at 4 m
+        ``balanced`` 0.919/0.962 → 0.919/0.961, APLS 0.642 → 0.646,
+        junctions 101 of 121 as before (one gained, and seed 10 lost one
+        that a trace beside its main road had made by luck: the true side
+        road is not in the graph); held-out seeds 11–20 0.899/0.929 →
+        0.901/0.929, junction recall 0.743 → 0.768 (79 → 82 of 108), APLS
+        0.614 → 0.617; 50 rural scenes 444 → 447 of 589, quality 0.856,
+        APLS 0.614 → 0.615; ``complete`` junction recall 0.773 → 0.781,
+        APLS 0.485 → 0.489; ``conservative`` APLS 0.486 → 0.472 on the
+        ten, 0.495 → 0.492 on 50 scenes (junctions 370 → 371); grid, mountain unchanged; Massachusetts
+        at 2 m ``complete`` quality and APLS within ±0.001. Cutting back
+        also segs that run beside a road all along (cut to nothing) gave 50
+        scenes APLS 0.622 but Massachusetts 10528795 APLS 0.066 → 0.040,
+        and is not done.
     zip_within_px, zip_min_run_px, zip_max_run_px : float
         Two arms of a junction that stay within ``zip_within_px`` of each
         other for ``zip_min_run_px`` to ``zip_max_run_px`` of arc from it
@@ -271,6 +295,9 @@ class LinkerParams:
     parallel_merge_px: float = 1.5
     junction_fit_near_px: float = 3.0
     junction_fit_far_px: float = 10.0
+    tail_trim_px: float = 3.0
+    tail_trim_min_px: float = 6.0
+    tail_trim_margin_px: float = 3.0
     zip_within_px: float = 1.0
     zip_min_run_px: float = 4.0
     zip_max_run_px: float = 10.0
@@ -895,6 +922,83 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     return dropped
 
 
+def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_tail_px: float,
+                        margin_px: float, min_keep_px: float = 5.0, min_cos: float = 0.97,
+                        weights: Sequence[float] | None = None) -> tuple[list[np.ndarray], int]:
+    """Cut off the end of a seg that runs along another seg's road before it turns away.
+
+    A path traced down a side road often turns at the junction and runs on
+    along the main road, beside the main road's own seg, for tens of metres:
+    the two are noded where the side road's trace ends, and the junction
+    lands there, up the main road, or nowhere (the tail is a spur beside the
+    road). Here a seg's end is cut back to where it departs from another
+    seg when, from the end inward, it stays within `within_px` of that seg
+    and parallel to it (|cos| ≥ `min_cos`, about 14°: a road that merges at
+    a shallow angle, such as a frontage road, is not parallel) for at least
+    `min_tail_px`, the other seg runs on at least `margin_px` past the
+    departure point (else the two only overlap end to end, one road's
+    pieces), and at least `min_keep_px` of the seg is left. The linker then
+    joins the new end to the road where the side road meets it. Weakest
+    first (`weights`), against the segs as trimmed so far. Ours, not the
+    paper's: its segs are cut at junctions by the RPATHS parsing.
+
+    Returns
+    -------
+    (list of ndarray, int)
+        The segs (trimmed ones as new arrays) and the number of ends cut.
+    """
+    rcs = [np.asarray(rc, float) for rc in seg_rcs]
+    if len(rcs) < 2 or within_px <= 0:
+        return rcs, 0
+    lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
+    tree = shapely.STRtree(lines)
+    w = np.zeros(len(rcs)) if weights is None else np.asarray(weights, float)
+    cut = 0
+    for i in sorted(range(len(rcs)), key=lambda k: (w[k], k)):
+        line = lines[i]
+        if line.is_empty or line.length < min_tail_px + min_keep_px:
+            continue
+        cands = [int(j) for j in tree.query(line, predicate="dwithin", distance=within_px) if int(j) != i]
+        if not cands:
+            continue
+        for end in (0, 1):
+            length = line.length
+            if length < min_tail_px + min_keep_px:
+                break
+            step = np.arange(0.0, length, 1.0)
+            at = step if end == 0 else length - step
+            pts = shapely.line_interpolate_point(line, at)
+            dirs = _directions(line, at)
+            best = 0.0
+            for j in cands:
+                other = lines[j]
+                if other.is_empty:
+                    continue
+                where = shapely.line_locate_point(other, pts)
+                cos = np.abs((dirs * _directions(other, where)).sum(axis=1))
+                ok = (shapely.distance(pts, other) <= within_px) & ((cos >= min_cos) | (step < 2.0))
+                if ok.all():
+                    continue  # it never departs: a duplicate (or the same line), not a tail
+                run = int(np.argmin(ok))
+                if run < 2:
+                    continue
+                tail = min(float(step[run - 1]), length - min_keep_px)
+                s_dep, s_tip = float(where[run - 1]), float(where[0])
+                beyond = s_dep if s_tip > s_dep else other.length - s_dep
+                if tail >= max(min_tail_px, best) and beyond >= margin_px:
+                    best = tail
+            if best <= 0:
+                continue
+            arc = arc_lengths(rcs[i])
+            keep = (arc > best) if end == 0 else (arc < arc[-1] - best)
+            s_cut = best if end == 0 else arc[-1] - best
+            q = np.array([np.interp(s_cut, arc, rcs[i][:, 0]), np.interp(s_cut, arc, rcs[i][:, 1])])
+            rcs[i] = np.vstack([q, rcs[i][keep]]) if end == 0 else np.vstack([rcs[i][keep], q])
+            line = lines[i] = LineString(rcs[i])
+            cut += 1
+    return rcs, cut
+
+
 # ---------------------------------------------------------------------------- the linker
 
 
@@ -1018,10 +1122,18 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
             for k in range(len(seg_rcs))]
         duplicates = parallel_duplicates(seg_rcs, weights, within_px=p.duplicate_m / p.resolution_m,
                                          cover=p.duplicate_cover, reach_px=reach)
-    segs = [Seg2(np.asarray(rc, float), "seg", i, 1.0) for i, rc in enumerate(seg_rcs)
-            if len(rc) >= 2 and i not in duplicates]
+    rcs = [np.asarray(rc, float) for rc in seg_rcs]
+    tails_cut = 0
+    if p.tail_trim_px > 0:
+        live = [i for i in range(len(rcs)) if len(rcs[i]) >= 2 and i not in duplicates]
+        trimmed, tails_cut = trim_parallel_tails(
+            [rcs[i] for i in live], within_px=p.tail_trim_px, min_tail_px=p.tail_trim_min_px,
+            margin_px=p.tail_trim_margin_px, weights=None if weights is None else [weights[i] for i in live])
+        for i, rc in zip(live, trimmed, strict=True):
+            rcs[i] = rc
+    segs = [Seg2(rc, "seg", i, 1.0) for i, rc in enumerate(rcs) if len(rc) >= 2 and i not in duplicates]
     counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),
-                              "duplicates_dropped": len(duplicates)}
+                              "duplicates_dropped": len(duplicates), "tails_trimmed": tails_cut}
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]
@@ -1042,7 +1154,7 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         net, counts["parallel_edges_merged"] = merge_parallel_edges(net, within_px=p.parallel_merge_px)
     is_strong = set() if strong is None else {i for i, s in enumerate(strong) if s}
 
-    seg_len = {i: _length(np.asarray(seg_rcs[i], float)) for i in is_strong if i < len(seg_rcs)}
+    seg_len = {i: _length(rcs[i]) for i in is_strong if i < len(rcs)}
 
     def strong_len(e: PixelEdge) -> float:
         if not e.seg_indices:

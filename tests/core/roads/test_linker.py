@@ -5,7 +5,13 @@ import pytest
 from shapely import LineString
 
 from core.errors import InvalidParameterError
-from core.roads.linker import LinkerParams, link_segments, parallel_duplicates, wiggle_deg
+from core.roads.linker import (
+    LinkerParams,
+    link_segments,
+    parallel_duplicates,
+    trim_parallel_tails,
+    wiggle_deg,
+)
 from core.roads.network import (
     LinkerResult,
     PixelEdge,
@@ -517,3 +523,48 @@ def test_only_runs_between_the_bounds_are_unzipped():
 def test_zip_bounds_are_checked(field):
     with pytest.raises(InvalidParameterError, match="zip_"):
         LinkerParams(**{field: -1.0})
+
+
+def _side_road_turning_along(tail_px: float, aside_px: float = 2.0) -> np.ndarray:
+    """A side road down column 100 to a road on row 100, its trace turning to run `tail_px` along it."""
+    down = _line(180, 100, 100 + aside_px, 100)
+    return np.vstack([down, _line(100 + aside_px, 101, 100 + aside_px, 100 + tail_px)])
+
+
+@pytest.mark.parametrize(("trim_px", "junction_col"), [(3.0, 100.0), (0.0, 120.0)])
+def test_a_side_roads_trace_running_on_along_the_road_is_cut_back_to_where_it_meets_it(trim_px, junction_col):
+    # the trace of a side road turns at the road and runs on 2 px beside it for 20 px (80 m): the
+    # two touch only at the tail's end, so the junction was there, 20 px up the road; cut back,
+    # the side road ends where it meets the road and the T is made there
+    main = _line(100, 0, 100, 199)
+    side = _side_road_turning_along(20)
+    params = LinkerParams(min_spur_m=0, min_component_m=0, tail_trim_px=trim_px, zip_within_px=0.0)
+    res = link_segments([main, side], _mask([main, side]), SHAPE, params=params)
+    deg = _degrees(res)
+    junctions = res.nodes[deg >= 3]
+    assert len(junctions) == 1
+    assert junctions[0][1] == pytest.approx(junction_col, abs=1.5)
+    assert res.counts["tails_trimmed"] == (1 if trim_px else 0)
+
+
+def test_only_a_tail_beside_a_road_that_runs_on_is_cut():
+    main = _line(100, 0, 100, 199)
+    k = np.arange(80.0)
+    merging = np.column_stack([102 + k * np.tan(np.radians(20)), 100 - k])[::-1]
+    cases = {
+        "tail along the road": (_side_road_turning_along(20), 1),
+        "tail of 4 px": (_side_road_turning_along(4), 0),  # under min_tail_px
+        # one road's two pieces overlapping end to end, 1.5 px apart: the other does not run on
+        "overlap end to end": (_line(101.5, 190, 101.5, 300), 0),
+        "frontage road merging at 20 deg": (merging, 0),
+        "a second road beside it all along": (_line(102, 0, 102, 199), 0),
+    }
+    for name, (other, n_cut) in cases.items():
+        short_main = _line(100, 0, 100, 199)
+        out, n = trim_parallel_tails([short_main, other], within_px=3.0, min_tail_px=6.0, margin_px=3.0)
+        assert n == n_cut, name
+        if n_cut:  # cut where it turns (the directions are chords over ±2 px: within 2 px of the corner)
+            np.testing.assert_allclose(out[1][-1], [102, 100], atol=2.0)
+            np.testing.assert_allclose(out[0], main)
+        else:
+            np.testing.assert_allclose(out[1], other)
