@@ -924,6 +924,7 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
 
 def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_tail_px: float,
                         margin_px: float, min_keep_px: float = 5.0, min_cos: float = 0.97,
+                        max_tail_px: float = 40.0,
                         weights: Sequence[float] | None = None) -> tuple[list[np.ndarray], int]:
     """Cut off the end of a seg that runs along another seg's road before it turns away.
 
@@ -939,8 +940,10 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
     departure point (else the two only overlap end to end, one road's
     pieces), and at least `min_keep_px` of the seg is left. The linker then
     joins the new end to the road where the side road meets it. Weakest
-    first (`weights`), against the segs as trimmed so far. Ours, not the
-    paper's: its segs are cut at junctions by the RPATHS parsing.
+    first (`weights`), against the segs as trimmed so far; only ends that
+    lie within `within_px` of another seg are looked at, and a tail is
+    looked for over `max_tail_px` at most. Ours, not the paper's: its segs
+    are cut at junctions by the RPATHS parsing.
 
     Returns
     -------
@@ -952,33 +955,42 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
         return rcs, 0
     lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
     tree = shapely.STRtree(lines)
+    # only an end that lies beside another seg can have a tail along it: one query for all ends
+    has = [i for i in range(len(rcs)) if len(rcs[i]) >= 2]
+    tips = shapely.points(np.array([rcs[i][k] for i in has for k in (0, -1)]).reshape(-1, 2))
+    t_idx, s_idx = tree.query(tips, predicate="dwithin", distance=within_px)
+    near: dict[tuple[int, int], list[int]] = {}
+    for t, j in zip(t_idx.tolist(), s_idx.tolist(), strict=True):
+        i, end = has[t // 2], t % 2
+        if j != i:
+            near.setdefault((i, end), []).append(int(j))
     w = np.zeros(len(rcs)) if weights is None else np.asarray(weights, float)
     cut = 0
-    for i in sorted(range(len(rcs)), key=lambda k: (w[k], k)):
-        line = lines[i]
-        if line.is_empty or line.length < min_tail_px + min_keep_px:
-            continue
-        cands = [int(j) for j in tree.query(line, predicate="dwithin", distance=within_px) if int(j) != i]
-        if not cands:
-            continue
+    for i in sorted({i for i, _ in near}, key=lambda k: (w[k], k)):
         for end in (0, 1):
+            line = lines[i]
             length = line.length
-            if length < min_tail_px + min_keep_px:
-                break
-            step = np.arange(0.0, length, 1.0)
+            if (i, end) not in near or length < min_tail_px + min_keep_px:
+                continue
+            step = np.arange(0.0, min(length, max_tail_px + 1.0), 1.0)
             at = step if end == 0 else length - step
             pts = shapely.line_interpolate_point(line, at)
             dirs = _directions(line, at)
             best = 0.0
-            for j in cands:
+            probe = min(int(min_tail_px), len(step) - 1)  # a tail must reach this far: look there first
+            for j in near[(i, end)]:
                 other = lines[j]
                 if other.is_empty:
+                    continue
+                w_probe = shapely.line_locate_point(other, pts[probe])
+                if (shapely.distance(pts[probe], other) > within_px or abs(
+                        float(dirs[probe] @ _directions(other, np.array([w_probe]))[0])) < min_cos):
                     continue
                 where = shapely.line_locate_point(other, pts)
                 cos = np.abs((dirs * _directions(other, where)).sum(axis=1))
                 ok = (shapely.distance(pts, other) <= within_px) & ((cos >= min_cos) | (step < 2.0))
                 if ok.all():
-                    continue  # it never departs: a duplicate (or the same line), not a tail
+                    continue  # it never departs (within the look): a duplicate or the same line, not a tail
                 run = int(np.argmin(ok))
                 if run < 2:
                     continue
@@ -994,7 +1006,7 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
             s_cut = best if end == 0 else arc[-1] - best
             q = np.array([np.interp(s_cut, arc, rcs[i][:, 0]), np.interp(s_cut, arc, rcs[i][:, 1])])
             rcs[i] = np.vstack([q, rcs[i][keep]]) if end == 0 else np.vstack([rcs[i][keep], q])
-            line = lines[i] = LineString(rcs[i])
+            lines[i] = LineString(rcs[i])
             cut += 1
     return rcs, cut
 

@@ -371,15 +371,53 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
 
 
-def _shared_run(a: np.ndarray, b: np.ndarray, within_px: float, step_px: float = 0.5) -> float:
-    """Arc from the common start of `a` and `b` over which each stays within `within_px` of the other."""
-    la, lb = LineString(a), LineString(b)
-    runs = []
-    for line, other in ((la, lb), (lb, la)):
-        at = np.arange(0.0, line.length + 1e-9, step_px)
-        far = shapely.distance(shapely.line_interpolate_point(line, at), other) > within_px
-        runs.append(float(at[np.argmax(far)]) if far.any() else float(line.length))
-    return min(runs)
+def _head(rc: np.ndarray, length: float, step_px: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The first `length` of arc of a polyline, resampled every `step_px`: (points, their arc)."""
+    arc = arc_lengths(rc[: int(np.searchsorted(arc_lengths(rc), length + 1.0)) + 1])
+    head = rc[: len(arc)]
+    at = np.arange(0.0, min(length, float(arc[-1])) + 1e-9, step_px)
+    return np.column_stack([np.interp(at, arc, head[:, 0]), np.interp(at, arc, head[:, 1])]), at
+
+
+def _to_polyline(pts: np.ndarray, poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per point: distance to the polyline `poly` and the arc position of the nearest point on it."""
+    if len(poly) < 2:
+        return np.hypot(*(pts - poly[0]).T), np.zeros(len(pts))
+    a, ab = poly[:-1], np.diff(poly, axis=0)
+    ab2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
+    t = np.clip((((pts[:, None, :] - a[None]) * ab[None]).sum(axis=2)) / ab2[None], 0.0, 1.0)
+    d = np.hypot(*(pts[:, None, :] - (a[None] + t[..., None] * ab[None])).transpose(2, 0, 1))
+    k = np.argmin(d, axis=1)
+    rows = np.arange(len(pts))
+    return d[rows, k], arc_lengths(poly)[k] + t[rows, k] * np.sqrt(ab2[k])
+
+
+def _shared_run(a: np.ndarray, b: np.ndarray, within_px: float, reach_px: float,
+                need_px: float = 0.0) -> tuple[float, float]:
+    """How far from their common start `a` and `b` stay within `within_px` of each other.
+
+    Looks `reach_px` of arc along each. Returns (the run along `a`, where
+    its end lies along `b`); both are infinite when the two never part
+    within it, and the run is 0 when `a`, `need_px` out, is already apart
+    from `b` (a quick look first: most arms part at once).
+    """
+    pb, _ = _head(b, reach_px + within_px + 1.0)
+    if need_px > 0.5:  # apart 0.5 px before `need_px` (the last sample short of it): the run is shorter
+        probe, at = _head(a, need_px - 0.5, step_px=need_px - 0.5)
+        if at[-1] >= need_px - 0.5 - 1e-9 and _to_polyline(probe[-1:], pb)[0][0] > within_px:
+            return 0.0, 0.0
+    pa, at_a = _head(a, reach_px)
+    da, along_b = _to_polyline(pa, pb)
+    db, _ = _to_polyline(_head(b, reach_px)[0], _head(a, reach_px + within_px + 1.0)[0])
+    far_a = np.flatnonzero(da > within_px)
+    far_b = np.flatnonzero(db > within_px)
+    run_a = float(at_a[far_a[0]]) if len(far_a) else np.inf
+    run_b = float(far_b[0] * 0.5) if len(far_b) else np.inf
+    run = min(run_a, run_b)
+    if not np.isfinite(run):
+        return np.inf, np.inf
+    k = min(round(run / 0.5), len(pa) - 1)
+    return run, float(along_b[k])
 
 
 def _split_at(rc: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
@@ -416,6 +454,8 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
         The graph and the number of pairs unzipped.
     """
     total = 0
+    reach = min(max_run_px, 1e6) + 1.0
+    todo: set[int] | None = None  # vertices to look at: all at first, then those a cut touched
     for _ in range(8):
         edges = list(net.edges)
         nodes = [np.asarray(q, float) for q in net.nodes]
@@ -427,8 +467,9 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
             arms.setdefault(e.v, []).append((i, 1))
         busy: set[int] = set()
         made: list[PixelEdge] = []
+        touched: set[int] = set()
         for n, ends in arms.items():
-            if len(ends) < 3:
+            if len(ends) < 3 or (todo is not None and n not in todo):
                 continue
             best = None
             for x in range(len(ends)):
@@ -438,10 +479,9 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
                         continue
                     a = edges[i].rc if ei == 0 else edges[i].rc[::-1]
                     b = edges[j].rc if ej == 0 else edges[j].rc[::-1]
-                    s = _shared_run(a, b, within_px)
+                    s, sb = _shared_run(a, b, within_px, reach, need_px=min_run_px)
                     if not min_run_px <= s <= max_run_px or (best is not None and s <= best[0]):
                         continue
-                    sb = float(LineString(b).project(shapely.Point(*_split_at(a, s)[1][0])))
                     if s > edges[i].length_px - 1.0 or sb > edges[j].length_px - 1.0 or sb < min_run_px / 2:
                         continue
                     best = (s, sb, i, j, ei, ej, a, b)
@@ -468,11 +508,15 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
                 PixelEdge(m, far_b, rest_b, eb.sources, eb.seg_indices, eb.evidence),
             ]
             busy.update((i, j))
+            touched.update((n, m, far_a, far_b))
         if not made:
             break
         total += len(made) // 3
         rest = [e for i, e in enumerate(edges) if i not in busy] + made
         net = _finish(_graph_of(rest, len(nodes)), np.array(nodes), net.counts)
+        # _finish renumbers the vertices: find the touched ones again by position
+        kd = cKDTree(net.nodes) if len(net.nodes) else None
+        todo = set() if kd is None else {int(k) for k in kd.query(np.array([nodes[t] for t in touched]))[1]}
     return net, total
 
 
