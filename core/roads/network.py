@@ -373,8 +373,10 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
 
 def _head(rc: np.ndarray, length: float, step_px: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """The first `length` of arc of a polyline, resampled every `step_px`: (points, their arc)."""
-    arc = arc_lengths(rc[: int(np.searchsorted(arc_lengths(rc), length + 1.0)) + 1])
-    head = rc[: len(arc)]
+    head = rc[: int(4 * length) + 2]  # enough unless the points lie closer than 1/4 px
+    arc = arc_lengths(head)
+    if arc[-1] < length and len(head) < len(rc):
+        head, arc = rc, arc_lengths(rc)
     at = np.arange(0.0, min(length, float(arc[-1])) + 1e-9, step_px)
     return np.column_stack([np.interp(at, arc, head[:, 0]), np.interp(at, arc, head[:, 1])]), at
 
