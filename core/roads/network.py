@@ -458,9 +458,9 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
     total = 0
     reach = min(max_run_px, 1e6) + 1.0
     todo: set[int] | None = None  # vertices to look at: all at first, then those a cut touched
+    edges = list(net.edges)
+    nodes = [np.asarray(q, float) for q in net.nodes]
     for _ in range(8):
-        edges = list(net.edges)
-        nodes = [np.asarray(q, float) for q in net.nodes]
         arms: dict[int, list[tuple[int, int]]] = {}
         for i, e in enumerate(edges):
             if e.u == e.v:
@@ -514,12 +514,13 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
         if not made:
             break
         total += len(made) // 3
-        rest = [e for i, e in enumerate(edges) if i not in busy] + made
-        net = _finish(_graph_of(rest, len(nodes)), np.array(nodes), net.counts)
-        # _finish renumbers the vertices: find the touched ones again by position
-        kd = cKDTree(net.nodes) if len(net.nodes) else None
-        todo = set() if kd is None else {int(k) for k in kd.query(np.array([nodes[t] for t in touched]))[1]}
-    return net, total
+        edges = [e for i, e in enumerate(edges) if i not in busy] + made
+        todo = touched
+    if not total:
+        return net, 0
+    # vertices left with degree 2 are contracted once, at the end (a rebuild per pass cost seconds
+    # on a 16,384² scene)
+    return _finish(_graph_of(edges, len(nodes)), np.array(nodes), net.counts), total
 
 
 def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray, np.ndarray] | None:
