@@ -65,6 +65,7 @@ from core.roads.network import (
     merge_parallel_edges,
     prune_spurs,
     refine_junctions,
+    split_at_arc,
     zip_shared_arms,
 )
 
@@ -1001,11 +1002,7 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
                     best = tail
             if best <= 0:
                 continue
-            arc = arc_lengths(rcs[i])
-            keep = (arc > best) if end == 0 else (arc < arc[-1] - best)
-            s_cut = best if end == 0 else arc[-1] - best
-            q = np.array([np.interp(s_cut, arc, rcs[i][:, 0]), np.interp(s_cut, arc, rcs[i][:, 1])])
-            rcs[i] = np.vstack([q, rcs[i][keep]]) if end == 0 else np.vstack([rcs[i][keep], q])
+            rcs[i] = split_at_arc(rcs[i], best)[1] if end == 0 else split_at_arc(rcs[i], length - best)[0]
             lines[i] = LineString(rcs[i])
             cut += 1
     return rcs, cut

@@ -44,7 +44,7 @@ from core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "merge_parallel_edges", "prune_spurs", "refine_junctions", "zip_shared_arms",
+    "merge_parallel_edges", "prune_spurs", "refine_junctions", "split_at_arc", "zip_shared_arms",
 ]
 
 
@@ -371,12 +371,18 @@ def prune_spurs(net: LinkerResult, *, shape: tuple[int, int], min_length_px: flo
     return LinkerResult(net.nodes, tuple(edges), dict(net.counts)), n_deleted
 
 
-def _head(rc: np.ndarray, length: float, step_px: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
-    """The first `length` of arc of a polyline, resampled every `step_px`: (points, their arc)."""
+def _arc_head(rc: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """The first points of a polyline that hold `length` of arc (all if it is shorter), and their arc."""
     head = rc[: int(4 * length) + 2]  # enough unless the points lie closer than 1/4 px
     arc = arc_lengths(head)
     if arc[-1] < length and len(head) < len(rc):
         head, arc = rc, arc_lengths(rc)
+    return head, arc
+
+
+def _head(rc: np.ndarray, length: float, step_px: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """The first `length` of arc of a polyline, resampled every `step_px`: (points, their arc)."""
+    head, arc = _arc_head(rc, length)
     at = np.arange(0.0, min(length, float(arc[-1])) + 1e-9, step_px)
     return np.column_stack([np.interp(at, arc, head[:, 0]), np.interp(at, arc, head[:, 1])]), at
 
@@ -403,14 +409,16 @@ def _shared_run(a: np.ndarray, b: np.ndarray, within_px: float, reach_px: float,
     within it, and the run is 0 when `a`, `need_px` out, is already apart
     from `b` (a quick look first: most arms part at once).
     """
-    pb, _ = _head(b, reach_px + within_px + 1.0)
+    # each is looked at over `reach_px`, and as the other's neighbour a little farther
+    long_a, at_la = _head(a, reach_px + within_px + 1.0)
+    long_b, at_lb = _head(b, reach_px + within_px + 1.0)
     if need_px > 0.5:  # apart 0.5 px before `need_px` (the last sample short of it): the run is shorter
-        probe, at = _head(a, need_px - 0.5, step_px=need_px - 0.5)
-        if at[-1] >= need_px - 0.5 - 1e-9 and _to_polyline(probe[-1:], pb)[0][0] > within_px:
+        k = int((need_px - 0.5) // 0.5)
+        if k < len(at_la) and _to_polyline(long_a[k:k + 1], long_b)[0][0] > within_px:
             return 0.0, 0.0
-    pa, at_a = _head(a, reach_px)
-    da, along_b = _to_polyline(pa, pb)
-    db, _ = _to_polyline(_head(b, reach_px)[0], _head(a, reach_px + within_px + 1.0)[0])
+    pa, at_a = long_a[at_la <= reach_px + 1e-9], at_la[at_la <= reach_px + 1e-9]
+    da, along_b = _to_polyline(pa, long_b)
+    db, _ = _to_polyline(long_b[at_lb <= reach_px + 1e-9], long_a)
     far_a = np.flatnonzero(da > within_px)
     far_b = np.flatnonzero(db > within_px)
     run_a = float(at_a[far_a[0]]) if len(far_a) else np.inf
@@ -422,7 +430,7 @@ def _shared_run(a: np.ndarray, b: np.ndarray, within_px: float, reach_px: float,
     return run, float(along_b[k])
 
 
-def _split_at(rc: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
+def split_at_arc(rc: np.ndarray, s: float) -> tuple[np.ndarray, np.ndarray]:
     """`rc` cut at arc `s` into the part before and the part after."""
     arc = arc_lengths(rc)
     p = np.array([np.interp(s, arc, rc[:, 0]), np.interp(s, arc, rc[:, 1])])
@@ -492,8 +500,8 @@ def zip_shared_arms(net: LinkerResult, *, within_px: float, min_run_px: float,
             s, sb, i, j, ei, ej, a, b = best
             if len(edges[j].seg_indices) > len(edges[i].seg_indices):
                 s, sb, i, j, ei, ej, a, b = sb, s, j, i, ej, ei, b, a
-            head_a, rest_a = _split_at(a, s)
-            _, rest_b = _split_at(b, sb)
+            head_a, rest_a = split_at_arc(a, s)
+            _, rest_b = split_at_arc(b, sb)
             q = 0.5 * (rest_a[0] + rest_b[0])
             m = len(nodes)
             nodes.append(q)
@@ -531,10 +539,7 @@ def _arm_line(rc: np.ndarray, near_px: float, far_px: float) -> tuple[np.ndarray
     """
     if len(rc) < 2:
         return None
-    head = rc[: int(4 * far_px) + 2]  # enough for `far_px` of arc unless the points lie closer than 1/4 px
-    arc = arc_lengths(head)
-    if arc[-1] < far_px and len(head) < len(rc):
-        head, arc = rc, arc_lengths(rc)
+    head, arc = _arc_head(rc, far_px)
     if arc[-1] < near_px + 1.0:
         return None
     at = np.linspace(near_px, min(far_px, arc[-1]), 8)
