@@ -62,6 +62,8 @@ from core.roads.network import (
     build_network,
     cluster_ends,
     drop_small_components,
+    end_direction,
+    hairpin_pairs,
     merge_parallel_edges,
     prune_spurs,
     refine_junctions,
@@ -259,6 +261,32 @@ class LinkerParams:
         0.759 → 0.767; grid and mountain unchanged; Massachusetts at 2 m
         ``complete`` quality −0.001 to 0, APLS 0.055 → 0.059 on 10078735
         (the doubled stretch kept once is a little less correct length).
+    hairpin_deg : float
+        Two ends of input segs within ``vertex_px`` of each other, pointing
+        the same way to within this angle, with no third end or seg near,
+        make no vertex (see :func:`~core.roads.network.hairpin_pairs`): a
+        road does not turn back on itself in a vertex, and what meets so is
+        a road's end and a trace along some boundary beside it. The stronger
+        seg's end (by ``weights``, else length) is then a dead end and
+        searched from; the weaker one joins nothing and is searched from
+        never, and its seg goes with the spur rule. 0 turns it off (as at
+        ``complete``). On rural seed 10 at 4 m a side road's end and a field
+        edge's, 1 px apart, had made a hairpin that kept the side road from
+        its T. Rural bench scenes at 4 m ``balanced`` 0.919/0.961 →
+        0.920/0.962, quality 0.888 → 0.889, APLS 0.646 → 0.665, junctions
+        101 of 121 as before (seed 10 gained one; seed 3 lost one whose
+        52 m arm had been kept from the spur rule only by the loop through
+        a shadow's trace beside it); held-out seeds 11–20 0.901/0.929 →
+        0.901/0.931, APLS 0.617 → 0.624, junctions 82 of 108 as before; 50
+        rural scenes quality 0.856 → 0.857, APLS 0.615 → 0.630, junctions
+        447 as before; ``conservative`` APLS 0.472 → 0.485 on the ten,
+        0.492 → 0.496 on 50; 3 m APLS 0.524 → 0.534, junction recall 0.735
+        → 0.747; grid and mountain unchanged; Massachusetts at 4 m tile
+        10528795 0.283/0.689 → 0.298/0.699. ``complete`` keeps the paper's
+        clustering: in suburban clutter the freed ends linked more pieces
+        (Massachusetts at 2 m, completeness 0.690 → 0.710 on 10528795) but
+        APLS fell there 0.065 → 0.040 and on 10078735 0.059 → 0.035 (at 20°
+        too).
     """
 
     resolution_m: float = 4.0
@@ -302,6 +330,7 @@ class LinkerParams:
     zip_within_px: float = 1.0
     zip_min_run_px: float = 4.0
     zip_max_run_px: float = 10.0
+    hairpin_deg: float = 45.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -380,22 +409,6 @@ def wiggle_deg(rc: np.ndarray, resolution_m: float, step_m: float = 8.0) -> floa
     return float(np.degrees(np.abs(turns).sum() - abs(turns.sum())) / length_m * 100.0)
 
 
-def _end_direction(rc: np.ndarray, end: int, arc_px: float = 6.0) -> np.ndarray:
-    """Unit vector pointing out of a polyline at its start (end=0) or end (end=1)."""
-    pts = rc if end == 1 else rc[::-1]
-    tip = pts[-1]
-    acc = 0.0
-    far = pts[0]
-    for k in range(len(pts) - 2, -1, -1):
-        acc += float(np.hypot(*(pts[k + 1] - pts[k])))
-        far = pts[k]
-        if acc >= arc_px:
-            break
-    v = tip - far
-    n = float(np.hypot(*v))
-    return v / n if n > 0 else np.array([0.0, 0.0])
-
-
 def _turn(a: np.ndarray, b: np.ndarray) -> float:
     """Angle in degrees between two unit vectors."""
     return math.degrees(math.acos(float(np.clip(a @ b, -1.0, 1.0))))
@@ -410,11 +423,46 @@ class _Ends:
     seg: np.ndarray  # (2S,)
     dead: np.ndarray  # (2S,) bool: degree-1 vertex of the current graph
     at_border: np.ndarray  # (2S,) bool
+    partner: np.ndarray | None = None  # (2S,) int: the seg of the end's hairpin partner, else -1
+    hidden: np.ndarray | None = None  # (2S,) bool: the weaker end of a hairpin, never searched from
 
 
-def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _Ends:
+@dataclass(frozen=True)
+class _Hairpins:
+    """The hairpins among the input segs, as (input seg index, end 0/1) pairs."""
+
+    loose: frozenset[tuple[int, int]]  # the weaker ends: joined to nothing, searched from never
+    partner: dict[tuple[int, int], int]  # the stronger end -> the weaker end's input seg
+
+
+def _hairpins(rcs: Sequence[np.ndarray], live: Sequence[int], strength: Sequence[float],
+              p: LinkerParams) -> _Hairpins:
+    """Find the hairpins among the input segs once, before the rounds (see :func:`hairpin_pairs`).
+
+    Of each pair, the stronger seg's end is searched from as a dead end and
+    the weaker one's (the trace along some boundary) joins nothing: left
+    free, it was the end of a spur, which the spur rule then judged.
+    """
+    if p.hairpin_deg <= 0 or len(live) < 2:
+        return _Hairpins(frozenset(), {})
+    pos = np.array([rcs[i][k] for i in live for k in (0, -1)], float)
+    dirs = np.array([end_direction(rcs[i], k) for i in live for k in (0, 1)])
+    owner = np.repeat(np.arange(len(live)), 2)
+    pairs = hairpin_pairs(pos, dirs, owner, within_px=p.vertex_px, max_angle_deg=p.hairpin_deg,
+                          lines=[LineString(rcs[i]) for i in live], clear_px=p.touch_px)
+    loose, partner = set(), {}
+    for a, b in pairs:
+        ea, eb = (int(live[a // 2]), int(a % 2)), (int(live[b // 2]), int(b % 2))
+        strong, weak = (ea, eb) if strength[ea[0]] >= strength[eb[0]] else (eb, ea)
+        loose.add(weak)
+        partner[strong] = weak[0]
+    return _Hairpins(frozenset(loose), partner)
+
+
+def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
+          hairpins: _Hairpins | None = None) -> _Ends:
     pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float).reshape(-1, 2)
-    dirs = np.array([_end_direction(s.rc, k) for s in segs for k in (0, 1)]).reshape(-1, 2)
+    dirs = np.array([end_direction(s.rc, k) for s in segs for k in (0, 1)]).reshape(-1, 2)
     seg = np.repeat(np.arange(len(segs)), 2)
     h, w = shape
     at_border = ((pos[:, 0] < p.border_px) | (pos[:, 1] < p.border_px)
@@ -428,12 +476,29 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams) -> _End
     near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     others = np.zeros(len(pos), int)
     np.add.at(others, near_e[near_l != seg[near_e]], 1)
+    # ... except that the weaker end of a hairpin (:func:`_hairpins`) hides nothing and is
+    # never searched from, and the stronger one is searched from
+    partner = np.full(len(pos), -1)
+    hidden = np.zeros(len(pos), bool)
+    if hairpins is not None and hairpins.loose:
+        at = {s.index: k for k, s in enumerate(segs) if s.index >= 0}
+        for k, s in enumerate(segs):
+            if s.index >= 0:
+                for end in (0, 1):
+                    if (s.index, end) in hairpins.loose:
+                        hidden[2 * k + end] = True
+                    elif (s.index, end) in hairpins.partner:
+                        partner[2 * k + end] = at.get(hairpins.partner[(s.index, end)], -1)
+        drop = (partner[near_e] == near_l) | hidden[near_e]
+        near_e, near_l = near_e[~drop], near_l[~drop]
+        others = np.zeros(len(pos), int)
+        np.add.at(others, near_e[near_l != seg[near_e]], 1)
     pairs = cKDTree(pos).query_pairs(p.vertex_px / 2, output_type="ndarray")
-    pairs = pairs[seg[pairs[:, 0]] != seg[pairs[:, 1]]]
+    pairs = pairs[(seg[pairs[:, 0]] != seg[pairs[:, 1]]) & ~hidden[pairs[:, 0]] & ~hidden[pairs[:, 1]]]
     np.add.at(others, pairs.ravel(), 1)
     # an end near the border may continue outside: it is still searched from (the deletion
     # rules are what spare it), so crossings near the border are completed too
-    return _Ends(pos, dirs, seg, others == 0, at_border)
+    return _Ends(pos, dirs, seg, (others == 0) & ~hidden, at_border, partner, hidden)
 
 
 # ---------------------------------------------------------------------------- MASK evidence
@@ -488,7 +553,10 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     e_idx, l_idx = e_idx[order], l_idx[order]
     starts = np.flatnonzero(np.r_[True, e_idx[1:] != e_idx[:-1]])
     for e, group in zip(e_idx[starts], np.split(l_idx, starts[1:]), strict=True):
-        cand = [int(j) for j in group if j != ends.seg[e]]
+        if ends.hidden is not None and ends.hidden[e]:
+            continue
+        cand = [int(j) for j in group if j != ends.seg[e]
+                and (ends.partner is None or j != ends.partner[e])]  # a hairpin stays apart
         if not cand:
             continue
         dists = sorted((float(lines[j].distance(pts[e])), j) for j in cand)
@@ -513,8 +581,9 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
     kd = cKDTree(ends.pos)
     pairs = kd.query_pairs(p.end_search_px, output_type="ndarray")
     best: dict[int, list[tuple[float, int]]] = {}
+    hidden = ends.hidden if ends.hidden is not None else np.zeros(len(ends.pos), bool)
     for a, b in pairs:
-        if ends.seg[a] == ends.seg[b] or a in taken or b in taken:
+        if ends.seg[a] == ends.seg[b] or a in taken or b in taken or hidden[a] or hidden[b]:
             continue
         faced = _facing_within(ends, a, b, p.vertex_px, p.max_join_turn_deg)  # nearer: the clustering's
         if faced is None:
@@ -1037,7 +1106,7 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
             rc = rc if j % 2 == 0 else rc[::-1]  # run away from the dead end
             gap = rc[0] - ends.pos[e]
             dist = float(np.hypot(*gap))
-            heading = -_end_direction(rc, 0)  # the seg's direction leaving its near end
+            heading = -end_direction(rc, 0)  # the seg's direction leaving its near end
             if dist > 0.5 and _turn(ends.dirs[e], gap / dist) > p.max_join_turn_deg:
                 continue
             if _turn(ends.dirs[e], heading) > p.max_join_turn_deg:
@@ -1055,9 +1124,10 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
 
 def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerParams,
            focused: bool, pool: list[np.ndarray | None],
-           attrs: Sequence[tuple[int, float] | None] = ()) -> list[Link]:
+           attrs: Sequence[tuple[int, float] | None] = (),
+           hairpins: _Hairpins | None = None) -> list[Link]:
     """One pass of the searches over every seg end."""
-    ends = _ends(segs, shape, p)
+    ends = _ends(segs, shape, p, hairpins)
     lines = [LineString(s.rc) for s in segs]
     tree = shapely.STRtree(lines)
     taken: set[int] = set()
@@ -1141,6 +1211,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
         for i, rc in zip(live, trimmed, strict=True):
             rcs[i] = rc
     segs = [Seg2(rc, "seg", i, 1.0) for i, rc in enumerate(rcs) if len(rc) >= 2 and i not in duplicates]
+    strength = [weights[i] if weights is not None else _length(rc) for i, rc in enumerate(rcs)]
+    hairpins = _hairpins(rcs, [s.index for s in segs], strength, p)
     counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),
                               "duplicates_dropped": len(duplicates), "tails_trimmed": tails_cut}
     min_comp_px = p.min_component_m / p.resolution_m
@@ -1149,15 +1221,17 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     made: list[tuple[str, np.ndarray]] = []
     for r in range(p.rounds):
         rounds += 1
-        segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px)
-        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks)
+        segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px, loose=hairpins.loose)
+        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks,
+                       hairpins=hairpins)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
             made.append((link.kind, link.rc))
         segs += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]
         if r > 0 and not links:
             break
-    net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px))
+    net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px,
+                                     loose=hairpins.loose))
     counts["parallel_edges_merged"] = 0
     if p.parallel_merge_px > 0:
         net, counts["parallel_edges_merged"] = merge_parallel_edges(net, within_px=p.parallel_merge_px)

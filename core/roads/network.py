@@ -8,6 +8,8 @@ about road networks (Appendix 2 §2, §3; Definitions):
   ``vertex_px`` across (complete linkage, so a cluster that would be wider is
   never formed: it stays split), and a vertex never holds both ends of a seg
   shorter than ``min_seg_px``;
+* :func:`hairpin_pairs` — two ends side by side pointing alike (a road's end and a
+  trace turning back beside it) make no vertex (ours);
 * :func:`build_network` — crossings and T-junctions noded, vertices of
   degree 2 contracted, each edge knowing which segs and links made it;
 * :func:`merge_parallel_edges` — two edges between the same two vertices
@@ -44,6 +46,7 @@ from core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
+    "end_direction", "hairpin_pairs",
     "merge_parallel_edges", "prune_spurs", "refine_junctions", "split_at_arc", "zip_shared_arms",
 ]
 
@@ -124,7 +127,67 @@ def _length(rc: np.ndarray) -> float:
     return float(np.hypot(*np.diff(rc, axis=0).T).sum()) if len(rc) > 1 else 0.0
 
 
-def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float) -> list[Seg2]:
+def end_direction(rc: np.ndarray, end: int, arc_px: float = 6.0) -> np.ndarray:
+    """Unit vector pointing out of a polyline at its start (end=0) or end (end=1)."""
+    pts = rc if end == 1 else rc[::-1]
+    tip = pts[-1]
+    acc = 0.0
+    far = pts[0]
+    for k in range(len(pts) - 2, -1, -1):
+        acc += float(np.hypot(*(pts[k + 1] - pts[k])))
+        far = pts[k]
+        if acc >= arc_px:
+            break
+    v = tip - far
+    n = float(np.hypot(*v))
+    return v / n if n > 0 else np.array([0.0, 0.0])
+
+
+def hairpin_pairs(pos: np.ndarray, dirs: np.ndarray, owner: np.ndarray, *, within_px: float,
+                  max_angle_deg: float, lines: Sequence[LineString] | None = None,
+                  clear_px: float = 0.0) -> np.ndarray:
+    """Pairs of seg ends that meet head to tail the wrong way: side by side, pointing alike.
+
+    Two ends of different segs within `within_px` of each other whose
+    outward directions (:func:`end_direction`) differ by less than
+    `max_angle_deg`, with no third end within `within_px` of either: the two
+    segs leave the spot the same way, a turn of more than 180° − the bound.
+    A road does not turn back on itself in a vertex; what meets like this is
+    a road's end and a trace along some other boundary beside it (rural seed
+    10 at 4 m: a side road's dead end and a field edge's, 1 px apart, joined
+    into a hairpin that hid the side road's end from the T search). With
+    `lines` (the segs, indexed like `owner`), a pair with a third seg within
+    `clear_px` of either end is no hairpin: two arms converging on a road
+    beside them are a fork at a junction (rural seed 3).
+
+    Returns
+    -------
+    (k, 2) ndarray of int
+        Indices into `pos` (``a < b``).
+    """
+    if len(pos) < 2 or max_angle_deg <= 0:
+        return np.zeros((0, 2), int)
+    pairs = cKDTree(pos).query_pairs(within_px, output_type="ndarray")
+    if not len(pairs):
+        return np.zeros((0, 2), int)
+    count = np.bincount(pairs.ravel(), minlength=len(pos))
+    cos = np.einsum("ij,ij->i", dirs[pairs[:, 0]], dirs[pairs[:, 1]])
+    keep = ((owner[pairs[:, 0]] != owner[pairs[:, 1]]) & (count[pairs[:, 0]] == 1) & (count[pairs[:, 1]] == 1)
+            & (cos > np.cos(np.radians(max_angle_deg))))
+    pairs = np.sort(pairs[keep], axis=1)
+    if lines is not None and len(pairs):
+        tree = shapely.STRtree(lines)
+        flat = pairs.ravel()
+        e_idx, l_idx = tree.query(shapely.points(pos[flat]), predicate="dwithin", distance=clear_px)
+        mine = (l_idx == owner[flat[e_idx]]) | (l_idx == owner[flat[e_idx ^ 1]])
+        crowded = np.zeros(len(flat), bool)
+        crowded[e_idx[~mine]] = True
+        pairs = pairs[~crowded.reshape(-1, 2).any(axis=1)]
+    return pairs
+
+
+def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float,
+                 loose: frozenset[tuple[int, int]] = frozenset()) -> list[Seg2]:
     """Gather seg ends that meet into vertices at most `vertex_px` across; move the ends there.
 
     Parameters
@@ -134,6 +197,9 @@ def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float) -
         Largest vertex diameter.
     min_seg_px : float
         Both ends of a seg shorter than this never join one vertex.
+    loose : frozenset of (int, int)
+        Ends, as (input seg index, 0 for the start or 1 for the end), that
+        join no vertex (the weaker end of a hairpin, :func:`hairpin_pairs`).
 
     Returns
     -------
@@ -145,6 +211,7 @@ def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float) -
     pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float)
     owner = np.repeat(np.arange(len(segs)), 2)
     short = np.array([_length(s.rc) < min_seg_px for s in segs])
+    apart = np.array([(s.index, k) in loose for s in segs for k in (0, 1)], bool) if loose else None
     members: dict[int, list[int]] = {i: [i] for i in range(len(pos))}
     root = list(range(len(pos)))
     pairs = cKDTree(pos).query_pairs(vertex_px, output_type="ndarray")
@@ -152,7 +219,7 @@ def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float) -
         d = np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T)
         for a, b in pairs[np.argsort(d, kind="stable")]:
             ra, rb = root[a], root[b]
-            if ra == rb:
+            if ra == rb or (apart is not None and (apart[a] or apart[b])):
                 continue
             ma, mb = members[ra], members[rb]
             merged = ma + mb

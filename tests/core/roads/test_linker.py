@@ -568,3 +568,40 @@ def test_only_a_tail_beside_a_road_that_runs_on_is_cut():
             np.testing.assert_allclose(out[0], main)
         else:
             np.testing.assert_allclose(out[1], other)
+
+
+@pytest.mark.parametrize(("hairpin_deg", "t_links"), [(45.0, 1), (0.0, 0)])
+def test_a_trace_turning_back_beside_a_roads_end_does_not_hide_it_from_the_t_search(hairpin_deg, t_links):
+    main = _line(50, 0, 50, 199)
+    branch = _line(70, 100, 190, 100)  # stops 20 px short of the main road
+    trace = _line(71, 102, 131, 138)  # starts 2 px beside its end and runs back 31° off it
+    p = LinkerParams(min_spur_m=0, min_component_m=0, hairpin_deg=hairpin_deg)
+    res = link_segments([main, branch, trace], _mask([main]), SHAPE, params=p)
+    deg = _degrees(res)
+    assert res.counts.get("links_t-junction", 0) == t_links
+    if t_links:
+        assert (deg == 3).sum() == 1
+        np.testing.assert_allclose(res.nodes[np.argmax(deg)], [50, 100], atol=1.0)
+        # the trace is not joined to the road's end: both its ends are dead ends
+        trace_ends = [i for i, rc in enumerate(res.nodes) if np.hypot(*(rc - [71, 102])) < 1
+                      or np.hypot(*(rc - [131, 138])) < 1]
+        assert len(trace_ends) == 2 and all(deg[i] == 1 for i in trace_ends)
+    else:
+        assert (deg == 3).sum() == 0  # the hairpin vertex hid the end
+
+
+def test_two_ends_side_by_side_beside_a_third_seg_are_a_fork_not_a_hairpin():
+    from core.roads.network import end_direction, hairpin_pairs
+
+    a, b = _line(60, 100, 100, 100), _line(61, 103, 100, 126)
+    pos = np.array([a[0], a[-1], b[0], b[-1]])
+    dirs = np.array([end_direction(a, 0), end_direction(a, 1), end_direction(b, 0), end_direction(b, 1)])
+    owner = np.array([0, 0, 1, 1])
+    assert hairpin_pairs(pos, dirs, owner, within_px=5, max_angle_deg=45).tolist() == [[0, 2]]
+    assert hairpin_pairs(pos, dirs, owner, within_px=5, max_angle_deg=20).tolist() == []
+    lines = [LineString(a), LineString(b), LineString(_line(59, 80, 59, 130))]  # a road 1 px ahead
+    owner3 = np.array([0, 0, 1, 1])
+    assert hairpin_pairs(pos, dirs, owner3, within_px=5, max_angle_deg=45, lines=lines,
+                         clear_px=2).tolist() == []
+    assert hairpin_pairs(pos, dirs, owner3, within_px=5, max_angle_deg=45, lines=lines[:2],
+                         clear_px=2).tolist() == [[0, 2]]
