@@ -159,6 +159,21 @@ class LinkerParams:
         444 of 589 junctions, quality 0.855 → 0.856; ``complete`` 0.915/0.802
         → 0.916/0.802; mountain quality 0.485 → 0.487 (correctness 0.856 →
         0.854); grid and Massachusetts unchanged.
+    strong_tail_m, strong_tail_seg_m : float
+        A spur made of strong segs only, at least ``strong_tail_m`` long,
+        that is part of a strong seg at least ``strong_tail_seg_m`` long is
+        kept (``inf`` turns it off): the last stretch of a long road beyond
+        its last junction, where the road fades, is the road itself, not a
+        branch off it (rural seed 3 at 4 m: a main road's 52 m beyond the
+        junction of a 1.4 km seg went, and the junction with it). Rural
+        bench scenes at 4 m ``balanced`` 0.920/0.962 → 0.921/0.962,
+        junctions 101 → 102 of 121 (recall 0.826 → 0.835); held-out seeds
+        unchanged; 50 rural scenes 447 → 449 of 589 (quality 0.857, APLS
+        0.630 as before); ``conservative`` 371 → 382 of 589 on 50 scenes
+        (0.814/0.961 → 0.817/0.961, APLS 0.496 → 0.497), 0.726 → 0.748 on
+        the ten; mountain 0.531 → 0.531 (quality 0.487 → 0.487); grid and
+        Massachusetts unchanged. 20 m and 200 m gave the same junctions
+        with correctness 0.9336 against 0.9340 on 50 scenes.
     tangent_graze_px, tangent_graze_run_px : float
         A dead end's tangent that runs within ``tangent_graze_px`` of a seg
         for ``tangent_graze_run_px`` or more before its first hit makes no
@@ -312,6 +327,8 @@ class LinkerParams:
     strong_spur_m: float = 60.0
     strong_component_m: float = 120.0
     strong_spur_max_wiggle_deg: float = 90.0
+    strong_tail_m: float = 32.0
+    strong_tail_seg_m: float = 400.0
     tangent_graze_px: float = 1.0
     tangent_graze_run_px: float = 4.0
     bridge_search_m: float = 400.0
@@ -1248,9 +1265,15 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
             return 0.0  # strong in part, and winding: a field edge or a hedgerow's shadow line
         return min(e.length_px, sum(seg_len.get(i, 0.0) for i in set(e.seg_indices) & is_strong))
 
+    def keep_spur(e: PixelEdge) -> bool:
+        if strong_len(e) * p.resolution_m >= p.strong_spur_m:
+            return True
+        # the end of a long strong seg beyond its last junction: the road itself, fading
+        return (bool(e.seg_indices) and set(e.seg_indices) <= is_strong
+                and e.length_px * p.resolution_m >= p.strong_tail_m
+                and max(seg_len.get(i, 0.0) for i in e.seg_indices) * p.resolution_m >= p.strong_tail_seg_m)
     net, spurs = prune_spurs(net, shape=shape, min_length_px=p.min_spur_m / p.resolution_m,
-                             border_px=p.border_px,
-                             keep=lambda e: strong_len(e) * p.resolution_m >= p.strong_spur_m)
+                             border_px=p.border_px, keep=keep_spur)
     net, dropped = drop_small_components(
         net, shape=shape, min_length_px=min_comp_px, border_px=p.border_px,
         keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.strong_component_m)

@@ -605,3 +605,14 @@ def test_two_ends_side_by_side_beside_a_third_seg_are_a_fork_not_a_hairpin():
                          clear_px=2).tolist() == []
     assert hairpin_pairs(pos, dirs, owner3, within_px=5, max_angle_deg=45, lines=lines[:2],
                          clear_px=2).tolist() == [[0, 2]]
+
+
+@pytest.mark.parametrize(("tail_m", "seg_m", "deleted"), [(32.0, 400.0, 0), (float("inf"), 400.0, 1),
+                                                         (32.0, 700.0, 1)])
+def test_the_end_of_a_long_strong_road_beyond_its_last_junction_is_kept(tail_m, seg_m, deleted):
+    road = _line(100, 0, 100, 160)  # 640 m from the border, 40 m past the crossing road
+    cross = _line(0, 150, 199, 150)
+    params = LinkerParams(augmented=False, strong_tail_m=tail_m, strong_tail_seg_m=seg_m)
+    res = link_segments([road, cross], _mask([road, cross]), SHAPE, params=params, strong=[True, True])
+    assert res.counts["spurs_deleted"] == deleted
+    assert len(res.edges) == 4 - deleted  # the tail is the fourth arm of the crossing
