@@ -261,7 +261,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      asymmetry_waived_sidedness=0.9, corridor_min_ridges=0.1)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, tangent_ambiguity=3.0,
-                     bridge_search_m=0.0, duplicate_m=0.0, hairpin_deg=0.0)
+                     bridge_search_m=0.0, duplicate_m=0.0, hairpin_deg=0.0,
+                     hook_px=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m)
 

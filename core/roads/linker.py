@@ -72,7 +72,7 @@ from core.roads.network import (
 )
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
-           "parallel_duplicates", "trim_parallel_tails", "wiggle_deg"]
+           "parallel_duplicates", "trim_hooked_ends", "trim_parallel_tails", "wiggle_deg"]
 
 
 @dataclass(frozen=True)
@@ -276,6 +276,30 @@ class LinkerParams:
         0.759 → 0.767; grid and mountain unchanged; Massachusetts at 2 m
         ``complete`` quality −0.001 to 0, APLS 0.055 → 0.059 on 10078735
         (the doubled stretch kept once is a little less correct length).
+    hook_px, hook_base_px, hook_turn_deg, hook_free_px : float
+        A seg's free end (no other seg within ``hook_free_px``) whose last
+        ``hook_px`` turn 30–120° (``hook_turn_deg`` up) from the
+        ``hook_base_px`` before them is cut back by ``hook_px`` (see
+        :func:`trim_hooked_ends`); ``hook_px`` 0 turns it off (as at
+        ``complete``). A trace ending where the road fades turns onto the
+        boundary there, and its end then looks off the road. Rural bench
+        scenes at 4 m ``balanced`` 0.921/0.962 → 0.923/0.963, quality 0.890
+        → 0.892, APLS 0.665 → 0.688, junctions 102 of 121 as before;
+        held-out seeds 11–20 0.901/0.931 → 0.904/0.935, quality 0.847 →
+        0.852, APLS 0.624 → 0.645, junctions 82 → 85 of 108 (0.768 →
+        0.799); 50 rural scenes 0.910/0.934 → 0.912/0.936, quality 0.857 →
+        0.860, APLS 0.630 → 0.641, junctions 449 → 454 of 589;
+        ``conservative`` on 50 scenes 0.817/0.961 → 0.817/0.962, APLS 0.497
+        → 0.500, junctions 382 → 385 (on the ten 0.837/0.969 → 0.827/0.971,
+        APLS 0.487 → 0.490); 3 m 0.898/0.857 → 0.901/0.859, APLS 0.534 →
+        0.556; mountain junctions 0.258 → 0.283; grid unchanged;
+        Massachusetts at 4 m tile 10528795 0.298/0.699 → 0.305/0.688
+        (quality 0.249 → 0.253), the others within 0.003. Every end, free or not,
+        cost rural junctions (102 → 99 with 4 px: arms that curve into their
+        road); hooks of 3–8 px, bases of 8–16 px and turns from 25° gave
+        rural junctions 100–102 and held-out 82–85. ``complete`` does
+        without it: at 2 m on Massachusetts quality 0.180 → 0.176 on
+        10228660 and APLS 0.059 → 0.052 on 10078735.
     hairpin_deg : float
         Two ends of input segs within ``vertex_px`` of each other, pointing
         the same way to within this angle, with no third end or seg near,
@@ -348,6 +372,10 @@ class LinkerParams:
     zip_min_run_px: float = 4.0
     zip_max_run_px: float = 10.0
     hairpin_deg: float = 45.0
+    hook_px: float = 4.0
+    hook_base_px: float = 12.0
+    hook_turn_deg: float = 30.0
+    hook_free_px: float = 4.0
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -1009,6 +1037,62 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     return dropped
 
 
+def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: float,
+                     min_turn_deg: float, max_turn_deg: float = 120.0, free_px: float = 4.0,
+                     min_keep_px: float = 10.0) -> tuple[list[np.ndarray], int]:
+    """Cut off the hook at a seg's free end: its last `hook_px` turning away from the road.
+
+    A trace that reaches the end of what it can see of a road often turns
+    for its last pixels onto whatever boundary lies there (a field edge, a
+    forest's shadow), and the end's direction then points off the road: the
+    T and focused searches look the wrong way and the hook itself is off the
+    road. An end is cut back by `hook_px` of arc when the chord of those
+    last `hook_px` turns by `min_turn_deg` to `max_turn_deg` from the chord
+    of the `base_px` before it, no other seg lies within `free_px` of the end
+    (there, a trace curving into its road is meeting it) and `min_keep_px`
+    of the seg is left. Ours, not the paper's.
+
+    Returns
+    -------
+    (list of ndarray, int)
+        The segs (cut ones as new arrays) and the number of ends cut.
+    """
+    rcs = [np.asarray(rc, float) for rc in seg_rcs]
+    has = [i for i in range(len(rcs)) if len(rcs[i]) >= 3]
+    if not has or hook_px <= 0:
+        return rcs, 0
+    crowded: set[tuple[int, int]] = set()
+    if free_px > 0 and len(rcs) > 1:
+        lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
+        tips = shapely.points(np.array([rcs[i][k] for i in has for k in (0, -1)]).reshape(-1, 2))
+        t_idx, s_idx = shapely.STRtree(lines).query(tips, predicate="dwithin", distance=free_px)
+        crowded = {(has[t // 2], t % 2) for t, j in zip(t_idx.tolist(), s_idx.tolist(), strict=True)
+                   if j != has[t // 2]}
+    cos_lo, cos_hi = math.cos(math.radians(max_turn_deg)), math.cos(math.radians(min_turn_deg))
+    cut = 0
+    for i in has:
+        rc = rcs[i]
+        for end in (1, 0):
+            if (i, end) in crowded:
+                continue
+            arc = arc_lengths(rc)
+            total = float(arc[-1])
+            if total < hook_px + base_px or total - hook_px < min_keep_px:
+                continue
+            s_hook = total - hook_px if end else hook_px
+            s_base = s_hook - base_px if end else s_hook + base_px
+            at = np.column_stack([np.interp([s_hook, s_base], arc, rc[:, 0]),
+                                  np.interp([s_hook, s_base], arc, rc[:, 1])])
+            u, v = (rc[-1] if end else rc[0]) - at[0], at[0] - at[1]
+            c = float(u @ v) / (float(np.hypot(*u) * np.hypot(*v)) + 1e-12)
+            if cos_lo <= c <= cos_hi:
+                before, after = split_at_arc(rc, s_hook)
+                rc = before if end else after
+                cut += 1
+        rcs[i] = rc
+    return rcs, cut
+
+
 def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_tail_px: float,
                         margin_px: float, min_keep_px: float = 5.0, min_cos: float = 0.97,
                         max_tail_px: float = 40.0,
@@ -1220,6 +1304,10 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
                                          cover=p.duplicate_cover, reach_px=reach)
     rcs = [np.asarray(rc, float) for rc in seg_rcs]
     tails_cut = 0
+    hooks_cut = 0
+    if p.hook_px > 0:
+        rcs, hooks_cut = trim_hooked_ends(rcs, hook_px=p.hook_px, base_px=p.hook_base_px,
+                                          min_turn_deg=p.hook_turn_deg, free_px=p.hook_free_px)
     if p.tail_trim_px > 0:
         live = [i for i in range(len(rcs)) if len(rcs[i]) >= 2 and i not in duplicates]
         trimmed, tails_cut = trim_parallel_tails(
@@ -1231,7 +1319,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     strength = [weights[i] if weights is not None else _length(rc) for i, rc in enumerate(rcs)]
     hairpins = _hairpins(rcs, [s.index for s in segs], strength, p)
     counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),
-                              "duplicates_dropped": len(duplicates), "tails_trimmed": tails_cut}
+                              "duplicates_dropped": len(duplicates), "hooks_trimmed": hooks_cut,
+                              "tails_trimmed": tails_cut}
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]

@@ -616,3 +616,36 @@ def test_the_end_of_a_long_strong_road_beyond_its_last_junction_is_kept(tail_m, 
     res = link_segments([road, cross], _mask([road, cross]), SHAPE, params=params, strong=[True, True])
     assert res.counts["spurs_deleted"] == deleted
     assert len(res.edges) == 4 - deleted  # the tail is the fourth arm of the crossing
+
+
+def test_a_hook_at_a_free_end_is_cut_and_a_bend_or_a_crowded_end_is_not():
+    from core.roads.linker import trim_hooked_ends
+
+    straight = _line(100, 20, 100, 80)
+    hooked = np.vstack([straight, [[101.5, 81.5], [103, 83], [104.4, 84.4]]])  # last 6 px turn 45°
+    gentle = np.vstack([straight, [[100.3, 82], [100.6, 84], [100.9, 86]]])  # turns 9°
+    out, n = trim_hooked_ends([hooked], hook_px=4, base_px=12, min_turn_deg=30)
+    assert n == 1
+    tip = np.array([104.4, 84.4]) - 4 * np.array([1.4, 1.4]) / np.hypot(1.4, 1.4)  # 4 px of arc back
+    np.testing.assert_allclose(out[0][-1], tip, atol=0.05)
+    out, n = trim_hooked_ends([gentle], hook_px=4, base_px=12, min_turn_deg=30)
+    assert n == 0 and np.array_equal(out[0], gentle)
+    # the same hook within 4 px of another seg (a trace curving into its road) stays
+    road = _line(107, 60, 107, 120)
+    out, n = trim_hooked_ends([hooked, road], hook_px=4, base_px=12, min_turn_deg=30)
+    assert n == 0 and np.array_equal(out[0], hooked)
+
+
+@pytest.mark.parametrize(("hook_px", "off_by"), [(4.0, (0.0, 1.0)), (0.0, (10.0, 200.0))])
+def test_a_hooked_arm_end_looks_along_its_road_for_the_t(hook_px, off_by):
+    main = _line(50, 0, 50, 199)
+    arm = _line(190, 100, 80, 100)  # 30 px short of the main road ...
+    hook = np.vstack([arm, [[79, 98.27], [78, 96.54]]])  # ... with a 4 px hook turning 60° at its end
+    p = LinkerParams(min_spur_m=0, min_component_m=0, hook_px=hook_px)
+    res = link_segments([main, hook], _mask([main]), SHAPE, params=p)
+    assert res.counts["hooks_trimmed"] == (1 if hook_px else 0)
+    deg = _degrees(res)
+    assert (deg == 3).sum() == 1  # a T either way; from a hooked end it lands off the arm's road
+    junction = res.nodes[np.argmax(deg)]
+    assert junction[0] == pytest.approx(50, abs=1.0)
+    assert off_by[0] <= abs(junction[1] - 100) <= off_by[1]
