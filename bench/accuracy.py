@@ -13,6 +13,10 @@ pruned, ends bridged within 20 px), scored at 8 m; so each of our settings on
 those tiles is also scored at 8 m (``graph_at_8m``) to compare like with like.
 
     .venv/bin/python bench/accuracy.py [--seeds 10] [--kinds rural grid mountain] [--no-real]
+        [--operating-point balanced] [--resolution 4] [--second-resolution 2]
+
+The real tiles are run at their own settings (``REAL_SETTINGS``) plus the
+one asked for, without a second resolution.
 """
 
 from __future__ import annotations
@@ -41,14 +45,15 @@ def _scores(rep: Any) -> dict[str, Any]:
 
 def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any], *,
                  resolution: float, operating_point_name: str, assume_crs: Any = None,
-                 also_at_m: float | None = None) -> dict[str, Any]:
+                 also_at_m: float | None = None, second_resolution: float | None = None) -> dict[str, Any]:
     from core.evaluation import evaluate
     from core.roads.job import extract_roads, operating_point
     from core.vector import reproject
 
     t = time.perf_counter()
-    result = extract_roads(image, params=operating_point(operating_point_name, resolution_m=resolution),
-                           assume_crs=assume_crs, workers=2)
+    params = operating_point(operating_point_name, resolution_m=resolution,
+                             second_resolution_m=second_resolution)
+    result = extract_roads(image, params=params, assume_crs=assume_crs, workers=2)
     seconds = time.perf_counter() - t
     crs = result.graph.crs
     ref = reproject(reference, ref_crs, crs)
@@ -178,16 +183,20 @@ def main() -> None:
     parser.add_argument("--kinds", nargs="+", default=["rural", "grid", "mountain"])
     parser.add_argument("--operating-point", default="balanced")
     parser.add_argument("--resolution", type=float, default=4.0)
+    parser.add_argument("--second-resolution", type=float, default=None,
+                        help="also delineate at this resolution and superimpose (as `delineate roads`)")
     parser.add_argument("--no-real", action="store_true")
     args = parser.parse_args()
     report: dict[str, Any] = {"resolution_m": args.resolution, "tolerance_m": 2 * args.resolution,
-                              "operating_point": args.operating_point, "synthetic": {}}
+                              "operating_point": args.operating_point,
+                              "second_resolution_m": args.second_resolution, "synthetic": {}}
     for kind in args.kinds:
         rows = []
         for seed in range(1, args.seeds + 1):
             image, ref, crs, dont = synthetic(kind, seed)
             row = evaluate_job(image, ref, crs, dont, resolution=args.resolution,
-                               operating_point_name=args.operating_point)
+                               operating_point_name=args.operating_point,
+                               second_resolution=args.second_resolution)
             row["seed"] = seed
             rows.append(row)
             print(f"{kind} {seed}: {row['graph']}", file=sys.stderr)
