@@ -527,13 +527,12 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
     hidden = np.zeros(len(pos), bool)
     if hairpins is not None and hairpins.loose:
         at = {s.index: k for k, s in enumerate(segs) if s.index >= 0}
-        for k, s in enumerate(segs):
-            if s.index >= 0:
-                for end in (0, 1):
-                    if (s.index, end) in hairpins.loose:
-                        hidden[2 * k + end] = True
-                    elif (s.index, end) in hairpins.partner:
-                        partner[2 * k + end] = at.get(hairpins.partner[(s.index, end)], -1)
+        for i, end in hairpins.loose:
+            if i in at:
+                hidden[2 * at[i] + end] = True
+        for (i, end), j in hairpins.partner.items():
+            if i in at:
+                partner[2 * at[i] + end] = at.get(j, -1)
         drop = (partner[near_e] == near_l) | hidden[near_e]
         near_e, near_l = near_e[~drop], near_l[~drop]
         others = np.zeros(len(pos), int)
