@@ -63,6 +63,7 @@ from core.roads.network import (
     cluster_ends,
     drop_small_components,
     end_direction,
+    end_directions,
     hairpin_pairs,
     merge_parallel_edges,
     prune_spurs,
@@ -491,7 +492,7 @@ def _hairpins(rcs: Sequence[np.ndarray], live: Sequence[int], strength: Sequence
     if p.hairpin_deg <= 0 or len(live) < 2:
         return _Hairpins(frozenset(), {})
     pos = np.array([rcs[i][k] for i in live for k in (0, -1)], float)
-    dirs = np.array([end_direction(rcs[i], k) for i in live for k in (0, 1)])
+    dirs = end_directions([rcs[i] for i in live])
     owner = np.repeat(np.arange(len(live)), 2)
     pairs = hairpin_pairs(pos, dirs, owner, within_px=p.vertex_px, max_angle_deg=p.hairpin_deg,
                           lines=[LineString(rcs[i]) for i in live], clear_px=p.touch_px)
@@ -507,7 +508,7 @@ def _hairpins(rcs: Sequence[np.ndarray], live: Sequence[int], strength: Sequence
 def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
           hairpins: _Hairpins | None = None) -> _Ends:
     pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float).reshape(-1, 2)
-    dirs = np.array([end_direction(s.rc, k) for s in segs for k in (0, 1)]).reshape(-1, 2)
+    dirs = end_directions([s.rc for s in segs])
     seg = np.repeat(np.arange(len(segs)), 2)
     h, w = shape
     at_border = ((pos[:, 0] < p.border_px) | (pos[:, 1] < p.border_px)

@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 import networkx as nx
 import numpy as np
 import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from shapely import LineString
 
@@ -46,7 +48,7 @@ from core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "end_direction", "hairpin_pairs",
+    "end_direction", "end_directions", "hairpin_pairs",
     "merge_parallel_edges", "prune_spurs", "refine_junctions", "split_at_arc", "zip_shared_arms",
 ]
 
@@ -143,6 +145,33 @@ def end_direction(rc: np.ndarray, end: int, arc_px: float = 6.0) -> np.ndarray:
     return v / n if n > 0 else np.array([0.0, 0.0])
 
 
+def end_directions(rcs: Sequence[np.ndarray], arc_px: float = 6.0) -> np.ndarray:
+    """:func:`end_direction` of both ends of many polylines at once: (2 × len(rcs), 2), start then end.
+
+    Every polyline needs two points or more.
+    """
+    if not len(rcs):
+        return np.zeros((0, 2))
+    pts = np.concatenate([np.asarray(rc, float)[:, :2] for rc in rcs])
+    n = np.array([len(rc) for rc in rcs])
+    last = np.cumsum(n) - 1
+    first = last - n + 1
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    step[last[:-1]] = 0.0  # no arc between one polyline's end and the next one's start
+    cum = np.r_[0.0, np.cumsum(step)]
+    # the first point back from each tip at `arc_px` of arc or more, else the other end
+    far_end = np.maximum(np.searchsorted(cum, cum[last] - arc_px, side="right") - 1, first)
+    far_start = np.minimum(np.searchsorted(cum, cum[first] + arc_px, side="left"), last)
+    v = np.empty((2 * len(rcs), 2))
+    v[0::2] = pts[first] - pts[far_start]
+    v[1::2] = pts[last] - pts[far_end]
+    norm = np.hypot(*v.T)
+    out = np.zeros_like(v)
+    ok = norm > 0
+    out[ok] = v[ok] / norm[ok, None]
+    return out
+
+
 def hairpin_pairs(pos: np.ndarray, dirs: np.ndarray, owner: np.ndarray, *, within_px: float,
                   max_angle_deg: float, lines: Sequence[LineString] | None = None,
                   clear_px: float = 0.0) -> np.ndarray:
@@ -212,16 +241,34 @@ def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float,
     owner = np.repeat(np.arange(len(segs)), 2)
     short = np.array([_length(s.rc) < min_seg_px for s in segs])
     apart = np.array([(s.index, k) in loose for s in segs for k in (0, 1)], bool) if loose else None
-    members: dict[int, list[int]] = {i: [i] for i in range(len(pos))}
-    root = list(range(len(pos)))
     pairs = cKDTree(pos).query_pairs(vertex_px, output_type="ndarray")
+    if apart is not None and len(pairs):
+        pairs = pairs[~(apart[pairs[:, 0]] | apart[pairs[:, 1]])]
+    centre = pos.copy()
+    if len(pairs):
+        # most groups of ends within vertex_px of each other are cliques (every two of them that
+        # near) with no short seg's both ends: the greedy complete linkage below would merge each
+        # whole, so they are merged at once and only the others go through it
+        n = len(pos)
+        ncomp, comp = connected_components(
+            coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n)), directed=False)
+        size = np.bincount(comp, minlength=ncomp)
+        whole = np.bincount(comp[pairs[:, 0]], minlength=ncomp) == size * (size - 1) // 2
+        so = np.flatnonzero(short)
+        whole[comp[2 * so[comp[2 * so] == comp[2 * so + 1]]]] = False
+        done = whole[comp] & (size[comp] > 1)
+        for k in (0, 1):
+            centre[done, k] = (np.bincount(comp, weights=pos[:, k], minlength=ncomp) / size)[comp[done]]
+        pairs = pairs[~whole[comp[pairs[:, 0]]]]
+    members: dict[int, list[int]] = {}
+    root: dict[int, int] = {}
     if len(pairs):
         d = np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T)
-        for a, b in pairs[np.argsort(d, kind="stable")]:
-            ra, rb = root[a], root[b]
-            if ra == rb or (apart is not None and (apart[a] or apart[b])):
+        for a, b in pairs[np.argsort(d, kind="stable")].tolist():
+            ra, rb = root.setdefault(a, a), root.setdefault(b, b)
+            if ra == rb:
                 continue
-            ma, mb = members[ra], members[rb]
+            ma, mb = members.setdefault(ra, [ra]), members.setdefault(rb, [rb])
             merged = ma + mb
             owners = owner[merged]
             if any(short[o] and np.sum(owners == o) > 1 for o in set(owners.tolist())):
@@ -233,7 +280,6 @@ def cluster_ends(segs: Sequence[Seg2], *, vertex_px: float, min_seg_px: float,
             for m in mb:
                 root[m] = ra
             del members[rb]
-    centre = pos.copy()
     for ms in members.values():
         if len(ms) > 1:
             centre[ms] = pos[ms].mean(axis=0)

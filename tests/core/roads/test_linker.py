@@ -649,3 +649,63 @@ def test_a_hooked_arm_end_looks_along_its_road_for_the_t(hook_px, off_by):
     junction = res.nodes[np.argmax(deg)]
     assert junction[0] == pytest.approx(50, abs=1.0)
     assert off_by[0] <= abs(junction[1] - 100) <= off_by[1]
+
+
+def _greedy_vertices(segs, vertex_px, min_seg_px):
+    """The plain greedy complete linkage (every pair, nearest first), as cluster_ends once did it."""
+    from scipy.spatial import cKDTree
+
+    pos = np.array([s.rc[k] for s in segs for k in (0, -1)], float)
+    owner = np.repeat(np.arange(len(segs)), 2)
+    short = [float(np.hypot(*np.diff(s.rc, axis=0).T).sum()) < min_seg_px for s in segs]
+    members = {i: [i] for i in range(len(pos))}
+    root = list(range(len(pos)))
+    pairs = cKDTree(pos).query_pairs(vertex_px, output_type="ndarray")
+    d = np.hypot(*(pos[pairs[:, 0]] - pos[pairs[:, 1]]).T)
+    for a, b in pairs[np.argsort(d, kind="stable")]:
+        ra, rb = root[a], root[b]
+        if ra == rb:
+            continue
+        merged = members[ra] + members[rb]
+        if any(short[o] and list(owner[merged]).count(o) > 1 for o in set(owner[merged].tolist())):
+            continue
+        if max(np.hypot(*(pos[x] - pos[y])) for x in members[ra] for y in members[rb]) > vertex_px:
+            continue
+        members[ra] = merged
+        for m in members.pop(rb):
+            root[m] = ra
+    centre = pos.copy()
+    for ms in members.values():
+        centre[ms] = pos[ms].mean(axis=0)
+    return centre
+
+
+def test_vertex_clustering_matches_the_greedy_complete_linkage():
+    from core.roads.network import Seg2
+
+    rng = np.random.default_rng(7)
+    hubs = rng.uniform(10, 190, size=(40, 2))
+    segs = []
+    for _ in range(150):  # ends scattered about shared hubs: cliques, chains too wide, short segs
+        a, b = hubs[rng.integers(40)], hubs[rng.integers(40)]
+        a, b = a + rng.normal(0, 2.0, 2), b + rng.normal(0, 2.0, 2)
+        if rng.random() < 0.15:
+            b = a + rng.normal(0, 2.5, 2)  # a short seg, both ends maybe in one place
+        segs.append(Seg2(np.vstack([a, (a + b) / 2 + 0.3, b])))
+    out = cluster_ends(segs, vertex_px=5.0, min_seg_px=5.0)
+    want = _greedy_vertices(segs, 5.0, 5.0)
+    assert len(out) == len(segs)  # every seg keeps its bent middle: none collapses
+    got = np.array([[s.rc[0], s.rc[-1]] for s in out]).reshape(-1, 2)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    assert len({tuple(np.round(p, 9)) for p in want}) < len(want) - 100  # many ends did merge
+
+
+def test_end_directions_of_many_lines_at_once_are_each_lines_own():
+    from core.roads.network import end_direction, end_directions
+
+    rng = np.random.default_rng(1)
+    rcs = [np.cumsum(rng.normal(0, 1.5, (int(rng.integers(2, 30)), 2)), axis=0) for _ in range(300)]
+    rcs += [np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]), np.array([[2.0, 2.0], [2.0, 2.0]])]
+    want = np.array([end_direction(rc, k) for rc in rcs for k in (0, 1)])
+    np.testing.assert_allclose(end_directions(rcs), want, atol=1e-12)
+    assert end_directions([]).shape == (0, 2)
