@@ -658,19 +658,35 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
     return out
 
 
-def _ray_hits(origin: np.ndarray, direction: np.ndarray, length: float, tree: shapely.STRtree,
-              lines: list[LineString], own: int) -> list[tuple[float, int, np.ndarray]]:
-    ray = LineString([origin + 0.5 * direction, origin + length * direction])
-    hits = []
-    for j in tree.query(ray, predicate="intersects"):
-        if int(j) == own:
-            continue
-        inter = ray.intersection(lines[int(j)])
-        for g in shapely.get_parts(inter):
-            if g.geom_type == "Point":
-                pt = np.asarray(g.coords[0])
-                hits.append((float(np.hypot(*(pt - origin))), int(j), pt))
-    return sorted(hits, key=lambda h: h[0])
+def _ray_hits_all(origins: np.ndarray, directions: np.ndarray, length: float, tree: shapely.STRtree,
+                  lines: list[LineString], owns: np.ndarray) -> list[list[tuple[float, int, np.ndarray]]]:
+    """Where each ray (from 0.5 px past its origin to `length`) crosses segs other than its own.
+
+    Per ray, (distance from the origin, seg, point) of every crossing point,
+    nearest first; all rays in one pass of vectorised queries.
+    """
+    out: list[list[tuple[float, int, np.ndarray]]] = [[] for _ in range(len(origins))]
+    if not len(origins):
+        return out
+    starts, stops = origins + 0.5 * directions, origins + length * directions
+    rays = shapely.linestrings(np.stack([starts, stops], axis=1))
+    r_idx, l_idx = tree.query(rays, predicate="intersects")
+    keep = l_idx != owns[r_idx]
+    r_idx, l_idx = r_idx[keep], l_idx[keep]
+    if not len(r_idx):
+        return out
+    parts, which = shapely.get_parts(shapely.intersection(rays[r_idx], np.asarray(lines, object)[l_idx]),
+                                     return_index=True)
+    point = shapely.get_type_id(parts) == 0
+    parts, which = parts[point], which[point]
+    if not len(parts):
+        return out
+    xy = shapely.get_coordinates(parts)
+    ray_of, line_of = r_idx[which], l_idx[which]
+    dist = np.hypot(*(xy - origins[ray_of]).T)
+    for k in np.lexsort((dist, ray_of)):
+        out[int(ray_of[k])].append((float(dist[k]), int(line_of[k]), xy[k]))
+    return out
 
 
 def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: list[LineString],
@@ -701,10 +717,12 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     0.027 (suburban clutter is hit second as often as a road).
     """
     out = []
-    for e in np.flatnonzero(ends.dead):
+    dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
+    all_hits = _ray_hits_all(ends.pos[dead], ends.dirs[dead], p.tangent_search_px, tree, lines,
+                             ends.seg[dead])
+    for e, hits in zip(dead, all_hits, strict=True):
         if int(e) in taken:
             continue
-        hits = _ray_hits(ends.pos[e], ends.dirs[e], p.tangent_search_px, tree, lines, int(ends.seg[e]))
         if not hits:
             continue
         first, j0, pt = hits[0]

@@ -306,10 +306,10 @@ def build_network(segs: Sequence[Seg2], *, snap_px: float = 0.5) -> LinkerResult
     g = nx.MultiGraph()
     for i in range(len(lg.nodes)):
         g.add_node(i)
-    for e in lg.edges:
-        mid = e.geometry.interpolate(0.5, normalized=True)
-        k = int(tree.nearest(mid))
-        s = segs[k]
+    mids = shapely.line_interpolate_point([e.geometry for e in lg.edges], 0.5, normalized=True)
+    near = tree.nearest(mids) if lg.edges else []  # the seg each piece came from, for all pieces at once
+    for e, k in zip(lg.edges, near, strict=True):
+        s = segs[int(k)]
         g.add_edge(e.u, e.v, rc=np.asarray(e.geometry.coords), sources=(s.source,),
                    segs=((s.index,) if s.index >= 0 else ()), evidence=s.evidence)
     return _finish(g, lg.nodes)

@@ -709,3 +709,21 @@ def test_end_directions_of_many_lines_at_once_are_each_lines_own():
     want = np.array([end_direction(rc, k) for rc in rcs for k in (0, 1)])
     np.testing.assert_allclose(end_directions(rcs), want, atol=1e-12)
     assert end_directions([]).shape == (0, 2)
+
+
+def test_ray_hits_are_every_crossing_with_another_seg_nearest_first():
+    import shapely
+
+    from core.roads.linker import _ray_hits_all
+
+    lines = [LineString(_line(0, 50, 199, 50)), LineString(_line(0, 80, 199, 80)),
+             LineString([(100, 0), (100, 199)]), LineString([(20, 60), (40, 70), (20, 75)])]
+    tree = shapely.STRtree(lines)
+    origins = np.array([[100.0, 10.0], [30.0, 40.0], [150.0, 60.0]])
+    dirs = np.array([[0.0, 1.0], [0.0, 1.0], [-1.0, 0.0]])
+    hits = _ray_hits_all(origins, dirs, 60.0, tree, lines, np.array([2, -1, 0]))
+    assert [(round(d, 6), j) for d, j, _ in hits[0]] == [(40.0, 0)]  # seg 1 lies beyond 60 px; 2 is its own
+    assert [j for _, j, _ in hits[1]] == [0, 3, 3, 1]  # the bent seg twice, in order of distance
+    np.testing.assert_allclose([d for d, _, _ in hits[1]], [10.0, 25.0, 32.5, 40.0], atol=1e-6)
+    np.testing.assert_allclose(hits[1][1][2], [30.0, 65.0], atol=1e-6)
+    assert [j for _, j, _ in hits[2]] == [2]  # the ray from seg 0 does not hit seg 0
