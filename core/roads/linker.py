@@ -469,8 +469,8 @@ class _Ends:
     seg: np.ndarray  # (2S,)
     dead: np.ndarray  # (2S,) bool: degree-1 vertex of the current graph
     at_border: np.ndarray  # (2S,) bool
-    partner: np.ndarray | None = None  # (2S,) int: the seg of the end's hairpin partner, else -1
-    hidden: np.ndarray | None = None  # (2S,) bool: the weaker end of a hairpin, never searched from
+    partner: np.ndarray  # (2S,) int: the seg of the end's hairpin partner, else -1
+    hidden: np.ndarray  # (2S,) bool: the weaker end of a hairpin, never searched from
 
 
 @dataclass(frozen=True)
@@ -520,8 +520,6 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
     tree = shapely.STRtree(lines)
     pts = shapely.points(pos)
     near_e, near_l = tree.query(pts, predicate="dwithin", distance=p.touch_px)
-    others = np.zeros(len(pos), int)
-    np.add.at(others, near_e[near_l != seg[near_e]], 1)
     # ... except that the weaker end of a hairpin (:func:`_hairpins`) hides nothing and is
     # never searched from, and the stronger one is searched from
     partner = np.full(len(pos), -1)
@@ -536,8 +534,8 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
                 partner[2 * at[i] + end] = at.get(j, -1)
         drop = (partner[near_e] == near_l) | hidden[near_e]
         near_e, near_l = near_e[~drop], near_l[~drop]
-        others = np.zeros(len(pos), int)
-        np.add.at(others, near_e[near_l != seg[near_e]], 1)
+    others = np.zeros(len(pos), int)
+    np.add.at(others, near_e[near_l != seg[near_e]], 1)
     pairs = cKDTree(pos).query_pairs(p.vertex_px / 2, output_type="ndarray")
     pairs = pairs[(seg[pairs[:, 0]] != seg[pairs[:, 1]]) & ~hidden[pairs[:, 0]] & ~hidden[pairs[:, 1]]]
     np.add.at(others, pairs.ravel(), 1)
@@ -598,10 +596,9 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     e_idx, l_idx = e_idx[order], l_idx[order]
     starts = np.flatnonzero(np.r_[True, e_idx[1:] != e_idx[:-1]])
     for e, group in zip(e_idx[starts], np.split(l_idx, starts[1:]), strict=True):
-        if ends.hidden is not None and ends.hidden[e]:
+        if ends.hidden[e]:
             continue
-        cand = [int(j) for j in group if j != ends.seg[e]
-                and (ends.partner is None or j != ends.partner[e])]  # a hairpin stays apart
+        cand = [int(j) for j in group if j != ends.seg[e] and j != ends.partner[e]]  # a hairpin stays apart
         if not cand:
             continue
         dists = sorted((float(lines[j].distance(pts[e])), j) for j in cand)
@@ -626,9 +623,8 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
     kd = cKDTree(ends.pos)
     pairs = kd.query_pairs(p.end_search_px, output_type="ndarray")
     best: dict[int, list[tuple[float, int]]] = {}
-    hidden = ends.hidden if ends.hidden is not None else np.zeros(len(ends.pos), bool)
     for a, b in pairs:
-        if ends.seg[a] == ends.seg[b] or a in taken or b in taken or hidden[a] or hidden[b]:
+        if ends.seg[a] == ends.seg[b] or a in taken or b in taken or ends.hidden[a] or ends.hidden[b]:
             continue
         faced = _facing_within(ends, a, b, p.vertex_px, p.max_join_turn_deg)  # nearer: the clustering's
         if faced is None:
@@ -721,8 +717,6 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     all_hits = _ray_hits_all(ends.pos[dead], ends.dirs[dead], p.tangent_search_px, tree, lines,
                              ends.seg[dead])
     for e, hits in zip(dead, all_hits, strict=True):
-        if int(e) in taken:
-            continue
         if not hits:
             continue
         first, j0, pt = hits[0]
@@ -1055,6 +1049,19 @@ def parallel_duplicates(seg_rcs: Sequence[np.ndarray], weights: Sequence[float],
     return dropped
 
 
+def _segs_near_ends(tree: shapely.STRtree, rcs: Sequence[np.ndarray], has: Sequence[int],
+                    distance: float) -> dict[tuple[int, int], list[int]]:
+    """For each end (seg index, 0/1) of the segs `has`, the other segs of `tree` within `distance` of it."""
+    tips = shapely.points(np.array([rcs[i][k] for i in has for k in (0, -1)]).reshape(-1, 2))
+    t_idx, s_idx = tree.query(tips, predicate="dwithin", distance=distance)
+    near: dict[tuple[int, int], list[int]] = {}
+    for t, j in zip(t_idx.tolist(), s_idx.tolist(), strict=True):
+        i, end = has[t // 2], t % 2
+        if j != i:
+            near.setdefault((i, end), []).append(int(j))
+    return near
+
+
 def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: float,
                      min_turn_deg: float, max_turn_deg: float = 120.0, free_px: float = 4.0,
                      min_keep_px: float = 10.0) -> tuple[list[np.ndarray], int]:
@@ -1082,10 +1089,7 @@ def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: 
     crowded: set[tuple[int, int]] = set()
     if free_px > 0 and len(rcs) > 1:
         lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
-        tips = shapely.points(np.array([rcs[i][k] for i in has for k in (0, -1)]).reshape(-1, 2))
-        t_idx, s_idx = shapely.STRtree(lines).query(tips, predicate="dwithin", distance=free_px)
-        crowded = {(has[t // 2], t % 2) for t, j in zip(t_idx.tolist(), s_idx.tolist(), strict=True)
-                   if j != has[t // 2]}
+        crowded = set(_segs_near_ends(shapely.STRtree(lines), rcs, has, free_px))
     cos_lo, cos_hi = math.cos(math.radians(max_turn_deg)), math.cos(math.radians(min_turn_deg))
     cut = 0
     for i in has:
@@ -1145,14 +1149,7 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
     lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
     tree = shapely.STRtree(lines)
     # only an end that lies beside another seg can have a tail along it: one query for all ends
-    has = [i for i in range(len(rcs)) if len(rcs[i]) >= 2]
-    tips = shapely.points(np.array([rcs[i][k] for i in has for k in (0, -1)]).reshape(-1, 2))
-    t_idx, s_idx = tree.query(tips, predicate="dwithin", distance=within_px)
-    near: dict[tuple[int, int], list[int]] = {}
-    for t, j in zip(t_idx.tolist(), s_idx.tolist(), strict=True):
-        i, end = has[t // 2], t % 2
-        if j != i:
-            near.setdefault((i, end), []).append(int(j))
+    near = _segs_near_ends(tree, rcs, [i for i in range(len(rcs)) if len(rcs[i]) >= 2], within_px)
     w = np.zeros(len(rcs)) if weights is None else np.asarray(weights, float)
     cut = 0
     for i in sorted({i for i, _ in near}, key=lambda k: (w[k], k)):
