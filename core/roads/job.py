@@ -45,7 +45,15 @@ from core.graph import RoadGraph
 from core.raster import ground_resolution
 from core.roads.linker import LinkerParams, link_segments
 from core.roads.network import LinkerResult, PixelEdge
-from core.roads.pipeline import RESCUABLE, LDParams, LDResult, PackedMask, RoadSeg, delineate_segments
+from core.roads.pipeline import (
+    GAP_FILLING,
+    RESCUABLE,
+    LDParams,
+    LDResult,
+    PackedMask,
+    RoadSeg,
+    delineate_segments,
+)
 from core.roads.ragged import Polylines
 
 __all__ = ["OPERATING_POINTS", "RoadParams", "RoadsResult", "extract_roads", "operating_point"]
@@ -55,12 +63,24 @@ OPERATING_POINTS = ("conservative", "balanced", "complete")
 
 @dataclass(frozen=True)
 class RoadParams:
-    """Everything the road job needs: LD/SF, linker, and how to run."""
+    """Everything the road job needs: LD/SF, linker, and how to run.
+
+    ``gap_filling`` names the filter's reasons of rejection that leave a seg
+    fit to close a gap between two roads' segs (a subset of
+    :data:`core.roads.pipeline.GAP_FILLING`; see ``fillers`` in
+    :func:`core.roads.linker.link_segments`).
+    """
 
     ld: LDParams = field(default_factory=LDParams)
     linker: LinkerParams = field(default_factory=LinkerParams)
     operating_point: str = "balanced"
     second_resolution_m: float | None = None
+    gap_filling: tuple[str, ...] = tuple(sorted(GAP_FILLING))
+
+    def __post_init__(self) -> None:
+        if not set(self.gap_filling) <= GAP_FILLING:
+            raise InvalidParameterError(f"gap_filling must be among {', '.join(sorted(GAP_FILLING))}, "
+                                        f"got {', '.join(self.gap_filling)}")
 
 
 def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmented: bool = True,
@@ -227,6 +247,26 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     sides' brightness, suburban strips between lit roofs and lawns came in
     (Massachusetts at 4 m, tile 10078735: correctness 0.775 → 0.614).
 
+    Segs the filter rejected as too wide or as one-sided (rough or wide) may
+    close a gap between two roads' segs (``RoadParams.gap_filling``; the
+    linker's ``fillers``): a side road beside a field as bright as itself
+    measures 19–30 m wide, and near a junction its profile takes in the road
+    it meets (rural seed 4: two junctions 15 and 51 m off). Graph at
+    ``balanced``, ten rural scenes: 0.923/0.963 → 0.926/0.964 (quality
+    0.892 → 0.896, APLS 0.688 → 0.690, junction recall 0.835 → 0.843, 102 →
+    103 of 121); held-out seeds 0.904/0.935 → 0.909/0.935 (quality 0.852 →
+    0.857, APLS 0.645 → 0.654, junctions 85 → 86); 50 scenes quality 0.860
+    → 0.862, junctions 454 → 456 of 589; ``conservative`` on the 50 scenes
+    0.817/0.962 → 0.819/0.962 (385 → 388); grid unchanged; mountain
+    0.530/0.858 → 0.528/0.856. Added to the rescuable candidates instead
+    (free to leave a new dead end), the too-wide segs gained the same rural
+    junction but lost one on the held-out seeds and correctness 0.935 →
+    0.930: a dead end extended along a tree line's edge found a road 100 m
+    off by the T search. ``complete`` closes gaps with too-wide segs only: the
+    one-sided ones cost Massachusetts at 2 m quality 0.180/0.392/0.154 →
+    0.173/0.385/0.149 (suburban edges); rural ``complete`` 0.916/0.800 →
+    0.918/0.799.
+
     Raises
     ------
     InvalidParameterError
@@ -264,7 +304,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      bridge_search_m=0.0, duplicate_m=0.0, hairpin_deg=0.0,
                      hook_px=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
-                      second_resolution_m=second_resolution_m)
+                      second_resolution_m=second_resolution_m,
+                      gap_filling=("too wide",) if name == "complete" else tuple(sorted(GAP_FILLING)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -367,12 +408,16 @@ def extract_roads(
         progress("linking", 0, 1)
     strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
+    filling = set(p.gap_filling)
+    fillers = [s.rc for s in ld.rejected
+               if set(s.reasons) & filling and set(s.reasons) <= RESCUABLE | filling]
     looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
     weights = [s.scores.snr * min(1.0, s.scores.contrast_consistency) * s.scores.length_px
                for s in ld.segments] + [0.0] * (len(seg_rcs) - len(ld.segments))
     one_sided = [s.scores.sidedness < p.ld.sf.clear_sidedness for s in ld.segments]
     linked = link_segments(seg_rcs, ld.mask, ld.grid.shape, params=p.linker, strong=strong,
-                           candidates=rescuable, looks=looks, weights=weights, one_sided=one_sided)
+                           candidates=rescuable, looks=looks, weights=weights, one_sided=one_sided,
+                           fillers=fillers)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()

@@ -1196,13 +1196,17 @@ def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_
 # ---------------------------------------------------------------------------- the linker
 
 
-def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, taken: set[int]) -> list[Link]:
+def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, taken: set[int],
+                 closing: shapely.STRtree | None = None) -> list[Link]:
     """Extend dead ends along rejected segs that continue them (the extended linker's *rpaths*).
 
     A rejected seg whose nearer end lies within ``end_search_px`` of a dead
     end, with the gap and the seg itself both heading on in the dead end's
     direction (within ``max_join_turn_deg``), becomes part of the road. Used
-    segs leave the pool.
+    segs leave the pool. With `closing` (the tree of the round's segs), a
+    seg is taken only when its far end lies within ``touch_m`` of a seg
+    other than the dead end's own: it closes the gap to another road and
+    leaves no new dead end behind.
     """
     live = [i for i, c in enumerate(pool) if c is not None]
     if not live:
@@ -1227,6 +1231,10 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
                 continue
             if _turn(ends.dirs[e], heading) > p.max_join_turn_deg:
                 continue
+            if closing is not None and not any(
+                    int(k) != ends.seg[e] for k in closing.query(shapely.Point(rc[-1]), predicate="dwithin",
+                                                                 distance=p.touch_px)):
+                continue  # its far end touches no other seg
             if best is None or dist < best[0]:
                 best = (dist, ci, rc)
         if best is None:
@@ -1241,7 +1249,8 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
 def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerParams,
            focused: bool, pool: list[np.ndarray | None],
            attrs: Sequence[tuple[int, float] | None] = (),
-           hairpins: _Hairpins | None = None) -> list[Link]:
+           hairpins: _Hairpins | None = None,
+           filler_pool: list[np.ndarray | None] | None = None) -> list[Link]:
     """One pass of the searches over every seg end."""
     ends = _ends(segs, shape, p, hairpins)
     lines = [LineString(s.rc) for s in segs]
@@ -1252,6 +1261,8 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
         taken.update(link.ends)
     links += _continuation_links(segs, ends, mask, p, taken)
     links += _rpath_links(ends, pool, p, taken)
+    if filler_pool:
+        links += _rpath_links(ends, filler_pool, p, taken, closing=tree)
     links += _tangent_links(ends, p, tree, lines, taken)
     if focused:
         links += _focused_links(segs, ends, mask, p, taken)
@@ -1265,7 +1276,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
                   candidates: Sequence[np.ndarray] = (),
                   looks: Sequence[tuple[int, float] | None] = (),
                   weights: Sequence[float] | None = None,
-                  one_sided: Sequence[bool] | None = None) -> LinkerResult:
+                  one_sided: Sequence[bool] | None = None,
+                  fillers: Sequence[np.ndarray] = ()) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
@@ -1296,6 +1308,12 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     one_sided : sequence of bool, optional
         Per seg: whether the filter found it not clearly two-sided; such a
         seg may duplicate a stronger one up to ``duplicate_one_sided_m``.
+    fillers : sequence of (n, 2) ndarray
+        Segs the filter rejected for reasons that make them unfit to extend
+        a road on their own but not to close a gap (``GAP_FILLING`` in
+        :mod:`core.roads.pipeline`: too wide, one-sided): a dead end is
+        extended along one that continues it well only when the seg's far
+        end touches another seg, so it never leaves a new dead end.
 
     Returns
     -------
@@ -1339,12 +1357,13 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     min_comp_px = p.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]
+    filler_pool: list[np.ndarray | None] = [np.asarray(c, float) for c in fillers if len(c) >= 2]
     made: list[tuple[str, np.ndarray]] = []
     for r in range(p.rounds):
         rounds += 1
         segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px, loose=hairpins.loose)
         links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks,
-                       hairpins=hairpins)
+                       hairpins=hairpins, filler_pool=filler_pool)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
             made.append((link.kind, link.rc))

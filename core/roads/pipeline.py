@@ -56,6 +56,12 @@ __all__ = [
 RESCUABLE = frozenset({"rough", "edge", "not smooth", "no consistent direction", "inconsistent contrast",
                        "short"})
 
+#: Reasons that leave a seg fit to close a gap between two roads' segs and nothing else (the
+#: linker extends a dead end along it only when its far end touches another seg): a road
+#: beside a field as bright as itself measures too wide and one-sided; by the junction, a
+#: side road's profile takes in the road it meets.
+GAP_FILLING = frozenset({"too wide", "one-sided and rough", "one-sided and wide"})
+
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
 
@@ -174,7 +180,8 @@ class LDResult:
         The road-segs (accepted by SF), joined across tile borders.
     rejected : tuple of RoadSeg
         What SF turned down, with reasons: all of it with ``keep_debug``,
-        else the segs rejected only for reasons in :data:`RESCUABLE`.
+        else the segs rejected only for reasons in :data:`RESCUABLE` and
+        :data:`GAP_FILLING`.
     rpaths : tuple of ndarray
         RPATHS in global pixel (row, col) (kept when asked for).
     mask : PackedMask
@@ -330,7 +337,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     # rejected segs go back too: all of them for inspection, else those the linker may still
     # use to extend a road (Appendix 2: the extended linker "also looks at *rpaths*")
     rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs
-                if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE)]
+                if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE | GAP_FILLING)]
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
     mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)

@@ -174,3 +174,19 @@ def test_which_segs_are_strong_enough_to_spare_a_spur(over, strong):
     from core.roads.job import _is_strong
 
     assert _is_strong(_scored_seg(**over)) is strong
+
+
+def test_gap_filling_reasons_per_operating_point_and_checked():
+    from dataclasses import asdict
+
+    from core.errors import InvalidParameterError
+    from core.roads.job import RoadParams
+    from core.roads.pipeline import GAP_FILLING
+
+    assert set(operating_point("balanced").gap_filling) == GAP_FILLING
+    assert set(operating_point("conservative").gap_filling) == GAP_FILLING
+    assert operating_point("complete").gap_filling == ("too wide",)  # suburban one-sided clutter
+    with pytest.raises(InvalidParameterError, match="gap_filling"):
+        RoadParams(gap_filling=("water",))
+    params = json.loads(json.dumps(asdict(operating_point("complete"))))  # as the GeoJSON carries it
+    assert params["gap_filling"] == ["too wide"]

@@ -727,3 +727,27 @@ def test_ray_hits_are_every_crossing_with_another_seg_nearest_first():
     np.testing.assert_allclose([d for d, _, _ in hits[1]], [10.0, 25.0, 32.5, 40.0], atol=1e-6)
     np.testing.assert_allclose(hits[1][1][2], [30.0, 65.0], atol=1e-6)
     assert [j for _, j, _ in hits[2]] == [2]  # the ray from seg 0 does not hit seg 0
+
+
+def _arm_and_piece(piece_to_row: float):
+    """A road (row 20), an arm stopping 50 px below it (beyond the T search) and a
+    rejected piece from 4 px past the arm's end towards the road."""
+    main, arm = _line(20, 0, 20, 199), _line(190, 100, 70, 100)
+    return main, arm, _line(66, 100, piece_to_row, 100)
+
+
+@pytest.mark.parametrize(("to_row", "as_filler", "junctions"), [
+    (21, True, 1),    # it reaches the road: the gap is closed
+    (40, True, 0),    # it stops short: a filler never leaves a new dead end
+    (40, False, 1),   # a rescuable candidate extends the arm, whose new end finds the road (T)
+])
+def test_a_gap_filling_piece_joins_an_arm_only_when_it_reaches_another_road(to_row, as_filler, junctions):
+    main, arm, piece = _arm_and_piece(to_row)
+    pieces = {"fillers": [piece]} if as_filler else {"candidates": [piece]}
+    res = link_segments([main, arm], _mask([main, arm]), SHAPE, params=P, **pieces)
+    deg = _degrees(res)
+    assert (deg == 3).sum() == junctions
+    assert res.counts.get("links_rpath", 0) == (1 if junctions else 0)
+    if junctions:
+        np.testing.assert_allclose(res.nodes[np.argmax(deg)], [20, 100], atol=1.0)
+        assert max(e.length_px for e in res.edges if 1 in (deg[e.u], deg[e.v])) > 160  # arm + piece
