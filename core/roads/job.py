@@ -215,7 +215,17 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     ``conservative`` 0.820/0.965 → 0.826/0.971; ``complete`` 0.902/0.764 →
     0.908/0.775; grid and mountain unchanged; Massachusetts at 2 m
     ``complete`` quality 0.180/0.409/0.153 → 0.181/0.410/0.153, at 4 m
-    unchanged.
+    unchanged. A verge is a candidate up to sidedness 0.9 (was 0.86,
+    ``verge_max_sidedness``): verges of 0.86–0.87 stayed 8–9 m beside their
+    dark roads, and the junctions on them just outside the 8 m tolerance
+    (rural seed 34). Graph at ``balanced``, 50 rural scenes: 0.914/0.936 →
+    0.915/0.939 (quality 0.862 → 0.866, APLS 0.643 → 0.652, junctions 456 →
+    457); the ten: quality 0.896 → 0.896, APLS 0.690 → 0.694; held-out seeds
+    0.909/0.935 → 0.910/0.936 (quality 0.857 → 0.859); ``complete``
+    0.918/0.799 → 0.918/0.803; Massachusetts at 2 m ``complete`` tile
+    10528795 quality 0.392 → 0.392 (correctness 0.458 → 0.459), the rest,
+    grid and mountain unchanged; ``conservative`` unchanged on the ten, on
+    the 50 quality 0.795 → 0.798 (APLS 0.503 → 0.509, junctions 388 → 387).
 
     Every point waives the filter's far-background asymmetry guard for segs
     at least 0.9 two-sided (``asymmetry_waived_sidedness``): frontage roads

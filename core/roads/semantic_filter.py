@@ -299,7 +299,7 @@ class SemanticFilterParams:
     texture_min_length_m: float = 100.0
     verge_shift: bool = True
     verge_max_side: float = 0.25
-    verge_max_sidedness: float = 0.86
+    verge_max_sidedness: float = 0.9
     verge_dip_m: tuple[float, float] = (4.0, 10.0)
     verge_smooth: float = 0.02
     piece_px: float = 100.0
