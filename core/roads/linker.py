@@ -301,6 +301,19 @@ class LinkerParams:
         rural junctions 100–102 and held-out 82–85. ``complete`` does
         without it: at 2 m on Massachusetts quality 0.180 → 0.176 on
         10228660 and APLS 0.059 → 0.052 on 10078735.
+    hook_depart_px : float
+        A hook turning at most 45° off a straight road is cut back to where
+        it leaves the road's line by more than this (``depart_px`` of
+        :func:`trim_hooked_ends`; 0: by ``hook_px`` only). Rural bench
+        scenes at 4 m ``balanced`` 0.926/0.964 → 0.926/0.965 (quality 0.896
+        → 0.897), junctions 103 → 104 of 121 (0.843 → 0.856: rural seed 10's
+        driveway, 36 m off before); held-out seeds quality 0.859 → 0.859,
+        junctions 86 as before; 50 rural scenes quality 0.866 → 0.866,
+        junctions 457 → 458; ``conservative`` on the ten quality 0.812 →
+        0.815, on the 50 0.798 → 0.799 (387 → 388); 3 m quality 0.786 →
+        0.787, APLS 0.557 → 0.569; grid unchanged; mountain quality 0.485 →
+        0.485 (0.480 without the 45° and straight-road bounds: hairpin bends
+        cut back to their start); Massachusetts at 4 m within 0.001.
     hairpin_deg : float
         Two ends of input segs within ``vertex_px`` of each other, pointing
         the same way to within this angle, with no third end or seg near,
@@ -377,6 +390,7 @@ class LinkerParams:
     hook_base_px: float = 12.0
     hook_turn_deg: float = 30.0
     hook_free_px: float = 4.0
+    hook_depart_px: float = 0.5
 
     def __post_init__(self) -> None:
         if self.resolution_m <= 0:
@@ -1064,7 +1078,8 @@ def _segs_near_ends(tree: shapely.STRtree, rcs: Sequence[np.ndarray], has: Seque
 
 def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: float,
                      min_turn_deg: float, max_turn_deg: float = 120.0, free_px: float = 4.0,
-                     min_keep_px: float = 10.0) -> tuple[list[np.ndarray], int]:
+                     min_keep_px: float = 10.0, depart_px: float = 0.0, depart_max_turn_deg: float = 45.0,
+                     straight_deg: float = 10.0) -> tuple[list[np.ndarray], int]:
     """Cut off the hook at a seg's free end: its last `hook_px` turning away from the road.
 
     A trace that reaches the end of what it can see of a road often turns
@@ -1076,6 +1091,14 @@ def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: 
     of the `base_px` before it, no other seg lies within `free_px` of the end
     (there, a trace curving into its road is meeting it) and `min_keep_px`
     of the seg is left. Ours, not the paper's.
+
+    With `depart_px`, a hook that turns by at most `depart_max_turn_deg` off
+    a straight road (see :func:`_departure`) is cut back to where it leaves
+    the road's line by more than `depart_px`: a turn that begins 8 px from
+    the tip, cut 4 px in, left the new end 2 px off the road and pointing
+    19° off it, and the T-junction 36 m down the road it met (rural seed
+    10). A sharper turn or a curving road is cut as before: on winding
+    mountain roads a bend cut back to its start lost its link across.
 
     Returns
     -------
@@ -1091,6 +1114,7 @@ def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: 
         lines = [LineString(rc) if len(rc) >= 2 else LineString() for rc in rcs]
         crowded = set(_segs_near_ends(shapely.STRtree(lines), rcs, has, free_px))
     cos_lo, cos_hi = math.cos(math.radians(max_turn_deg)), math.cos(math.radians(min_turn_deg))
+    cos_depart = math.cos(math.radians(depart_max_turn_deg))
     cut = 0
     for i in has:
         rc = rcs[i]
@@ -1108,11 +1132,43 @@ def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: 
             u, v = (rc[-1] if end else rc[0]) - at[0], at[0] - at[1]
             c = float(u @ v) / (float(np.hypot(*u) * np.hypot(*v)) + 1e-12)
             if cos_lo <= c <= cos_hi:
-                before, after = split_at_arc(rc, s_hook)
+                s_cut = s_hook
+                if depart_px > 0 and c >= cos_depart:
+                    s_cut = _departure(rc, arc, s_base, s_hook, end, depart_px, straight_deg)
+                before, after = split_at_arc(rc, s_cut)
                 rc = before if end else after
                 cut += 1
         rcs[i] = rc
     return rcs, cut
+
+
+def _departure(rc: np.ndarray, arc: np.ndarray, s_base: float, s_hook: float, end: int,
+               depart_px: float, straight_deg: float) -> float:
+    """Arc position where a hooked end leaves the line of its base by more than `depart_px`.
+
+    The line is that of the base's inner half; it is searched from the
+    middle of the base out to `s_hook` (the cut never lands farther out
+    than the plain one). When the inner half turns by more than
+    `straight_deg` from the stretch as long before it, the road curves
+    there and `s_hook` stands.
+    """
+    mid = 0.5 * (s_base + s_hook)
+    back = s_base - (mid - s_base)  # as far again before the base
+    if not 0.0 <= back <= float(arc[-1]):
+        return s_hook
+    z, a, b = np.column_stack([np.interp([back, s_base, mid], arc, rc[:, 0]),
+                               np.interp([back, s_base, mid], arc, rc[:, 1])])
+    v = (b - a) / max(float(np.hypot(*(b - a))), 1e-12)  # the line of the base's inner half
+    w = (a - z) / max(float(np.hypot(*(a - z))), 1e-12)
+    if float(v @ w) < math.cos(math.radians(straight_deg)):
+        return s_hook  # the road curves there: the turn is no hook's, cut no deeper
+    at = np.arange(mid, s_hook, 0.5) if end else np.arange(mid, s_hook, -0.5)
+    if not len(at):
+        return s_hook
+    pts = np.column_stack([np.interp(at, arc, rc[:, 0]), np.interp(at, arc, rc[:, 1])]) - a
+    off = np.abs(pts[:, 0] * v[1] - pts[:, 1] * v[0])
+    away = np.flatnonzero(off > depart_px)
+    return float(at[away[0]]) if len(away) else s_hook
 
 
 def trim_parallel_tails(seg_rcs: Sequence[np.ndarray], *, within_px: float, min_tail_px: float,
@@ -1340,7 +1396,8 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     hooks_cut = 0
     if p.hook_px > 0:
         rcs, hooks_cut = trim_hooked_ends(rcs, hook_px=p.hook_px, base_px=p.hook_base_px,
-                                          min_turn_deg=p.hook_turn_deg, free_px=p.hook_free_px)
+                                          min_turn_deg=p.hook_turn_deg, free_px=p.hook_free_px,
+                                          depart_px=p.hook_depart_px)
     if p.tail_trim_px > 0:
         live = [i for i in range(len(rcs)) if len(rcs[i]) >= 2 and i not in duplicates]
         trimmed, tails_cut = trim_parallel_tails(

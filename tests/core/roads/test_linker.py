@@ -751,3 +751,31 @@ def test_a_gap_filling_piece_joins_an_arm_only_when_it_reaches_another_road(to_r
     if junctions:
         np.testing.assert_allclose(res.nodes[np.argmax(deg)], [20, 100], atol=1.0)
         assert max(e.length_px for e in res.edges if 1 in (deg[e.u], deg[e.v])) > 160  # arm + piece
+
+
+def _cornered(base: np.ndarray, corner_deg: float, after_px: float) -> np.ndarray:
+    """`base` with a straight piece of `after_px` turning `corner_deg` off its last direction."""
+    d = base[-1] - base[-2]
+    a = np.arctan2(d[0], d[1]) + np.radians(corner_deg)
+    steps = np.arange(1.0, after_px + 1e-9, 1.0)[:, None]
+    return np.vstack([base, base[-1] + steps * np.array([np.sin(a), np.cos(a)])])
+
+
+def test_a_hook_off_a_straight_road_is_cut_back_to_where_it_turns():
+    from core.roads.linker import trim_hooked_ends
+
+    hooked = _cornered(_line(100, 20, 100, 80), 42.0, 6.0)  # the turn begins 6 px from the tip
+    plain, n0 = trim_hooked_ends([hooked], hook_px=4, base_px=12, min_turn_deg=30)
+    deep, n1 = trim_hooked_ends([hooked], hook_px=4, base_px=12, min_turn_deg=30, depart_px=0.5)
+    assert n0 == n1 == 1
+    assert plain[0][-1][0] - 100 == pytest.approx(2 * np.sin(np.radians(42)), abs=0.05)  # 1.3 px off
+    assert deep[0][-1][0] - 100 <= 0.7 and deep[0][-1][1] <= 81.0  # back at the corner
+    # a sharper turn, or a road already curving before it, is cut as before
+    sharp = _cornered(_line(100, 20, 100, 80), 70.0, 6.0)
+    for seg in (sharp, _cornered(_cornered(_line(100, 20, 100, 64), 12.0, 10.0), 42.0, 6.0)):
+        a, na = trim_hooked_ends([seg], hook_px=4, base_px=12, min_turn_deg=30)
+        b, nb = trim_hooked_ends([seg], hook_px=4, base_px=12, min_turn_deg=30, depart_px=0.5)
+        assert na == nb == 1 and np.array_equal(a[0], b[0])
+        loose, _ = trim_hooked_ends([seg], hook_px=4, base_px=12, min_turn_deg=30, depart_px=0.5,
+                                    depart_max_turn_deg=90, straight_deg=30)
+        assert not np.array_equal(loose[0], a[0])  # it is the bounds that keep it
