@@ -62,7 +62,6 @@ from core.roads.network import (
     build_network,
     cluster_ends,
     drop_small_components,
-    end_direction,
     end_directions,
     hairpin_pairs,
     merge_parallel_edges,
@@ -1268,36 +1267,45 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
     if not live:
         return []
     cand_ends = np.array([pool[i][k] for i in live for k in (0, -1)])  # type: ignore[index]
+    # the direction each candidate runs in, leaving the end a dead end would join it by
+    heading = -end_directions([pool[i] for i in live])  # type: ignore[misc]
+    touching: dict[int, set[int]] | None = None
+    if closing is not None:  # the segs each candidate end touches (the far ends among them)
+        pts, near = closing.query(shapely.points(cand_ends), predicate="dwithin", distance=p.touch_px)
+        touching = {}
+        for q, k in zip(pts.tolist(), near.tolist(), strict=True):
+            touching.setdefault(q, set()).add(k)
+    cos_max = math.cos(math.radians(p.max_join_turn_deg))
     kd = cKDTree(cand_ends)
+    used = np.zeros(len(live), bool)
     out = []
-    for e in np.flatnonzero(ends.dead):
-        if int(e) in taken:
+    dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
+    balls = kd.query_ball_point(ends.pos[dead], p.end_search_px) if len(dead) else []
+    for e, ball in zip(dead, balls, strict=True):
+        if not ball:
             continue
-        best = None
-        for j in kd.query_ball_point(ends.pos[e], p.end_search_px):
-            ci = live[j // 2]
-            rc = pool[ci]
-            if rc is None:
-                continue
-            rc = rc if j % 2 == 0 else rc[::-1]  # run away from the dead end
-            gap = rc[0] - ends.pos[e]
-            dist = float(np.hypot(*gap))
-            heading = -end_direction(rc, 0)  # the seg's direction leaving its near end
-            if dist > 0.5 and _turn(ends.dirs[e], gap / dist) > p.max_join_turn_deg:
-                continue
-            if _turn(ends.dirs[e], heading) > p.max_join_turn_deg:
-                continue
-            if closing is not None and not any(
-                    int(k) != ends.seg[e] for k in closing.query(shapely.Point(rc[-1]), predicate="dwithin",
-                                                                 distance=p.touch_px)):
-                continue  # its far end touches no other seg
-            if best is None or dist < best[0]:
-                best = (dist, ci, rc)
-        if best is None:
+        js = np.asarray(ball, int)
+        js = js[~used[js // 2]]
+        gap = cand_ends[js] - ends.pos[e]
+        dist = np.hypot(gap[:, 0], gap[:, 1])
+        d = ends.dirs[e]
+        toward = (gap @ d) / np.maximum(dist, 1e-12)
+        ok = ((dist <= 0.5) | (np.clip(toward, -1.0, 1.0) >= cos_max)) & (
+            np.clip(heading[js] @ d, -1.0, 1.0) >= cos_max)
+        if touching is not None:
+            own = int(ends.seg[e])
+            ok &= np.array([bool(touching.get(int(j) ^ 1, set()) - {own}) for j in js], bool)
+        if not ok.any():
             continue
-        _, ci, rc = best
+        k = int(np.flatnonzero(ok)[np.argmin(dist[ok])])
+        j = int(js[k])
+        ci = live[j // 2]
+        rc = pool[ci]
+        assert rc is not None
+        rc = rc if j % 2 == 0 else rc[::-1]  # run away from the dead end
         out.append(Link(np.vstack([ends.pos[e], rc]), "rpath", math.nan, (int(e),)))
         pool[ci] = None
+        used[j // 2] = True
         taken.add(int(e))
     return out
 
