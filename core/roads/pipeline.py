@@ -62,6 +62,11 @@ RESCUABLE = frozenset({"rough", "edge", "not smooth", "no consistent direction",
 #: side road's profile takes in the road it meets.
 GAP_FILLING = frozenset({"too wide", "one-sided and rough", "one-sided and wide"})
 
+#: Which of those segs LD hands on: one end within this of a road-seg (the linker's ``touch_m``)
+#: and the other within this many pixels of a road-seg's end (its widest end search, at
+#: ``complete``); no other can close a gap, and at 16384² there are 300,000 of them.
+GAP_FILLER_TOUCH_M, GAP_FILLER_END_PX = 8.0, 14.0
+
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
 
@@ -180,8 +185,9 @@ class LDResult:
         The road-segs (accepted by SF), joined across tile borders.
     rejected : tuple of RoadSeg
         What SF turned down, with reasons: all of it with ``keep_debug``,
-        else the segs rejected only for reasons in :data:`RESCUABLE` and
-        :data:`GAP_FILLING`.
+        else the segs rejected only for reasons in :data:`RESCUABLE`, and
+        those rejected for :data:`GAP_FILLING` ones that could close a gap
+        (``GAP_FILLER_TOUCH_M``, ``GAP_FILLER_END_PX``).
     rpaths : tuple of ndarray
         RPATHS in global pixel (row, col) (kept when asked for).
     mask : PackedMask
@@ -336,11 +342,41 @@ def _process_tile(task: _TileTask) -> _TileResult:
     accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
     # rejected segs go back too: all of them for inspection, else those the linker may still
     # use to extend a road (Appendix 2: the extended linker "also looks at *rpaths*")
-    rejected = [(s.rc + offset, s.scores, s.reasons) for s in segs
-                if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE | GAP_FILLING)]
+    fillers = [k for k, s in enumerate(segs) if not s.accepted and not set(s.reasons) <= RESCUABLE
+               and set(s.reasons) <= RESCUABLE | GAP_FILLING]
+    bridging = _bridging([s.rc for s in segs if s.accepted], [segs[k].rc for k in fillers],
+                         touch_px=GAP_FILLER_TOUCH_M / p.resolution_m, end_px=GAP_FILLER_END_PX)
+    keep = {k for k, ok in zip(fillers, bridging, strict=True) if ok}
+    rejected = [(s.rc + offset, s.scores, s.reasons) for k, s in enumerate(segs)
+                if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE or k in keep)]
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
     mask_core = np.packbits(lm.mask[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
+
+
+def _bridging(accepted: list[np.ndarray], pieces: list[np.ndarray], *, touch_px: float,
+              end_px: float) -> list[bool]:
+    """Per piece: whether one end touches a road-seg and the other lies near a road-seg's end.
+
+    Only such a piece can close a gap for the linker (see :data:`GAP_FILLING`):
+    its far end must touch another seg, its near end lie within the area
+    search of a dead end. Judged on the tile's own road-segs, halo included.
+    """
+    if not pieces:
+        return []
+    if not accepted:
+        return [False] * len(pieces)
+    lines = shapely.STRtree([shapely.LineString(rc) for rc in accepted if len(rc) >= 2])
+    ends = cKDTree(np.array([rc[k] for rc in accepted for k in (0, -1)], float))
+    a = np.array([rc[0] for rc in pieces], float)
+    b = np.array([rc[-1] for rc in pieces], float)
+    touch_a = lines.query(shapely.points(a), predicate="dwithin", distance=touch_px)[0]
+    touch_b = lines.query(shapely.points(b), predicate="dwithin", distance=touch_px)[0]
+    near_a = np.isfinite(ends.query(a, distance_upper_bound=end_px)[0])
+    near_b = np.isfinite(ends.query(b, distance_upper_bound=end_px)[0])
+    ta, tb = np.zeros(len(pieces), bool), np.zeros(len(pieces), bool)
+    ta[touch_a], tb[touch_b] = True, True
+    return ((ta & near_b) | (tb & near_a)).tolist()
 
 
 def _finer(grid: Grid) -> Grid:

@@ -170,3 +170,15 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
     assert all(off_road(b.geometry) > 6 and off_road(a.geometry) < 3 for a, b in pairs)
     same = [a.geometry.equals(b.geometry) for a, b in zip(moved, kept, strict=True) if not a.scores.shift_px]
     assert same and all(same)
+
+
+def test_ld_hands_on_only_the_gap_filling_segs_that_could_close_a_gap():
+    from core.roads.pipeline import _bridging
+
+    road = np.column_stack([np.full(60, 20.0), np.arange(60.0)])  # row 20, cols 0-59
+    arm = np.column_stack([np.arange(100.0, 60.0, -1.0), np.full(40, 30.0)])  # ends at row 61
+    pieces = [np.column_stack([np.arange(58.0, 21.0, -1.0), np.full(37, 30.0)]),  # arm end -> road
+              np.column_stack([np.arange(58.0, 40.0, -1.0), np.full(18, 30.0)]),  # stops short
+              np.column_stack([np.arange(140.0, 121.0, -1.0), np.full(19, 30.0)])]  # far from both
+    assert _bridging([road, arm], pieces, touch_px=2.0, end_px=10.0) == [True, False, False]
+    assert _bridging([], pieces, touch_px=2.0, end_px=10.0) == [False, False, False]
