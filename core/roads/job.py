@@ -53,6 +53,7 @@ from core.roads.pipeline import (
     PackedMask,
     RoadSeg,
     delineate_segments,
+    fills_gaps,
 )
 from core.roads.ragged import Polylines
 
@@ -315,7 +316,7 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      hook_px=0.0)
     return RoadParams(ld=replace(ld, sf=sf), linker=lk, operating_point=name,
                       second_resolution_m=second_resolution_m,
-                      gap_filling=("too wide",) if name == "complete" else tuple(sorted(GAP_FILLING)))
+                      gap_filling=("too wide",) if name == "complete" else RoadParams.gap_filling)
 
 
 @dataclass(frozen=True, eq=False)
@@ -418,9 +419,7 @@ def extract_roads(
         progress("linking", 0, 1)
     strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
-    filling = set(p.gap_filling)
-    fillers = [s.rc for s in ld.rejected
-               if set(s.reasons) & filling and set(s.reasons) <= RESCUABLE | filling]
+    fillers = [s.rc for s in ld.rejected if fills_gaps(s.reasons, set(p.gap_filling))]
     looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
     weights = [s.scores.snr * min(1.0, s.scores.contrast_consistency) * s.scores.length_px
                for s in ld.segments] + [0.0] * (len(seg_rcs) - len(ld.segments))

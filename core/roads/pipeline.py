@@ -62,6 +62,16 @@ RESCUABLE = frozenset({"rough", "edge", "not smooth", "no consistent direction",
 #: side road's profile takes in the road it meets.
 GAP_FILLING = frozenset({"too wide", "one-sided and rough", "one-sided and wide"})
 
+def fills_gaps(reasons: Sequence[str], filling: frozenset[str] | set[str] = GAP_FILLING) -> bool:
+    """Whether a seg rejected for `reasons` may close a gap and nothing else.
+
+    Some reason is in `filling` (a subset of :data:`GAP_FILLING`), the rest
+    are :data:`RESCUABLE`.
+    """
+    why = set(reasons)
+    return bool(why & filling) and why <= RESCUABLE | filling
+
+
 #: Which of those segs LD hands on: one end within this of a road-seg (the linker's ``touch_m``)
 #: and the other within this many pixels of a road-seg's end (its widest end search, at
 #: ``complete``); no other can close a gap, and at 16384² there are 300,000 of them.
@@ -342,8 +352,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     accepted = [(s.rc + offset, s.scores) for s in segs if s.accepted]
     # rejected segs go back too: all of them for inspection, else those the linker may still
     # use to extend a road (Appendix 2: the extended linker "also looks at *rpaths*")
-    fillers = [k for k, s in enumerate(segs) if not s.accepted and not set(s.reasons) <= RESCUABLE
-               and set(s.reasons) <= RESCUABLE | GAP_FILLING]
+    fillers = [k for k, s in enumerate(segs) if not s.accepted and fills_gaps(s.reasons)]
     bridging = _bridging([s.rc for s in segs if s.accepted], [segs[k].rc for k in fillers],
                          touch_px=GAP_FILLER_TOUCH_M / p.resolution_m, end_px=GAP_FILLER_END_PX)
     keep = {k for k, ok in zip(fillers, bridging, strict=True) if ok}
