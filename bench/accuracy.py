@@ -162,18 +162,22 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
     for name in realdata.MASSACHUSETTS:
         tile = realdata.massachusetts(name)
         row: dict[str, Any] = {}
-        for res, op in {(resolution, operating_point_name), *REAL_SETTINGS}:
+        for res, op in sorted({(resolution, operating_point_name), *REAL_SETTINGS}):
             row[f"{res:g}m_{op}"] = evaluate_job(tile.image, tile.reference, tile.reference_crs,
                                                  tile.dont_evaluate, resolution=res, operating_point_name=op,
                                                  also_at_m=8.0)
         row["skimage_baseline"] = skimage_baseline(tile)
         out[tile.name] = row
     vegas = realdata.spacenet_vegas()
-    out[vegas.name] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
-                                   resolution=2.0, operating_point_name=operating_point_name, also_at_m=8.0)
-    out[vegas.name]["skimage_baseline"] = skimage_baseline(vegas)
-    out[vegas.name]["note"] = ("0.3 m chip of 390 m: run at the finest LD resolution (2 m); the baseline "
-                               "on the chip warped to 1 m UTM")
+    row = {}
+    # the chip is 390 m across: the finest LD resolution, with the asked-for operating point and
+    # the same settings as the Massachusetts tiles
+    for res, op in sorted({(2.0, operating_point_name), *REAL_SETTINGS}):
+        row[f"{res:g}m_{op}"] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
+                                             resolution=res, operating_point_name=op, also_at_m=8.0)
+    row["skimage_baseline"] = skimage_baseline(vegas)
+    row["note"] = "0.3 m chip of 390 m; the baseline on the chip warped to 1 m UTM"
+    out[vegas.name] = row
     return out
 
 
