@@ -405,7 +405,9 @@ def extract_roads(
     def tile_progress(stage: str) -> Callable[[int, int], None]:
         return lambda done, total: progress(stage, done, total) if progress else None
 
-    ld = delineate_segments(image, params=p.ld, assume_crs=assume_crs, workers=workers,
+    # LD hands on only the gap-filling segs this linker could take
+    ld_params = replace(p.ld, filler_touch_m=p.linker.touch_m, filler_end_px=p.linker.end_search_px)
+    ld = delineate_segments(image, params=ld_params, assume_crs=assume_crs, workers=workers,
                             executor=executor, keep_debug=keep_debug, progress=tile_progress("LD tiles"))
     seg_rcs = [s.rc for s in ld.segments]
     if p.second_resolution_m is not None:

@@ -72,11 +72,6 @@ def fills_gaps(reasons: Sequence[str], filling: frozenset[str] | set[str] = GAP_
     return bool(why & filling) and why <= RESCUABLE | filling
 
 
-#: Which of those segs LD hands on: one end within this of a road-seg (the linker's ``touch_m``)
-#: and the other within this many pixels of a road-seg's end (its widest end search, at
-#: ``complete``); no other can close a gap, and at 16384² there are 300,000 of them.
-GAP_FILLER_TOUCH_M, GAP_FILLER_END_PX = 8.0, 14.0
-
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
 
@@ -94,6 +89,14 @@ class LDParams:
         Tile core size and the context read around it.
     mask, mst, paths, sf
         Stage parameters.
+    filler_touch_m, filler_end_px : float
+        Which segs rejected for :data:`GAP_FILLING` reasons LD hands on: one
+        end within `filler_touch_m` of a road-seg and the other within
+        `filler_end_px` of a road-seg's end. No other can close a gap (the
+        linker takes such a seg from a dead end within its ``end_search_px``
+        to a seg within its ``touch_m``), and at 16384² there are 300,000 of
+        them. :func:`core.roads.job.extract_roads` sets both from its
+        ``LinkerParams``; the defaults are the linker's at ``complete``.
     """
 
     resolution_m: float = 4.0
@@ -103,6 +106,8 @@ class LDParams:
     mst: MSTParams = field(default_factory=MSTParams)
     paths: PathParams = field(default_factory=PathParams)
     sf: SemanticFilterParams = field(default_factory=SemanticFilterParams)
+    filler_touch_m: float = 8.0
+    filler_end_px: float = 14.0
 
     def __post_init__(self) -> None:
         lo, hi = RESOLUTION_RANGE_M
@@ -113,6 +118,9 @@ class LDParams:
             raise InvalidParameterError(f"tile_px must be a multiple of 8, >= 128, got {self.tile_px}")
         if self.halo_px < self.mask.halo_px:
             raise InvalidParameterError(f"halo_px must be >= {self.mask.halo_px} (the filters' reach)")
+        if not (self.filler_touch_m >= 0 and self.filler_end_px >= 0):
+            raise InvalidParameterError(f"filler_touch_m and filler_end_px must be >= 0, got "
+                                        f"{self.filler_touch_m}, {self.filler_end_px}")
 
 
 @dataclass(frozen=True)
@@ -197,7 +205,7 @@ class LDResult:
         What SF turned down, with reasons: all of it with ``keep_debug``,
         else the segs rejected only for reasons in :data:`RESCUABLE`, and
         those rejected for :data:`GAP_FILLING` ones that could close a gap
-        (``GAP_FILLER_TOUCH_M``, ``GAP_FILLER_END_PX``).
+        (``LDParams.filler_touch_m``, ``filler_end_px``).
     rpaths : tuple of ndarray
         RPATHS in global pixel (row, col) (kept when asked for).
     mask : PackedMask
@@ -354,7 +362,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     # use to extend a road (Appendix 2: the extended linker "also looks at *rpaths*")
     fillers = [k for k, s in enumerate(segs) if not s.accepted and fills_gaps(s.reasons)]
     bridging = _bridging([s.rc for s in segs if s.accepted], [segs[k].rc for k in fillers],
-                         touch_px=GAP_FILLER_TOUCH_M / p.resolution_m, end_px=GAP_FILLER_END_PX)
+                         touch_px=p.filler_touch_m / p.resolution_m, end_px=p.filler_end_px)
     keep = {k for k, ok in zip(fillers, bridging, strict=True) if ok}
     rejected = [(s.rc + offset, s.scores, s.reasons) for k, s in enumerate(segs)
                 if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE or k in keep)]
