@@ -220,7 +220,18 @@ class SemanticFilterParams:
         water test off.
     water_side_ratio : float
         A light seg beside water is a bank only when its other side is at
-        least this many times brighter than the water side.
+        least this many times brighter than the water side. 2.2 rather
+        than 2.5: the light strip between a river and a forest has the dark
+        forest on its land side, 2.3–2.4 times the water (two banks of 290
+        and 180 m kept at 2.5, on seeds 12 and 35), while a mountain road
+        beside a shadowed slope measured 2.1 (lost at 2.0). At 4 m
+        ``balanced``, seeds 11–20 0.910/0.937 → 0.910/0.939 (quality 0.859
+        → 0.861, APLS 0.655 → 0.657), 50 scenes correctness 0.9393 →
+        0.9435 (quality 0.8661 → 0.8695, APLS 0.6520 → 0.6547, junctions
+        unchanged);
+        ``complete`` on the ten bench scenes quality 0.752 → 0.756; the
+        ten bench scenes at ``balanced`` and ``conservative``, the grids,
+        the mountain scenes and the Massachusetts tiles unchanged.
     water_band_m : (float, float)
         The band beside the seg, in metres from its centre line (at least
         2 px from it at coarse resolutions).
@@ -291,7 +302,7 @@ class SemanticFilterParams:
     narrow_roughness_factor: float = 1.6
     profile_half_px: float = 8.0
     max_water_level: float = 0.06
-    water_side_ratio: float = 2.5
+    water_side_ratio: float = 2.2
     water_band_m: tuple[float, float] = (6.0, 24.0)
     max_texture: float = float("inf")
     texture_noise_ratio: float = 2.0

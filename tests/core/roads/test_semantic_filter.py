@@ -74,6 +74,23 @@ def test_river_bank_rejected_as_water_and_road_in_forest_kept():
     assert any(s.accepted for s in _near(segs, 118))
 
 
+@pytest.mark.parametrize("dark, land, bank", [(0.03, 0.105, True), (0.035, 0.11, False)])
+def test_bank_beside_a_dark_forest_is_water_a_road_by_a_shadow_is_not(dark, land, bank):
+    """The land side of a bank may be forest, 2.3 times the water; a shadowed slope is nearer 2.1."""
+    rng = np.random.default_rng(3)
+    img = np.full((200, 300), land, np.float32) + rng.normal(0, 0.02, (200, 300)).astype(np.float32)
+    img[120:140] = dark + rng.normal(0, 0.01, (20, 300))  # 80 m of water, or a slope's shadow
+    img += 0.25 * (np.abs(np.arange(200)[:, None] - 118) < 1.25)  # the light line along it
+    segs, _ = _run(img)
+    line = _near(segs, 118)
+    assert line and line[0].scores.water_side < 0.06
+    ratio = line[0].scores.water_other_side / line[0].scores.water_side
+    assert (ratio > 2.2) is bank
+    assert all(("water" in s.reasons) is bank for s in line)
+    # the earlier bound of 2.5 kept both
+    assert all("water" not in s.reasons for s in _near(_run(img, water_side_ratio=2.5)[0], 118))
+
+
 def test_light_road_between_dark_fields_is_not_a_bank():
     """A scene dark all over: a side at 0.05 is not water when the other side is not much brighter."""
     rng = np.random.default_rng(5)
