@@ -204,7 +204,24 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     (quality 0.826 → 0.830, APLS 0.563 → 0.568); ``complete`` 0.902/0.747 →
     0.902/0.764 (held-out 0.903/0.749 → 0.903/0.762); ``conservative``,
     grid, mountain and the Massachusetts tiles (whose roads are light)
-    unchanged.
+    unchanged. ``balanced`` and ``conservative`` now take 0.025: over 50
+    rural scenes the dark road-segs of 100 m or more at texture 0.026–0.030
+    were all off the roads (0.58 km), and 0.025 kept the mountain scenes
+    as they were (0.023 lost them 0.004 of quality). At 4 m ``balanced``:
+    the ten bench scenes 0.926/0.965 → 0.928/0.967 (quality 0.897 →
+    0.901, APLS 0.695 → 0.703), held-out seeds 0.910/0.939 → 0.910/0.944
+    (quality 0.861 → 0.866, APLS 0.657 → 0.663; junctions 86 of 108
+    either way), 50 scenes 0.915/0.944 → 0.916/0.946 (quality 0.870 →
+    0.872, junctions 458 either way); ``conservative`` quality 0.815 →
+    0.816, APLS 0.496 → 0.513 (held-out quality 0.801 → 0.805); grid,
+    the 3 m runs (2 m images are not twice as fine) and the Massachusetts
+    tiles at 4 m unchanged. ``complete`` keeps 0.03: on Massachusetts at 2 m
+    0.027 cost tile 10528795 quality 0.392 → 0.391. The same bound tells
+    the verge shift (below) that a side is forest (``verge_forest``); most
+    of the gain on the ten is the shift's: with it left at 0.03 they were
+    unchanged, the held-out seeds 0.909/0.942 (85 junctions) and the 50
+    0.915/0.945 (457). At 0.025 it also moved one light line 630 m from any
+    road (seed 3), which is off the roads either way.
 
     With the same finer image the filter moves lit verges onto their roads
     (``verge_shift``, on at every point): the lines it moved on ten rural
@@ -296,19 +313,19 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      min_contrast_consistency=0.6, min_sidedness=0.6, max_asymmetry=2.0,
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
                      max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03, asymmetry_waived_sidedness=0.9,
+                     max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
                      corridor_min_ridges=0.1)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
-                     max_texture=0.03, asymmetry_waived_sidedness=0.9,
+                     max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
                      corridor_min_ridges=0.1)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,
                      min_contrast_consistency=0.4, min_sidedness=0.4, max_asymmetry=4.0,
-                     max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03,
+                     max_roughness_one_sided=0.14, max_width_m=20.0, max_texture=0.03, verge_forest=0.03,
                      asymmetry_waived_sidedness=0.9, corridor_min_ridges=0.1)
         lk = replace(lk, evidence_density=0.5, min_component_m=300.0, focused_search_px=60.0,
                      end_search_px=14.0, tangent_search_px=25.0, oblique_t_deg=0.0, tangent_ambiguity=3.0,

@@ -252,11 +252,13 @@ class SemanticFilterParams:
         :func:`_verge_shifts`): along a road through a forest the strip of
         grass between the dark asphalt and the trees is lit on the sun's
         side and is a cleaner light line than the road is a dark one.
-    verge_max_side, verge_max_sidedness, verge_dip_m, verge_smooth : float
+    verge_max_side, verge_max_sidedness, verge_dip_m, verge_smooth, verge_forest : float
         Its bounds: the brighter side band of a candidate (dark
         surroundings), its sidedness (not clearly two-sided), how far out
-        the road's dark centre may lie (metres), and the texture under which
-        that side is a road surface.
+        the road's dark centre may lie (metres), the texture under which
+        that side is a road surface and the texture over which the other
+        side is a forest (the operating points set it with `max_texture`;
+        see :func:`core.roads.job.operating_point`).
     piece_px, piece_min_px : float
         A seg of at least ``piece_min_px`` rejected only for
         :data:`PIECEWISE` reasons is judged again in pieces of at most
@@ -313,6 +315,7 @@ class SemanticFilterParams:
     verge_max_sidedness: float = 0.9
     verge_dip_m: tuple[float, float] = (4.0, 10.0)
     verge_smooth: float = 0.02
+    verge_forest: float = 0.03
     piece_px: float = 100.0
     piece_min_px: float = 120.0
 
@@ -331,8 +334,10 @@ class SemanticFilterParams:
             raise InvalidParameterError("need 0 <= water_band_m[0] < water_band_m[1]")
         if self.max_water_level < 0 or self.water_side_ratio < 1:
             raise InvalidParameterError("need max_water_level >= 0 and water_side_ratio >= 1")
-        if not 0 < self.verge_dip_m[0] < self.verge_dip_m[1] or self.verge_smooth < 0:
-            raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1] and verge_smooth >= 0")
+        if not (0 < self.verge_dip_m[0] < self.verge_dip_m[1] and self.verge_smooth >= 0
+                and self.verge_forest >= 0):
+            raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1], verge_smooth >= 0 and "
+                                        "verge_forest >= 0")
         if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
                 and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
             raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
@@ -687,7 +692,7 @@ def _verge_shifts(rcs: list[np.ndarray], image: np.ndarray, fine: np.ndarray | N
     brightness less 0.3 of that drop (a wide light road with two bright
     edges has its other edge as bright). The road is the side whose dip, read at twice the
     resolution, is smooth (texture under ``verge_smooth``) while the other
-    side's is mottled (over ``max_texture``: the forest); the seg moves onto
+    side's is mottled (over ``verge_forest``: the forest); the seg moves onto
     that dip. Without the finer image nothing moves.
     """
     out = np.zeros(len(rcs))
@@ -721,7 +726,7 @@ def _verge_shifts(rcs: list[np.ndarray], image: np.ndarray, fine: np.ndarray | N
     # the road is the smooth side (at twice the resolution), the forest the mottled one
     tex = np.stack([_texture(sub, fine, resolution_m, p.texture_band_m, dips[:, m]) for m in (0, 1)], axis=1)
     for m in (0, 1):
-        move = ok[:, m] & (tex[:, m] < p.verge_smooth) & (tex[:, 1 - m] > p.max_texture)
+        move = ok[:, m] & (tex[:, m] < p.verge_smooth) & (tex[:, 1 - m] > p.verge_forest)
         out[cand[move]] = dips[move, m]
     return out
 

@@ -165,7 +165,10 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
     def off_road(g):
         at = np.linspace(0, 1, 11)
         return float(np.median([road.distance(g.interpolate(t, normalized=True)) for t in at]))
-    pairs = [(a, b) for a, b in zip(moved, kept, strict=True) if a.scores.shift_px]
+    # the segs that moved beside a road were its verges and are now on it; a light line far from
+    # every road may move too (beside a forest at 0.025): it is off the roads either way
+    pairs = [(a, b) for a, b in zip(moved, kept, strict=True)
+             if a.scores.shift_px and off_road(b.geometry) < 50]
     assert pairs and sum(a.geometry.length for a, _ in pairs) > 100
     assert all(off_road(b.geometry) > 6 and off_road(a.geometry) < 3 for a, b in pairs)
     same = [a.geometry.equals(b.geometry) for a, b in zip(moved, kept, strict=True) if not a.scores.shift_px]

@@ -122,6 +122,12 @@ def test_water_line_rejected_but_asphalt_and_a_bridge_kept():
     assert sum(s.scores.length_px for s in bridge if s.accepted) > 50
 
 
+def test_bad_verge_bounds_refused():
+    for bad in ({"verge_dip_m": (10.0, 4.0)}, {"verge_smooth": -0.01}, {"verge_forest": -0.01}):
+        with pytest.raises(InvalidParameterError, match="verge"):
+            SemanticFilterParams(**bad)
+
+
 def test_bad_water_band_refused():
     with pytest.raises(InvalidParameterError):
         SemanticFilterParams(water_band_m=(10.0, 5.0))
