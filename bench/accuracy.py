@@ -153,6 +153,17 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
 REAL_SETTINGS = ((4.0, "balanced"), (2.0, "complete"))
 
 
+def _real_row(tile: Any, settings: set[tuple[float, str]]) -> dict[str, Any]:
+    """One real tile: the job at each (resolution, operating point), in order, and the baseline."""
+    row: dict[str, Any] = {}
+    for res, op in sorted(settings):
+        row[f"{res:g}m_{op}"] = evaluate_job(tile.image, tile.reference, tile.reference_crs,
+                                             tile.dont_evaluate, resolution=res, operating_point_name=op,
+                                             also_at_m=8.0)
+    row["skimage_baseline"] = skimage_baseline(tile)
+    return row
+
+
 def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
     import realdata
 
@@ -161,23 +172,12 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for name in realdata.MASSACHUSETTS:
         tile = realdata.massachusetts(name)
-        row: dict[str, Any] = {}
-        for res, op in sorted({(resolution, operating_point_name), *REAL_SETTINGS}):
-            row[f"{res:g}m_{op}"] = evaluate_job(tile.image, tile.reference, tile.reference_crs,
-                                                 tile.dont_evaluate, resolution=res, operating_point_name=op,
-                                                 also_at_m=8.0)
-        row["skimage_baseline"] = skimage_baseline(tile)
-        out[tile.name] = row
+        out[tile.name] = _real_row(tile, {(resolution, operating_point_name), *REAL_SETTINGS})
     vegas = realdata.spacenet_vegas()
-    row = {}
     # the chip is 390 m across: the finest LD resolution, with the asked-for operating point and
     # the same settings as the Massachusetts tiles
-    for res, op in sorted({(2.0, operating_point_name), *REAL_SETTINGS}):
-        row[f"{res:g}m_{op}"] = evaluate_job(vegas.image, vegas.reference, vegas.reference_crs, [],
-                                             resolution=res, operating_point_name=op, also_at_m=8.0)
-    row["skimage_baseline"] = skimage_baseline(vegas)
-    row["note"] = "0.3 m chip of 390 m; the baseline on the chip warped to 1 m UTM"
-    out[vegas.name] = row
+    out[vegas.name] = _real_row(vegas, {(2.0, operating_point_name), *REAL_SETTINGS})
+    out[vegas.name]["note"] = "0.3 m chip of 390 m; the baseline on the chip warped to 1 m UTM"
     return out
 
 
