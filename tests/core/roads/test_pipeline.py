@@ -171,6 +171,8 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
              if a.scores.shift_px and off_road(b.geometry) < 50]
     assert pairs and sum(a.geometry.length for a, _ in pairs) > 100
     assert all(off_road(b.geometry) > 6 and off_road(a.geometry) < 3 for a, b in pairs)
+    far = [a for a, b in zip(moved, kept, strict=True) if a.scores.shift_px and off_road(b.geometry) >= 50]
+    assert all(off_road(a.geometry) >= 40 and a.geometry.length < 50 for a in far)  # stays off the roads
     same = [a.geometry.equals(b.geometry) for a, b in zip(moved, kept, strict=True) if not a.scores.shift_px]
     assert same and all(same)
 
