@@ -275,6 +275,23 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     sides' brightness, suburban strips between lit roofs and lawns came in
     (Massachusetts at 4 m, tile 10078735: correctness 0.775 → 0.614).
 
+    ``balanced`` and ``conservative`` spare narrow dark tracks that are
+    rough only in contrast (``narrow_dark_min_snr`` 3.0, the SNR of a strong
+    seg; :class:`core.roads.semantic_filter.SemanticFilterParams`): of the
+    missing arms at junctions on 50 rural scenes, most were 3–6 m tracks
+    rejected as rough where field stripes crossed them. Graph at 4 m
+    ``balanced``: the ten bench scenes 0.928/0.967 → 0.935/0.964 (quality
+    0.901 → 0.904, APLS 0.703 → 0.708, junctions 104 → 105 of 121),
+    held-out seeds 0.910/0.944 → 0.923/0.945 (quality 0.866 → 0.878, APLS
+    0.663 → 0.673, junctions 86 → 88 of 108), 50 scenes 0.916/0.946 →
+    0.925/0.945 (quality 0.872 → 0.880, APLS 0.659 → 0.668, junctions 458
+    → 467 of 589); ``conservative`` on the 50 0.822/0.967 → 0.826/0.967
+    (junctions 388 → 394); mountain quality 0.485 → 0.486; grid, the 3 m
+    runs and the Massachusetts tiles and Vegas chip unchanged. ``complete``
+    leaves it off: its roughness bounds already take in most of these, and
+    at SNR 5 the 50 scenes lost a junction and 0.001 of APLS, at SNR 3 the
+    Massachusetts tile 10528795 at 2 m 0.392 → 0.389 of quality.
+
     Segs the filter rejected as too wide or as one-sided (rough or wide) may
     close a gap between two roads' segs (``RoadParams.gap_filling``; the
     linker's ``fillers``): a side road beside a field as bright as itself
@@ -314,13 +331,13 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_roughness_one_sided=0.05, clear_sidedness=0.875, max_width_m=16.0,
                      max_arc_rms_px=1.2, narrow_roughness_factor=2.2, max_width_one_sided_dark_m=14.0,
                      max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
-                     corridor_min_ridges=0.1)
+                     corridor_min_ridges=0.1, narrow_dark_min_snr=3.0)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
                      strong_spur_m=120.0, strong_component_m=800.0)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
                      max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
-                     corridor_min_ridges=0.1)
+                     corridor_min_ridges=0.1, narrow_dark_min_snr=3.0)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,

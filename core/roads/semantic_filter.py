@@ -212,6 +212,22 @@ class SemanticFilterParams:
         so the sensor noise alone makes it look rougher. On six rural
         scenes at 4 m this kept 0.807 → 0.827 of the reference in the segs
         for 0.927 → 0.923 correctness; the Massachusetts tiles were unchanged.
+    narrow_dark_min_snr, narrow_dark_max_roughness : float
+        A dark seg narrower than `narrow_px` whose line response is strong
+        (mean SNR at least `narrow_dark_min_snr`), whose centre line is
+        smooth on the finer image (texture within the `max_texture` bound)
+        and whose roughness is at most `narrow_dark_max_roughness` is not
+        rejected as ``"rough"``: a 3–6 m track across a striped or patchy
+        field is one LD pixel wide, and the field's stripes and patches
+        crossing it make its contrast vary along it, while a tree row that
+        rough is mottled at crown scale and fails the texture bound. Ours,
+        not the paper's. Off (inf) unless the operating point sets it, and
+        only where the texture is measured (an image at least twice as fine
+        as LD). Among the segs rejected as rough only on 50 rural scenes at
+        4 m, the narrow, dark, smooth ones at SNR 3 or more lay 5.5 km on
+        roads and 0.19 km off them; under SNR 3 they lay 0.16 km on and
+        5.4 km off. See :func:`core.roads.job.operating_point` for what the
+        graph gained.
     profile_half_px : float
         Half-length of the cross profiles.
     max_water_level : float
@@ -302,6 +318,8 @@ class SemanticFilterParams:
     roughness_band_m: tuple[float, float] = (1.0, 8.0)
     narrow_px: float = 1.75
     narrow_roughness_factor: float = 1.6
+    narrow_dark_min_snr: float = float("inf")
+    narrow_dark_max_roughness: float = 0.35
     profile_half_px: float = 8.0
     max_water_level: float = 0.06
     water_side_ratio: float = 2.2
@@ -338,6 +356,8 @@ class SemanticFilterParams:
                 and self.verge_forest >= 0):
             raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1], verge_smooth >= 0 and "
                                         "verge_forest >= 0")
+        if not (self.narrow_dark_min_snr >= 0 and self.narrow_dark_max_roughness >= 0):
+            raise InvalidParameterError("need narrow_dark_min_snr >= 0 and narrow_dark_max_roughness >= 0")
         if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
                 and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
             raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
@@ -871,6 +891,12 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
     ]
     failed = np.stack([t for _, t in tests], axis=1)
     names = [n for n, _ in tests]
+    # a one-pixel track across a striped field: strong, smooth at crown scale, rough only in contrast
+    # (NaN texture, where it is not measured, never waives)
+    track = ((b.polarity < 0) & (b.width_m / resolution_m < p.narrow_px)
+             & (b.snr >= p.narrow_dark_min_snr) & (b.roughness <= p.narrow_dark_max_roughness)
+             & (b.texture <= max(p.max_texture, texture_floor)))
+    failed[track, names.index("rough")] = False
     # a row of tree crowns: dark, long and mottled at crown scale well above the noise; a
     # textured seg is not a candidate the linker may extend a road along (a canopy patch over
     # a road is shorter than texture_min_length_m)

@@ -299,17 +299,19 @@ def _crown_scene():
     for row, sign in ((40, -1), (100, -1), (140, 1)):
         img += sign * 0.3 * (np.abs(yy - row) < 1.25)
     fine = np.kron(img, np.ones((2, 2), np.float32))
+    fine += _crowns(40) - _crowns(140)
+    return img, fine
+
+
+def _crowns(row):
+    """On the 320 × 600 fine image: crowns every 4.5 fine px (9 m) along LD row `row`, 0 elsewhere."""
     rng = np.random.default_rng(0)
     fy, fx = np.mgrid[:320, :600]
     mottle = np.zeros((320, 600), np.float32)
     for c in np.arange(4, 596, 4.5):
         c, d = c + rng.uniform(-0.6, 0.6), rng.uniform(0.1, 0.3)
         mottle = np.maximum(mottle, d * np.exp(-((fx - c) ** 2) / (2 * 1.5 ** 2)).astype(np.float32))
-
-    def band(row):
-        return np.abs(fy - (2 * row + 0.5)) < 2.5
-    fine += np.where(band(40), mottle, 0) - np.where(band(140), mottle, 0)
-    return img, fine
+    return np.where(np.abs(fy - (2 * row + 0.5)) < 2.5, mottle, 0)
 
 
 def _line(segs, row):
@@ -342,6 +344,42 @@ def test_pixel_noise_alone_does_not_make_a_road_textured():
     assert all(s.reasons == ("textured",) for s in road)
     kept = _line(_run_fine(img, noisy, fine_noise=0.12, max_texture=0.03), 100)
     assert kept and all(s.accepted for s in kept)  # ...but not twice what the noise level predicts
+
+
+def _striped_track(half_px=0.6):
+    """A dark track at row 40 whose contrast swings ±60 % every 12 px (48 m) as field stripes cross it,
+    and a plain one at row 100; the fine image is the coarse one doubled, smooth at crown scale."""
+    img = _background((160, 300), seed=2, noise=0.01)
+    yy, xx = np.mgrid[:160, :300]
+    img -= 0.10 * (1 + 0.6 * np.sin(2 * np.pi * xx / 12.0)) * (np.abs(yy - 40.3) < half_px)
+    img -= 0.10 * (np.abs(yy - 100.3) < 0.6)
+    return img, np.kron(img, np.ones((2, 2), np.float32))
+
+
+def test_narrow_dark_track_across_stripes_is_not_rough_a_crown_row_or_a_wide_line_is():
+    img, fine = _striped_track()
+    plain = _run_fine(img, fine, max_texture=0.025)
+    track = _line(plain, 40)
+    assert track and all(s.reasons == ("rough",) for s in track)
+    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px and s.scores.snr > 3.0
+               and s.scores.texture < 0.025 for s in track)
+    assert _line(plain, 100) and all(s.accepted for s in _line(plain, 100))
+    kept = _line(_run_fine(img, fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    assert kept and all(s.accepted for s in kept) and sum(s.scores.length_px for s in kept) > 250
+    # not when its line response is weaker than the bound, nor beyond the roughness bound
+    for kw in ({"narrow_dark_min_snr": 20.0}, {"narrow_dark_min_snr": 3.0, "narrow_dark_max_roughness": 0.2}):
+        assert all("rough" in s.reasons for s in _line(_run_fine(img, fine, max_texture=0.025, **kw), 40))
+    # not without the finer image (no texture measured) ...
+    assert all("rough" in s.reasons for s in _line(_run_fine(img, None, max_texture=0.025,
+                                                             narrow_dark_min_snr=3.0), 40))
+    # ... nor when that image shows crowns along it, nor for a 12 m line
+    row = _line(_run_fine(img, fine + _crowns(40), max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    assert row and all("rough" in s.reasons and "textured" in s.reasons for s in row)
+    wide, wide_fine = _striped_track(half_px=1.6)
+    row = _line(_run_fine(wide, wide_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    assert row and all(s.reasons == ("rough",) and s.scores.width_m >= 8.0 for s in row)
+    with pytest.raises(InvalidParameterError):
+        SemanticFilterParams(narrow_dark_min_snr=-1.0)
 
 
 def test_fine_image_must_be_twice_the_image():
