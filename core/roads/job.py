@@ -56,6 +56,7 @@ from core.roads.pipeline import (
     fills_gaps,
 )
 from core.roads.ragged import Polylines
+from core.roads.semantic_filter import SemanticFilterParams
 
 __all__ = ["OPERATING_POINTS", "RoadParams", "RoadsResult", "extract_roads", "operating_point"]
 
@@ -453,7 +454,8 @@ def extract_roads(
     t1 = time.perf_counter()
     if progress:
         progress("linking", 0, 1)
-    strong = [_is_strong(s) for s in ld.segments] + [False] * (len(seg_rcs) - len(ld.segments))
+    strong = [_is_strong(s, p.ld.sf, p.ld.resolution_m) for s in ld.segments] \
+        + [False] * (len(seg_rcs) - len(ld.segments))
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
     fillers = [s.rc for s in ld.rejected if fills_gaps(s.reasons, set(p.gap_filling))]
     looks = [(s.scores.polarity, s.scores.width_m) for s in ld.segments]
@@ -477,7 +479,7 @@ def extract_roads(
 # ---------------------------------------------------------------------------- grading the edges
 
 
-def _is_strong(s: RoadSeg) -> bool:
+def _is_strong(s: RoadSeg, sf: SemanticFilterParams | None = None, resolution_m: float = 4.0) -> bool:
     """A road-seg whose own evidence is strong: a clear, consistent, smooth line.
 
     The linker spares spurs and isolated pieces made of strong segs (see
@@ -502,10 +504,25 @@ def _is_strong(s: RoadSeg) -> bool:
     ``conservative`` junction recall 0.712 → 0.718, ``complete`` 0.767 →
     0.773; grid unchanged; mountain quality 0.481 → 0.485 (correctness
     0.865 → 0.856); Massachusetts unchanged.
+
+    A dark seg narrower than the filter's ``narrow_px`` may be rougher by
+    its ``narrow_roughness_factor`` (0.16 at 1.6), as in the filter's own
+    roughness tests: the narrow dark tracks it keeps since
+    ``narrow_dark_min_snr`` measured 0.100–0.128 as spurs, and were lost
+    with their junctions. 50 rural scenes at 4 m ``balanced`` 0.925/0.945 →
+    0.926/0.945 (quality 0.880 → 0.881, APLS 0.668 → 0.668, junctions 467
+    → 470 of 589); ``conservative`` junctions 394 → 396, ``complete`` 443
+    → 445 (quality 0.7465 → 0.7471); the ten bench scenes' junctions, grid,
+    mountain and the real tiles unchanged. Light ones too cost the
+    Massachusetts tile 10228660 at 2 m ``complete`` 0.180 → 0.179 of
+    quality.
     """
     sc = s.scores
+    sf = sf or SemanticFilterParams()
+    narrow_dark = sc.polarity < 0 and sc.width_m / resolution_m < sf.narrow_px
+    bound = 0.10 * (sf.narrow_roughness_factor if narrow_dark else 1.0)
     return sc.snr >= 3.0 and sc.contrast_consistency >= 0.7 and sc.length_px >= 15 and not (
-        sc.roughness > 0.10)
+        sc.roughness > bound)
 
 
 def _dilated(mask: PackedMask, strip: int = 1024) -> np.ndarray:

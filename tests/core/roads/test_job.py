@@ -190,11 +190,15 @@ def _scored_seg(**over):
 @pytest.mark.parametrize(("over", "strong"), [
     ({}, True),  # a driveway at SNR 3.2 (rural seed 6) is strong evidence of its own
     ({"snr": 2.9}, False), ({"contrast_consistency": 0.65}, False), ({"length_px": 14.0}, False),
-    ({"roughness": 0.11}, False)])
+    ({"roughness": 0.11, "width_m": 8.0}, False),
+    # a narrow dark track may be as rough as the filter lets narrow segs be (0.10 × 1.6)
+    ({"roughness": 0.15}, True), ({"roughness": 0.17}, False), ({"roughness": 0.11, "polarity": 1}, False)])
 def test_which_segs_are_strong_enough_to_spare_a_spur(over, strong):
-    from core.roads.job import _is_strong
+    from core.roads.job import _is_strong, operating_point
 
     assert _is_strong(_scored_seg(**over)) is strong
+    p = operating_point("balanced")
+    assert _is_strong(_scored_seg(**over), p.ld.sf, p.ld.resolution_m) is strong
 
 
 def test_gap_filling_reasons_per_operating_point_and_checked():
