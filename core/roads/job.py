@@ -281,14 +281,22 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     seg; :class:`core.roads.semantic_filter.SemanticFilterParams`): of the
     missing arms at junctions on 50 rural scenes, most were 3–6 m tracks
     rejected as rough where field stripes crossed them. Graph at 4 m
-    ``balanced``: the ten bench scenes 0.928/0.967 → 0.935/0.964 (quality
-    0.901 → 0.904, APLS 0.703 → 0.708, junctions 104 → 105 of 121),
-    held-out seeds 0.910/0.944 → 0.923/0.945 (quality 0.866 → 0.878, APLS
-    0.663 → 0.673, junctions 86 → 88 of 108), 50 scenes 0.916/0.946 →
-    0.925/0.945 (quality 0.872 → 0.880, APLS 0.659 → 0.668, junctions 458
-    → 467 of 589); ``conservative`` on the 50 0.822/0.967 → 0.826/0.967
-    (junctions 388 → 394); mountain quality 0.485 → 0.486; grid, the 3 m
-    runs and the Massachusetts tiles and Vegas chip unchanged. ``complete``
+    ``balanced``, for tracks narrower than ``narrow_px`` (under 7 m): the
+    ten bench scenes 0.928/0.967 → 0.935/0.964 (quality 0.901 → 0.904,
+    APLS 0.703 → 0.708, junctions 104 → 105 of 121), held-out seeds
+    0.910/0.944 → 0.923/0.945 (quality 0.866 → 0.878, APLS 0.663 → 0.673,
+    junctions 86 → 88 of 108), 50 scenes 0.916/0.946 → 0.925/0.945
+    (quality 0.872 → 0.880, APLS 0.659 → 0.668, junctions 458 → 467 of
+    589); ``conservative`` on the 50 0.822/0.967 → 0.826/0.967 (junctions
+    388 → 394); mountain quality 0.485 → 0.486; grid, the 3 m runs and the
+    Massachusetts tiles and Vegas chip unchanged. Up to 8 m wide
+    (``narrow_dark_px`` 2.25), after the strong-spur change below: the ten
+    unchanged, held-out 0.923/0.945 → 0.927/0.944 (quality 0.878 → 0.881,
+    APLS 0.673 → 0.676), 50 scenes 0.926/0.945 → 0.932/0.945 (quality
+    0.881 → 0.886, APLS 0.668 → 0.673, junctions 470 → 473);
+    ``conservative`` on the 50 0.827/0.968 → 0.834/0.968 (quality 0.807 →
+    0.813, junctions 396 → 403); mountain 0.529/0.855 → 0.546/0.857
+    (quality 0.486 → 0.502); grid and the real tiles unchanged. ``complete``
     leaves it off: its roughness bounds already take in most of these, and
     at SNR 5 the 50 scenes lost a junction and 0.001 of APLS, at SNR 3 the
     Massachusetts tile 10528795 at 2 m 0.392 → 0.389 of quality.

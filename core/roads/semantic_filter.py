@@ -212,8 +212,8 @@ class SemanticFilterParams:
         so the sensor noise alone makes it look rougher. On six rural
         scenes at 4 m this kept 0.807 → 0.827 of the reference in the segs
         for 0.927 → 0.923 correctness; the Massachusetts tiles were unchanged.
-    narrow_dark_min_snr, narrow_dark_max_roughness : float
-        A dark seg narrower than `narrow_px` whose line response is strong
+    narrow_dark_min_snr, narrow_dark_max_roughness, narrow_dark_px : float
+        A dark seg narrower than `narrow_dark_px` whose line response is strong
         (mean SNR at least `narrow_dark_min_snr`), whose centre line is
         smooth on the finer image (texture within the `max_texture` bound)
         and whose roughness is at most `narrow_dark_max_roughness` is not
@@ -226,8 +226,11 @@ class SemanticFilterParams:
         as LD). Among the segs rejected as rough only on 50 rural scenes at
         4 m, the narrow, dark, smooth ones at SNR 3 or more lay 5.5 km on
         roads and 0.19 km off them; under SNR 3 they lay 0.16 km on and
-        5.4 km off. See :func:`core.roads.job.operating_point` for what the
-        graph gained.
+        5.4 km off. `narrow_dark_px` 2.25 (a measured width up to 8 m at
+        4 m), a little wider than `narrow_px`: the rough-only segs of that
+        kind measured 8 m wide lay 2.4 km on roads and 0.4 km off, at 10 m
+        1.7 km on and 0.8 km off, at 12 m 0.1 km on and 3.0 km off. See
+        :func:`core.roads.job.operating_point` for what the graph gained.
     profile_half_px : float
         Half-length of the cross profiles.
     max_water_level : float
@@ -320,6 +323,7 @@ class SemanticFilterParams:
     narrow_roughness_factor: float = 1.6
     narrow_dark_min_snr: float = float("inf")
     narrow_dark_max_roughness: float = 0.35
+    narrow_dark_px: float = 2.25
     profile_half_px: float = 8.0
     max_water_level: float = 0.06
     water_side_ratio: float = 2.2
@@ -356,8 +360,10 @@ class SemanticFilterParams:
                 and self.verge_forest >= 0):
             raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1], verge_smooth >= 0 and "
                                         "verge_forest >= 0")
-        if not (self.narrow_dark_min_snr >= 0 and self.narrow_dark_max_roughness >= 0):
-            raise InvalidParameterError("need narrow_dark_min_snr >= 0 and narrow_dark_max_roughness >= 0")
+        if not (self.narrow_dark_min_snr >= 0 and self.narrow_dark_max_roughness >= 0
+                and self.narrow_dark_px >= 0):
+            raise InvalidParameterError(
+                "need narrow_dark_min_snr, narrow_dark_max_roughness and narrow_dark_px >= 0")
         if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
                 and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
             raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
@@ -893,7 +899,7 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
     names = [n for n, _ in tests]
     # a one-pixel track across a striped field: strong, smooth at crown scale, rough only in contrast
     # (NaN texture, where it is not measured, never waives)
-    track = ((b.polarity < 0) & (b.width_m / resolution_m < p.narrow_px)
+    track = ((b.polarity < 0) & (b.width_m / resolution_m < p.narrow_dark_px)
              & (b.snr >= p.narrow_dark_min_snr) & (b.roughness <= p.narrow_dark_max_roughness)
              & (b.texture <= max(p.max_texture, texture_floor)))
     failed[track, names.index("rough")] = False

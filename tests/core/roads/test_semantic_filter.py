@@ -375,6 +375,9 @@ def test_narrow_dark_track_across_stripes_is_not_rough_a_crown_row_or_a_wide_lin
     # ... nor when that image shows crowns along it, nor for a 12 m line
     row = _line(_run_fine(img, fine + _crowns(40), max_texture=0.025, narrow_dark_min_snr=3.0), 40)
     assert row and all("rough" in s.reasons and "textured" in s.reasons for s in row)
+    two, two_fine = _striped_track(half_px=1.0)  # 2 px: measured 8 m, a little wider than narrow_px
+    row = _line(_run_fine(two, two_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    assert row and all(s.accepted and s.scores.width_m == pytest.approx(8.0) for s in row)
     wide, wide_fine = _striped_track(half_px=1.6)
     row = _line(_run_fine(wide, wide_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
     assert row and all(s.reasons == ("rough",) and s.scores.width_m >= 8.0 for s in row)
