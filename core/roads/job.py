@@ -301,6 +301,23 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     at SNR 5 the 50 scenes lost a junction and 0.001 of APLS, at SNR 3 the
     Massachusetts tile 10528795 at 2 m 0.392 → 0.389 of quality.
 
+    ``balanced`` and ``conservative`` ask a T link longer than 15 px to run
+    over MASK (``tangent_min_evidence`` 0.5; see
+    :func:`core.roads.linker._tangent_links`). At 4 m ``balanced``: the
+    ten bench scenes 0.936/0.964 → 0.937/0.965 (quality 0.906 → 0.907,
+    APLS 0.708 → 0.716, junctions 105 either way), held-out seeds
+    0.927/0.944 → 0.927/0.948 (quality 0.881 → 0.884, APLS 0.676 → 0.688,
+    junctions 88 either way), 50 scenes 0.932/0.945 → 0.932/0.949
+    (quality 0.886 → 0.889, APLS 0.673 → 0.679, junctions 473 → 472);
+    ``conservative`` on the 50 0.834/0.968 → 0.830/0.972 (quality 0.813
+    → 0.812, APLS 0.527 → 0.520, junctions 403 → 402); the 3 m runs
+    0.901/0.873 → 0.900/0.880 (quality 0.799 → 0.804); grid quality 0.9942
+    → 0.9941, mountain 0.5022 → 0.5016; Massachusetts at 4 m tile
+    10528795 0.253 → 0.250 (APLS 0.0705 → 0.0702), the other tiles and
+    the Vegas chip unchanged. ``complete`` leaves it off: there it gained
+    the 50 scenes 0.747 → 0.750 of quality but cost Massachusetts tile
+    10228660 at 2 m 0.180 → 0.174.
+
     Segs the filter rejected as too wide or as one-sided (rough or wide) may
     close a gap between two roads' segs (``RoadParams.gap_filling``; the
     linker's ``fillers``): a side road beside a field as bright as itself
@@ -342,11 +359,12 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                      max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
                      corridor_min_ridges=0.1, narrow_dark_min_snr=3.0)
         lk = replace(lk, evidence_density=0.7, evidence_free=False, min_component_m=800.0,
-                     strong_spur_m=120.0, strong_component_m=800.0)
+                     strong_spur_m=120.0, strong_component_m=800.0, tangent_min_evidence=0.5)
     elif name == "balanced":
         sf = replace(sf, max_roughness_one_sided=0.08, max_arc_rms_px=1.2, max_width_one_sided_dark_m=14.0,
                      max_texture=0.025, verge_forest=0.025, asymmetry_waived_sidedness=0.9,
                      corridor_min_ridges=0.1, narrow_dark_min_snr=3.0)
+        lk = replace(lk, tangent_min_evidence=0.5)
     elif name == "complete":
         sf = replace(sf, min_length_px=8.0, max_roughness=0.07, max_roughness_long=0.11,
                      max_roughness_light=0.18, max_roughness_light_long=0.26,

@@ -49,6 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import shapely
+from scipy import ndimage
 from scipy.spatial import cKDTree
 from shapely import LineString
 
@@ -104,6 +105,10 @@ class LinkerParams:
         The tangent's first hit is not obvious when another seg is hit
         within this many times its distance plus ``vertex_px`` (see
         :func:`_tangent_links`).
+    tangent_evidence_px, tangent_min_evidence : float
+        A T link longer than `tangent_evidence_px` needs MASK along it: at
+        least `tangent_min_evidence` of its points with a MASK point within
+        one pixel (see :func:`_tangent_links`). 0 evidence: off.
     focused_search_px, focused_halfwidth_px : float
         The augmented search strip along a dead end's tangent (30–60 px).
     focused_corridor_px : float
@@ -350,6 +355,8 @@ class LinkerParams:
     oblique_t_deg: float = 60.0
     oblique_t_pull: float = 0.6
     tangent_ambiguity: float = 1.0
+    tangent_evidence_px: float = 15.0
+    tangent_min_evidence: float = 0.0
     focused_search_px: float = 45.0
     focused_halfwidth_px: float = 3.0
     focused_corridor_px: float = 8.0
@@ -413,6 +420,10 @@ class LinkerParams:
                 f"{self.oblique_t_pull}")
         if not self.tangent_ambiguity >= 0:
             raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
+        if not (self.tangent_evidence_px >= 0 and 0 <= self.tangent_min_evidence <= 1):
+            raise InvalidParameterError(
+                f"need tangent_evidence_px >= 0 and tangent_min_evidence in [0, 1], got "
+                f"{self.tangent_evidence_px}, {self.tangent_min_evidence}")
         if not (0 <= self.zip_within_px < float("inf") and 0 <= self.zip_min_run_px <= self.zip_max_run_px):
             raise InvalidParameterError(
                 f"need zip_within_px >= 0 (finite) and 0 <= zip_min_run_px <= zip_max_run_px, got "
@@ -698,8 +709,19 @@ def _ray_hits_all(origins: np.ndarray, directions: np.ndarray, length: float, tr
     return out
 
 
+def _line_support(mask: object, a: np.ndarray, b: np.ndarray) -> float:
+    """Share of the points along the straight line a → b (every half pixel) with a MASK point within 1 px."""
+    n = max(2, math.ceil(2 * float(np.hypot(*(b - a)))) + 1)
+    pts = np.rint(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a)).astype(int)
+    r0, c0 = pts.min(axis=0) - 1
+    r1, c1 = pts.max(axis=0) + 2
+    win = mask.window(int(r0), int(r1), int(c0), int(c1))  # type: ignore[attr-defined]
+    near = ndimage.binary_dilation(win, np.ones((3, 3), bool))
+    return float(near[pts[:, 0] - r0, pts[:, 1] - c0].mean())
+
+
 def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: list[LineString],
-                   taken: set[int]) -> list[Link]:
+                   taken: set[int], mask: object = None) -> list[Link]:
     """A dead end's straight extrapolation hitting exactly one other seg: a T-intersection.
 
     Where the arm meets the other road obliquely (under ``oblique_t_deg``),
@@ -724,6 +746,17 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     Massachusetts at 4 m unchanged. ``complete`` keeps 3: on Massachusetts
     at 2 m it cost tile 10228660 quality 0.180 → 0.176 and APLS 0.032 →
     0.027 (suburban clutter is hit second as often as a road).
+
+    With `mask` and ``tangent_min_evidence``, a T longer than
+    ``tangent_evidence_px`` must run over MASK (ours, not the paper's,
+    which asks no evidence of a T): of the T links left in the graph on 50
+    rural scenes at 4 m, 80 lay off the roads (5.3 km), and 55 of those
+    came from an arm that is a road, whose road ends or turns away short of
+    the road its tangent hits. Longer than 15 px (60 m), the bad ones had a
+    median MASK support of 0.62 along the straight link and the good ones
+    0.95; under 0.5 they were 25 bad links (2.1 km) to 8 good ones
+    (0.6 km). A refused end stays free for the focused and bridge searches.
+    See :func:`core.roads.job.operating_point` for what the graph gained.
     """
     out = []
     dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
@@ -743,6 +776,10 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
         if any(j != j0 and d < p.tangent_ambiguity * first + p.vertex_px for d, j, _ in hits[1:]):
             continue  # more than one about as near: not obvious
         pt = _oblique_junction(lines[j0], ends.pos[e], ends.dirs[e], pt, p)
+        if (mask is not None and p.tangent_min_evidence > 0
+                and float(np.hypot(*(pt - ends.pos[e]))) > p.tangent_evidence_px
+                and _line_support(mask, ends.pos[e], pt) < p.tangent_min_evidence):
+            continue  # a long T across bare ground: the arm's road ends, or turns away; the end stays free
         out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))
         taken.add(int(e))
     return out
@@ -1327,7 +1364,7 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
     links += _rpath_links(ends, pool, p, taken)
     if filler_pool:
         links += _rpath_links(ends, filler_pool, p, taken, closing=tree)
-    links += _tangent_links(ends, p, tree, lines, taken)
+    links += _tangent_links(ends, p, tree, lines, taken, mask)
     if focused:
         links += _focused_links(segs, ends, mask, p, taken)
         links += _bridge_links(segs, ends, p, tree, attrs, taken)

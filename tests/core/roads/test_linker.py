@@ -80,6 +80,23 @@ def test_t_junction_by_tangent_extrapolation():
     assert res.counts.get("links_t-junction") == 1
 
 
+@pytest.mark.parametrize(("stop_row", "gap_in_mask", "min_evidence", "t_links"), [
+    (70, False, 0.0, 1),  # off: the tangent alone makes the T
+    (70, False, 0.5, 0),  # 20 px of bare ground: no T, the arm's end stays a dead end
+    (70, True, 0.5, 1),  # the MASK runs across the gap
+    (62, False, 0.5, 1),  # 12 px: within tangent_evidence_px, no evidence asked for
+])
+def test_a_long_t_link_needs_mask_along_it(stop_row, gap_in_mask, min_evidence, t_links):
+    main, branch = _line(50, 0, 50, 199), _line(stop_row, 100, 190, 100)
+    mask = _mask([main, branch] + ([_line(50, 100, stop_row, 100)] if gap_in_mask else []))
+    params = LinkerParams(min_spur_m=0, min_component_m=0, tangent_min_evidence=min_evidence)
+    res = link_segments([main, branch], mask, SHAPE, params=params)
+    assert res.counts.get("links_t-junction", 0) == t_links
+    assert (_degrees(res) == 3).sum() == t_links
+    with pytest.raises(InvalidParameterError):
+        LinkerParams(tangent_min_evidence=1.5)
+
+
 @pytest.mark.parametrize(("oblique_deg", "col"), [(0.0, 100 + 12 * np.cos(np.radians(30))),
                                                   (60.0, 100 + 0.4 * 12 * np.cos(np.radians(30)))])
 def test_an_oblique_t_junction_is_pulled_back_from_the_tangent_hit(oblique_deg, col):
