@@ -115,6 +115,10 @@ class LinkerParams:
         The MASK path confirming a focused link may stray this far from the
         straight line (the vertex lies on the tangent, so the road runs
         straight; a path that wanders farther follows some other line).
+    focused_straight_wiggle_deg : float
+        A focused link whose confirming MASK path (simplified to 0.75 px)
+        winds more than this (``wiggle_deg``, degrees per 100 m) is drawn as the straight line
+        between the two ends, not along the path (see :func:`_focused_links`).
     max_join_turn_deg : float
         Good continuation: largest turn between a seg end's direction and
         the link, and between the two joined ends.
@@ -360,6 +364,7 @@ class LinkerParams:
     focused_search_px: float = 45.0
     focused_halfwidth_px: float = 3.0
     focused_corridor_px: float = 8.0
+    focused_straight_wiggle_deg: float = 45.0
     max_join_turn_deg: float = 35.0
     evidence_density: float = 0.6
     min_spur_m: float = 300.0
@@ -420,6 +425,9 @@ class LinkerParams:
                 f"{self.oblique_t_pull}")
         if not self.tangent_ambiguity >= 0:
             raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
+        if not self.focused_straight_wiggle_deg >= 0:
+            raise InvalidParameterError(
+                f"focused_straight_wiggle_deg must be >= 0, got {self.focused_straight_wiggle_deg}")
         if not (self.tangent_evidence_px >= 0 and 0 <= self.tangent_min_evidence <= 1):
             raise InvalidParameterError(
                 f"need tangent_evidence_px >= 0 and tangent_min_evidence in [0, 1], got "
@@ -832,6 +840,29 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
     at 4 m, 0.65 of 2.85 km of such links lay off road). With 8 px: rural
     graph unchanged, held-out seeds quality 0.816 → 0.820, Massachusetts at
     2 m ``complete`` quality 0.174/0.405/0.151 → 0.180/0.409/0.153.
+
+    The link is drawn along that path only when the path runs smoothly (it
+    follows the road's own MASK, or the road it joins); a path that winds
+    more than ``focused_straight_wiggle_deg`` zigzags over clutter beside a
+    road the MASK does not show (field stripes crossing a faint track, the
+    edge of a wood along it), and the link is then the straight line the
+    search found the vertex on (ours). Of the focused links in the graph on
+    50 rural scenes at 4 m ``balanced``, 29 lay more than half off the
+    roads (2.8 km), most between two ends that are both on the road. Graph:
+    the ten bench scenes 0.937/0.965 → 0.941/0.971 (quality 0.907 →
+    0.915, APLS 0.716 → 0.733), held-out seeds 0.927/0.948 → 0.934/0.952
+    (quality 0.884 → 0.893, APLS 0.688 → 0.703, junctions 88 → 87 of
+    108), 50 scenes 0.932/0.949 → 0.936/0.953 (quality 0.889 → 0.896,
+    APLS 0.679 → 0.692, junctions 472 either way); ``conservative`` on the
+    50 quality 0.812 → 0.819 (junctions 402 → 400), ``complete`` 0.747 →
+    0.757 (445 → 441); mountain quality 0.502 → 0.508; grid unchanged;
+    Massachusetts at 4 m ``balanced`` quality 0.124/0.250/0.118 →
+    0.136/0.256/0.118, at 2 m ``complete`` 0.180/0.392/0.153 →
+    0.192/0.386/0.162 (APLS 0.036/0.065/0.059 → 0.036/0.060/0.073); the
+    Vegas chip at 2 m ``complete`` 0.113 → 0.119 (APLS 0.001 → 0.004).
+    Always straight lost two held-out junctions: a frontage road's end
+    whose path ran along the main road to a vertex down it was drawn as a
+    diagonal across the field. 20–60°/100 m gave the same within ±0.001.
     """
     out = []
     kd = cKDTree(ends.pos)
@@ -856,7 +887,10 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
         f = best[1]
         density, rc = _evidence(mask, origin, ends.pos[f], corridor_px=p.focused_corridor_px)
         if rc is not None and density >= p.evidence_density:
-            out.append(Link(_simplify(rc), "focused", density, (int(e), f)))
+            rc = _simplify(rc)
+            if wiggle_deg(rc, p.resolution_m) > p.focused_straight_wiggle_deg:
+                rc = np.vstack([origin, ends.pos[f]])  # the path zigzags over clutter: the road is the chord
+            out.append(Link(rc, "focused", density, (int(e), f)))
         elif p.evidence_free and ends.dead[f] and _facing(ends, int(e), f, p.max_join_turn_deg):
             # after the first round, lack of negative evidence is enough between two dead ends
             # that continue each other (Appendix 2 §2, step 3)

@@ -300,8 +300,42 @@ def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
         return kind, np.abs(rc[:, 0] - rc[:, 1]).max() / np.sqrt(2)  # distance from the diagonal
 
     assert focused(P)[1] <= 8.0
-    kind, off = focused(LinkerParams(min_spur_m=0, min_component_m=0, focused_corridor_px=float("inf")))
+    kind, off = focused(LinkerParams(min_spur_m=0, min_component_m=0, focused_corridor_px=float("inf"),
+                                     focused_straight_wiggle_deg=float("inf")))
     assert kind == "focused" and off > 12  # unbounded, the path takes the detour
+
+
+def _diagonal_gap_with(mask_between):
+    """The focused link across a 30 px gap on a diagonal, with `mask_between` as the MASK in the gap."""
+    a, b = _line(20, 20, 70, 70), _line(91.2, 91.2, 150, 150)
+
+    def link(**kw):
+        res = link_segments([a, b], _mask([a, b, *mask_between]), SHAPE,
+                            params=LinkerParams(min_spur_m=0, min_component_m=0, **kw))
+        (kind, rc), = [(k, rc) for k, rc in res.links if k.startswith("focused")]
+        return kind, rc, (rc[:, 0] - rc[:, 1]) / np.sqrt(2)  # signed distance from the diagonal
+    return link
+
+
+def test_a_focused_link_over_zigzagging_clutter_is_drawn_straight_a_smooth_one_along_its_path():
+    # field stripes crossing a faint track: MASK zigzags 3 px either side of the diagonal
+    t = np.arange(70.0, 92.0, 3.0)
+    side = 3 * np.sqrt(2) / 2 * np.where(np.arange(len(t)) % 2, 1.0, -1.0)
+    corners = np.column_stack([t + side, t - side])
+    zigzag = [_line(*corners[k], *corners[k + 1]) for k in range(len(corners) - 1)]
+    link = _diagonal_gap_with(zigzag)
+    kind, rc, off = link(focused_straight_wiggle_deg=float("inf"))
+    assert kind == "focused" and np.abs(off).max() > 2.0  # along the path, it zigzags too
+    kind, rc, off = link()
+    assert kind == "focused" and len(rc) == 2 and np.abs(off).max() < 0.5  # the chord
+    # a smooth bow (a road that curves a little) is followed
+    s = np.linspace(0.0, 1.0, 25)
+    bow = 70 + 21.2 * s, 4 * np.sin(np.pi * s) * np.sqrt(2) / 2
+    arc = np.column_stack([bow[0] + bow[1], bow[0] - bow[1]])
+    kind, rc, off = _diagonal_gap_with([arc])()
+    assert kind == "focused" and len(rc) > 2 and np.abs(off).max() > 2.0
+    with pytest.raises(InvalidParameterError):
+        LinkerParams(focused_straight_wiggle_deg=-1.0)
 
 
 # ---------------------------------------------------------------------------- parallel duplicates
