@@ -760,10 +760,11 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     which asks no evidence of a T): of the T links left in the graph on 50
     rural scenes at 4 m, 80 lay off the roads (5.3 km), and 55 of those
     came from an arm that is a road, whose road ends or turns away short of
-    the road its tangent hits. Longer than 15 px (60 m), the bad ones had a
-    median MASK support of 0.62 along the straight link and the good ones
-    0.95; under 0.5 they were 25 bad links (2.1 km) to 8 good ones
-    (0.6 km). A refused end stays free for the focused and bridge searches.
+    the road its tangent hits. The bad ones had a median MASK support of
+    0.62 along the straight link and a median length of 71 m, the good
+    ones 0.95 and 27 m; longer than 15 px (60 m) and under 0.5 they were 20
+    bad links (1.9 km) to 8 good ones (0.6 km). A refused end stays free
+    for the focused and bridge searches.
     See :func:`core.roads.job.operating_point` for what the graph gained.
     """
     out = []
