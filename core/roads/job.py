@@ -542,13 +542,26 @@ def _is_strong(s: RoadSeg, sf: SemanticFilterParams | None = None, resolution_m:
     mountain and the real tiles unchanged. Light ones too cost the
     Massachusetts tile 10228660 at 2 m ``complete`` 0.180 → 0.179 of
     quality.
+
+    A seg measured 16 m wide or more is not strong: of the isolated pieces
+    under 300 m away from the image border that the sparing kept on 50
+    rural scenes at 4 m ``balanced``, the five that wide (1.16 km, river
+    banks and field margins) lay 1.02 km off the roads. Graph: the 50
+    scenes 0.936/0.953 → 0.936/0.956 (quality 0.8962 → 0.8985, APLS 0.692 →
+    0.693, junctions 472 either way), held-out seeds 0.934/0.952 →
+    0.934/0.955 (quality 0.893 → 0.896, junctions 87 either way); the 3 m
+    runs 0.904/0.884 → 0.904/0.887; ``complete`` on the 50 quality 0.757 →
+    0.760 (junctions 441 → 440); the ten bench scenes, ``conservative``
+    (its segs are at most 16 m wide), grid, mountain and the real tiles
+    unchanged. From 14 m the 50 scenes reached 0.959 correct but lost 4
+    junctions.
     """
     sc = s.scores
     sf = sf or SemanticFilterParams()
     narrow_dark = sc.polarity < 0 and sc.width_m / resolution_m < sf.narrow_px
     bound = 0.10 * (sf.narrow_roughness_factor if narrow_dark else 1.0)
     return sc.snr >= 3.0 and sc.contrast_consistency >= 0.7 and sc.length_px >= 15 and not (
-        sc.roughness > bound)
+        sc.roughness > bound) and sc.width_m < 16.0
 
 
 def _dilated(mask: PackedMask, strip: int = 1024) -> np.ndarray:

@@ -192,7 +192,9 @@ def _scored_seg(**over):
     ({"snr": 2.9}, False), ({"contrast_consistency": 0.65}, False), ({"length_px": 14.0}, False),
     ({"roughness": 0.11, "width_m": 8.0}, False),
     # a narrow dark track may be as rough as the filter lets narrow segs be (0.10 × 1.6)
-    ({"roughness": 0.15}, True), ({"roughness": 0.17}, False), ({"roughness": 0.11, "polarity": 1}, False)])
+    ({"roughness": 0.15}, True), ({"roughness": 0.17}, False), ({"roughness": 0.11, "polarity": 1}, False),
+    # a strip 16 m wide or more (a river bank, a field margin) is no road's strong evidence
+    ({"width_m": 14.0}, True), ({"width_m": 16.0}, False)])
 def test_which_segs_are_strong_enough_to_spare_a_spur(over, strong):
     from core.roads.job import _is_strong, operating_point
 
