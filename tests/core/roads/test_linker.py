@@ -287,24 +287,6 @@ def test_no_bridge_without_a_clear_single_continuation(case):
     assert "links_bridge-unverified" not in res.counts
 
 
-def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
-    # a dead end heading diagonally, a vertex 30 px ahead on its tangent, and MASK only along a
-    # detour that bulges 16 px aside (a field edge): the link keeps to its strip
-    a = _line(20, 20, 70, 70)
-    b = _line(91.2, 91.2, 150, 150)
-    bulge = np.vstack([_line(70, 70, 91.9, 69.3), _line(91.9, 69.3, 91.2, 91.2)])
-
-    def focused(params):
-        res = link_segments([a, b], _mask([a, b, bulge]), SHAPE, params=params)
-        (kind, rc), = [(k, rc) for k, rc in res.links if k.startswith("focused")]
-        return kind, np.abs(rc[:, 0] - rc[:, 1]).max() / np.sqrt(2)  # distance from the diagonal
-
-    assert focused(P)[1] <= 8.0
-    kind, off = focused(LinkerParams(min_spur_m=0, min_component_m=0, focused_corridor_px=float("inf"),
-                                     focused_straight_wiggle_deg=float("inf")))
-    assert kind == "focused" and off > 12  # unbounded, the path takes the detour
-
-
 def _diagonal_gap_with(mask_between):
     """The focused link across a 30 px gap on a diagonal, with `mask_between` as the MASK in the gap."""
     a, b = _line(20, 20, 70, 70), _line(91.2, 91.2, 150, 150)
@@ -315,6 +297,15 @@ def _diagonal_gap_with(mask_between):
         (kind, rc), = [(k, rc) for k, rc in res.links if k.startswith("focused")]
         return kind, rc, (rc[:, 0] - rc[:, 1]) / np.sqrt(2)  # signed distance from the diagonal
     return link
+
+
+def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
+    # a dead end heading diagonally, a vertex 30 px ahead on its tangent, and MASK only along a
+    # detour that bulges 16 px aside (a field edge): the link keeps to its strip
+    link = _diagonal_gap_with([np.vstack([_line(70, 70, 91.9, 69.3), _line(91.9, 69.3, 91.2, 91.2)])])
+    assert np.abs(link()[2]).max() <= 8.0
+    kind, _, off = link(focused_corridor_px=float("inf"), focused_straight_wiggle_deg=float("inf"))
+    assert kind == "focused" and np.abs(off).max() > 12  # unbounded, the path takes the detour
 
 
 def test_a_focused_link_over_zigzagging_clutter_is_drawn_straight_a_smooth_one_along_its_path():

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -303,15 +305,22 @@ def _crown_scene():
     return img, fine
 
 
-def _crowns(row):
-    """On the 320 × 600 fine image: crowns every 4.5 fine px (9 m) along LD row `row`, 0 elsewhere."""
+@functools.lru_cache(maxsize=1)
+def _mottle():
+    """Crowns every 4.5 px (9 m) across the 600 columns of the fine image (read-only)."""
     rng = np.random.default_rng(0)
-    fy, fx = np.mgrid[:320, :600]
-    mottle = np.zeros((320, 600), np.float32)
+    fx = np.arange(600)
+    mottle = np.zeros(600, np.float32)
     for c in np.arange(4, 596, 4.5):
         c, d = c + rng.uniform(-0.6, 0.6), rng.uniform(0.1, 0.3)
         mottle = np.maximum(mottle, d * np.exp(-((fx - c) ** 2) / (2 * 1.5 ** 2)).astype(np.float32))
-    return np.where(np.abs(fy - (2 * row + 0.5)) < 2.5, mottle, 0)
+    mottle.setflags(write=False)
+    return mottle
+
+
+def _crowns(row):
+    """On the 320 × 600 fine image: the crowns along LD row `row`, 0 elsewhere."""
+    return np.where(np.abs(np.arange(320)[:, None] - (2 * row + 0.5)) < 2.5, _mottle()[None, :], 0)
 
 
 def _line(segs, row):
