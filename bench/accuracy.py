@@ -12,8 +12,11 @@ skeleton pipeline the issues compare against
 pruned, ends bridged within 20 px), scored at 8 m; so each of our settings on
 those tiles is also scored at 8 m (``graph_at_8m``) to compare like with like.
 
-    .venv/bin/python bench/accuracy.py [--seeds 10] [--kinds rural grid mountain] [--no-real]
-        [--operating-point balanced] [--resolution 4] [--second-resolution 2]
+    .venv/bin/python bench/accuracy.py [--seeds 10] [--first-seed 1] [--kinds rural grid mountain]
+        [--no-real] [--operating-point balanced] [--resolution 4] [--second-resolution 2]
+
+The rules were tuned on seeds 1–10, the default; ``--first-seed 11`` runs ten
+scenes they were never tuned on (the README gives both).
 
 The real tiles are run at their own settings (``REAL_SETTINGS``) plus the
 one asked for, without a second resolution.
@@ -183,7 +186,9 @@ def real(resolution: float, operating_point_name: str) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--seeds", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=10, help="how many scenes of each kind")
+    parser.add_argument("--first-seed", type=int, default=1,
+                        help="seed of the first scene (1-10 are the ones the rules were tuned on)")
     parser.add_argument("--kinds", nargs="+", default=["rural", "grid", "mountain"])
     parser.add_argument("--operating-point", default="balanced")
     parser.add_argument("--resolution", type=float, default=4.0)
@@ -191,12 +196,15 @@ def main() -> None:
                         help="also delineate at this resolution and superimpose (as `delineate roads`)")
     parser.add_argument("--no-real", action="store_true")
     args = parser.parse_args()
+    if args.seeds < 1 or args.first_seed < 0:
+        parser.error("--seeds must be at least 1 and --first-seed at least 0")
     report: dict[str, Any] = {"resolution_m": args.resolution, "tolerance_m": 2 * args.resolution,
                               "operating_point": args.operating_point,
-                              "second_resolution_m": args.second_resolution, "synthetic": {}}
+                              "second_resolution_m": args.second_resolution,
+                              "seeds": [args.first_seed, args.first_seed + args.seeds - 1], "synthetic": {}}
     for kind in args.kinds:
         rows = []
-        for seed in range(1, args.seeds + 1):
+        for seed in range(args.first_seed, args.first_seed + args.seeds):
             image, ref, crs, dont = synthetic(kind, seed)
             row = evaluate_job(image, ref, crs, dont, resolution=args.resolution,
                                operating_point_name=args.operating_point,
