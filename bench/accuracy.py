@@ -133,7 +133,7 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
     from realdata import mask_centrelines
     from scipy import ndimage
     from skimage.filters import sato, threshold_otsu
-    from skimage.morphology import remove_small_objects, skeletonize
+    from skimage.morphology import skeletonize
 
     from core.evaluation import evaluate
 
@@ -142,7 +142,10 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
     ridge = sato(grey, sigmas=(3, 5, 8), black_ridges=False)
     ridge[~valid] = 0
     binary = ridge > threshold_otsu(ridge[valid])
-    binary = remove_small_objects(binary, min_size=200)
+    # objects of 200 px or fewer go: what scikit-image 0.26's remove_small_objects(min_size=200)
+    # does (whose argument it deprecates), written out so that every version pinned does the same
+    labels, _ = ndimage.label(binary)
+    binary = (np.bincount(labels.ravel()) > 200)[labels] & binary
     skel = skeletonize(binary)
     # bridge ends within 20 px: dilate the skeleton by 10 px and thin it again
     bridged = skeletonize(ndimage.binary_dilation(skel, iterations=10))
