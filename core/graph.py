@@ -40,7 +40,7 @@ from core import __version__
 from core.errors import CRSError, InvalidInputError, VectorIOError
 from core.fileio import check_output
 from core.linework import build_line_graph
-from core.vector import Feature, read_features, reproject, write_geojson
+from core.vector import Feature, jsonable, read_features, reproject, write_geojson
 
 __all__ = ["EDGE_FIELDS", "RoadGraph"]
 
@@ -239,11 +239,12 @@ class RoadGraph:
         return bool(np.hypot(*(start - self.xy(a)[:2])) < np.hypot(*(start - self.xy(b)[:2])))
 
     def member(self) -> dict[str, Any]:
-        """The ``delineate`` foreign member."""
+        """The ``delineate`` foreign member, in JSON types (NaN and ±inf as None)."""
         auth = self.crs.to_authority()
         crs_text = f"{auth[0]}:{auth[1]}" if auth else self.crs.to_wkt()
-        return {"version": __version__, "crs": crs_text, "crs_wkt": self.crs.to_wkt(),
-                **{k: v for k, v in self.metadata.items() if k not in ("version", "crs", "crs_wkt")}}
+        rest = {k: v for k, v in self.metadata.items() if k not in ("version", "crs", "crs_wkt")}
+        # as it is written: JSON types, an unbounded parameter (inf) as null
+        return jsonable({"version": __version__, "crs": crs_text, "crs_wkt": self.crs.to_wkt(), **rest})
 
     def write_geojson(self, path: str | os.PathLike[str], *, overwrite: bool = False) -> Path:
         """Write the graph as RFC 7946 GeoJSON (see the module text)."""

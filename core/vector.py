@@ -38,6 +38,7 @@ __all__ = [
     "FeatureCollection",
     "explode_lines",
     "explode_polygons",
+    "jsonable",
     "local_metric_crs",
     "read_features",
     "read_lines",
@@ -378,7 +379,7 @@ def write_geojson(
     for key, value in (members or {}).items():
         if key in ("type", "features", "crs"):
             raise InvalidInputError(f"{key!r} cannot be a foreign member")
-        doc[key] = _jsonable(value)
+        doc[key] = jsonable(value)
 
     def dumps(obj: Any) -> bytes:
         return json.dumps(obj, ensure_ascii=False, allow_nan=False, separators=(",", ":")).encode()
@@ -388,7 +389,7 @@ def write_geojson(
         # time (a 16,384² scene's 87 MB graph took 600 MB more to write as one document)
         yield dumps(doc)[:-1] + b',"features":['  # doc holds "type", so a comma follows
         for i, (g, f) in enumerate(zip(geoms, feats, strict=True)):
-            feature = {"type": "Feature", "properties": _jsonable(dict(f.properties)),
+            feature = {"type": "Feature", "properties": jsonable(dict(f.properties)),
                        "geometry": _geometry_json(g, digits)}
             yield (b"," if i else b"") + dumps(feature)
         yield b"]}\n"
@@ -413,14 +414,14 @@ def _geometry_json(geom: BaseGeometry, digits: int) -> dict[str, Any]:
     return gj
 
 
-def _jsonable(value: Any) -> Any:
-    """Plain JSON types from numpy scalars, tuples and the like; NaN becomes None."""
+def jsonable(value: Any) -> Any:
+    """Plain JSON types from numpy scalars, tuples and the like; NaN and ±inf become None (null)."""
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, list | tuple | set):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
+        return [jsonable(v) for v in value.tolist()]
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float) and not math.isfinite(value):

@@ -25,7 +25,7 @@ from core import __version__
 from core.graph import RoadGraph
 from core.raster import RasterWriter
 from core.roads.pipeline import LDResult, RoadSeg
-from core.vector import Feature, write_geojson
+from core.vector import Feature, jsonable, write_geojson
 
 __all__ = [
     "metadata", "roads_picture", "seg_features", "write_debug", "write_mask", "write_roads_overlay",
@@ -34,9 +34,9 @@ __all__ = [
 
 
 def metadata(result: LDResult, *, stage: str, source: str | None = None) -> dict[str, Any]:
-    """The ``delineate`` foreign member for a result."""
+    """The ``delineate`` foreign member for a result, in JSON types (an unbounded parameter as None)."""
     crs = result.grid.crs
-    return {
+    return jsonable({
         "version": __version__,
         "stage": stage,
         "source": source,
@@ -45,7 +45,7 @@ def metadata(result: LDResult, *, stage: str, source: str | None = None) -> dict
         "parameters": dataclasses.asdict(result.params),
         "counts": result.counts,
         "timings_s": {k: round(v, 4) for k, v in result.timings.items()},
-    }
+    })
 
 
 def seg_features(segs: tuple[RoadSeg, ...], resolution_m: float, *, kind: str = "road_seg") -> list[Feature]:

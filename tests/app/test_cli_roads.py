@@ -179,3 +179,18 @@ def test_progress_bars_on_a_terminal_per_stage_and_tile_silenced_by_q(tmp_path, 
     code, shown = _run_on_a_terminal(image, "-o", str(tmp_path / "b.geojson"), "--tile-px", "128",
                                      "--workers", "1", "-q")
     assert code == 0 and shown == "", shown
+
+
+@pytest.mark.parametrize("stage", ["graph", "segments"])
+def test_report_at_an_operating_point_with_unbounded_parameters(tmp_path, scene, stage):
+    """`complete` leaves some bounds off (infinite): the report writes them as null, as the GeoJSON does."""
+    out, rep = tmp_path / "roads.geojson", tmp_path / "report.json"
+    r = run(str(scene / "image.tif"), "-o", str(out), "--report", str(rep), "--stage", stage,
+            "--operating-point", "complete", "-q")
+    assert r.returncode == 0, r.stderr
+    report = json.loads(rep.read_text())  # strict JSON: no Infinity / NaN tokens
+    member = json.loads(out.read_text())["delineate"]
+    sf = report["parameters"]["ld"]["sf"] if stage == "graph" else report["parameters"]["sf"]
+    assert sf["narrow_dark_min_snr"] is None  # infinite: off at `complete`
+    assert report["parameters"] == member["parameters"]
+    assert "Infinity" not in rep.read_text() and "NaN" not in rep.read_text()

@@ -73,6 +73,21 @@ def test_road_job_async_matches_the_cli(server, small, tmp_path):
     assert results["roads"]["features"], "the scene has roads"
 
 
+def test_road_job_at_complete_reports_its_unbounded_parameters_as_null(server, small):
+    """`complete` leaves bounds off (infinite); the job succeeds and its report says null for them."""
+    with server.client(ALPHA) as c:
+        r = submit(c, {"image": {"href": str(small / "image.tif")}, "resolution": 4,
+                       "operating_point": "complete"})
+        assert r.status_code == 201, r.text
+        status = wait_job(c, r.json()["jobID"])
+        assert status["status"] == "successful", status
+        results = c.get(f"/jobs/{status['jobID']}/results").json()
+    report, member = results["report"], results["roads"]["delineate"]
+    assert report["operating_point"] == "complete"
+    assert report["parameters"]["ld"]["sf"]["narrow_dark_min_snr"] is None
+    assert report["parameters"] == member["parameters"]
+
+
 def test_sync_execution_answers_with_the_results(server, small):
     with server.client(ALPHA) as c:
         r = c.post(
