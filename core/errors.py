@@ -21,6 +21,7 @@ __all__ = [
     "InvalidInputError",
     "InvalidParameterError",
     "OutputExistsError",
+    "OutputNotWritableError",
     "RasterIOError",
     "ResourceLimitError",
     "VectorIOError",
@@ -57,6 +58,10 @@ class VectorIOError(CoreError, OSError):
 
 class OutputExistsError(CoreError, FileExistsError):
     """An output path exists and overwriting was not asked for."""
+
+
+class OutputNotWritableError(CoreError, PermissionError):
+    """An output path's folder cannot take a new file (read-only, not a folder)."""
 
 
 class ResourceLimitError(InvalidInputError):

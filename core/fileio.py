@@ -14,26 +14,64 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from core.errors import OutputExistsError
+from core.errors import OutputExistsError, OutputNotWritableError
 
 __all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "atomic_write_text",
-           "check_output"]
+           "check_folder", "check_output"]
 
 
-def check_output(path: str | os.PathLike[str], *, overwrite: bool) -> Path:
-    """The output path, after refusing an existing file unless `overwrite`.
+def check_output(path: str | os.PathLike[str], *, overwrite: bool, probe: bool = True) -> Path:
+    """The output path, after refusing an existing file unless `overwrite`, and one that cannot be written.
+
+    With `probe` (the default, for checks made before the work) the folder
+    must be able to take the file (see :func:`check_folder`), so that a job
+    is refused at once rather than failing at its end.
 
     Raises
     ------
     OutputExistsError
-        `path` exists and `overwrite` is False.
+        `path` exists and `overwrite` is False, or it is a directory.
+    OutputNotWritableError
+        With `probe`: its folder cannot take a new file.
     """
     out = Path(path)
     if out.exists() and not overwrite:
         raise OutputExistsError(f"{out} exists (use --overwrite to replace it)")
     if out.is_dir():
         raise OutputExistsError(f"{out} is a directory, not a file")
+    if probe:
+        check_folder(out.parent, for_path=out)
     return out
+
+
+def check_folder(folder: str | os.PathLike[str], *, for_path: str | os.PathLike[str] | None = None) -> Path:
+    """Refuse a folder that cannot take new files: it, or the nearest existing folder above it.
+
+    A missing folder is created on writing, so the nearest one that exists
+    must take new entries. The test makes and removes an empty hidden file
+    there (permission bits do not tell, e.g. for root or on a read-only or
+    virtual file system). Nothing is created.
+
+    Raises
+    ------
+    OutputNotWritableError
+        The folder, or what stands in its way, is a file, or it takes no new files.
+    """
+    target = Path(folder)
+    what = Path(for_path) if for_path is not None else target
+    probe = target if str(target) else Path(".")
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputNotWritableError(f"cannot write {what}: {probe} is a file, not a folder")
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=".delineate-probe.", dir=probe)
+    except OSError as exc:
+        raise OutputNotWritableError(
+            f"cannot write {what}: {probe} takes no new files ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.unlink(tmp)
+    return target
 
 
 def atomic_write_bytes(path: str | os.PathLike[str], data: bytes, *, overwrite: bool = False) -> Path:
@@ -64,7 +102,7 @@ def atomic_write_chunks(path: str | os.PathLike[str], chunks: Iterable[bytes], *
     raises, the temporary file is removed and the error propagates (nothing
     is left at `path`). Otherwise as :func:`atomic_write_bytes`.
     """
-    out = check_output(path, overwrite=overwrite)
+    out = check_output(path, overwrite=overwrite, probe=False)  # writing is the test
     out.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
     try:

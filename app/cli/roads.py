@@ -15,7 +15,7 @@ from typing import Any
 import click
 
 from app.cli.options import StageProgress, input_file, note, overwrite_opt, quiet_opt
-from core.fileio import atomic_write_json, check_output
+from core.fileio import atomic_write_json, check_folder, check_output
 from core.parallel import default_workers
 from core.raster import inspect_raster
 from core.roads.job import OPERATING_POINTS, extract_roads, operating_point
@@ -127,6 +127,8 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
         raise click.BadParameter("two outputs name the same file")
     for path in outputs:
         check_output(path, overwrite=overwrite)
+    if debug_dir:
+        check_folder(debug_dir)
     if gpkg and stage != "graph":
         raise click.BadParameter("--gpkg needs --stage graph", param_hint="--gpkg")
     info = inspect_raster(image, assume_crs=pixel_crs)

@@ -12,7 +12,7 @@ from typing import Any
 import click
 
 from app.cli.options import echo_json, overwrite_opt, quiet_opt
-from core.fileio import atomic_write_bytes, check_output
+from core.fileio import atomic_write_bytes, check_folder, check_output
 
 EXTENSIONS = {
     "application/geo+json": ".geojson",
@@ -157,6 +157,8 @@ def submit(
     """
     import httpx
 
+    if output_dir:
+        check_folder(output_dir)  # before the job is made, not after it ran
     headers = {"X-API-Key": api_key} if api_key else {}
     with httpx.Client(base_url=server.rstrip("/"), headers=headers, timeout=60.0) as http:
         try:

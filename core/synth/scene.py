@@ -31,7 +31,7 @@ from rasterio.windows import Window
 
 from core import __version__
 from core.errors import InvalidInputError, InvalidParameterError, OutputExistsError
-from core.fileio import atomic_write_json
+from core.fileio import atomic_write_json, check_folder
 from core.raster import Grid, RasterWriter
 from core.synth.layout import KINDS, Layout, make_layout
 from core.synth.palette import make_style
@@ -201,6 +201,7 @@ def _check_outdir(out: Path, overwrite: bool) -> None:
         if present:
             raise OutputExistsError(f"{out} already holds a scene ({', '.join(present)}); "
                                     "use --overwrite to replace it")
+    check_folder(out)
 
 
 def _header(p: SceneParams, layout: Layout, image: Grid, dem: Grid) -> dict[str, Any]:

@@ -148,6 +148,23 @@ def test_existing_output_needs_overwrite(tmp_path, scene):
     assert out.read_text() == "{}"
 
 
+@pytest.mark.parametrize("where", ["under a file", "unwritable folder", "unwritable debug dir"])
+def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, scene, where):
+    """One line and exit 2 at once, not an internal error after the job with some outputs written."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    out = tmp_path / "roads.geojson"
+    args = [str(scene / "image.tif"), "-o", str(out)]
+    if where == "under a file":
+        args += ["--report", str(blocker / "report.json")]
+    elif where == "unwritable folder":  # /proc takes no new files, not even from root
+        args += ["--report", "/proc/delineate-report.json"]
+    else:
+        args += ["--debug-dir", "/proc/delineate-debug"]
+    _one_line_exit_2(run(*args), "cannot write")
+    assert not out.exists() and sorted(tmp_path.iterdir()) == [blocker]
+
+
 def _run_on_a_terminal(*args: str) -> tuple[int, str]:
     """Run ``delineate roads`` with stderr on a pseudo-terminal; its exit code and what it drew there."""
     import os

@@ -74,6 +74,17 @@ def test_outdir_is_a_file(tmp_path) -> None:
     assert f.read_text() == "x"
 
 
+@pytest.mark.parametrize("where", ["under a file", "unwritable folder"])
+def test_an_outdir_that_cannot_be_written_is_refused(tmp_path, where) -> None:
+    (tmp_path / "f").write_text("x")
+    out = str(tmp_path / "f" / "scene") if where == "under a file" else "/proc/delineate-scene"
+    res = _run(out, "--kind", "grid", "--size", "128", "-q")
+    assert res.exit_code == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot write" in lines[0] and "Traceback" not in res.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
 def test_existing_scene_needs_overwrite(tmp_path) -> None:
     out = tmp_path / "s"
     assert _run(str(out), "--kind", "grid", "--size", "128", "-q").exit_code == 0

@@ -101,6 +101,12 @@ def test_submit_command_errors(server, small):
     assert bad.returncode == 2 and "outside the data roots" in bad.stderr and "Traceback" not in bad.stderr
     nokey = submit_cli(server, "-i", f"image={small / 'image.tif'}", key=None)
     assert nokey.returncode == 2 and "401" in nokey.stderr
+    with server.client(KEYS[0]) as c:
+        before = c.get("/jobs").json()["jobs"]
+    nowhere = submit_cli(server, "-i", f"image={small / 'image.tif'}", "-o", "/proc/delineate-results")
+    assert nowhere.returncode == 2 and "cannot write" in nowhere.stderr and "Traceback" not in nowhere.stderr
+    with server.client(KEYS[0]) as c:
+        assert c.get("/jobs").json()["jobs"] == before  # refused before a job was made
 
 
 def test_evaluation_process(server, small):
