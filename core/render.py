@@ -31,7 +31,16 @@ from pyproj import CRS
 from shapely.geometry.base import BaseGeometry
 
 from core.errors import RasterIOError
-from core.raster import Grid, inspect_raster, read_raster, stretch_to_unit, target_grid, to_panchromatic
+from core.raster import (
+    MAX_UPSAMPLING,
+    Grid,
+    ground_resolution,
+    inspect_raster,
+    read_raster,
+    stretch_to_unit,
+    target_grid,
+    to_panchromatic,
+)
 from core.vector import reproject
 
 __all__ = [
@@ -85,10 +94,22 @@ def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: 
 
 
 def background(path: str | os.PathLike[str], grid: Grid) -> np.ndarray:
-    """(H, W, 3) uint8 BGR: the image on `grid`, grey and faint; no-data white."""
-    raster = stretch_to_unit(to_panchromatic(read_raster(path, grid=grid)))
+    """(H, W, 3) uint8 BGR: the image on `grid`, grey and faint; no-data white.
+
+    A grid more than ``MAX_UPSAMPLING`` times finer than the image (a tiny
+    image enlarged to a readable picture, see :func:`image_grid`) is read on
+    a grid coarser by a whole factor and its pixels repeated, since the
+    reader refuses to invent that much detail.
+    """
+    src_m, dst_m = ground_resolution(inspect_raster(path).grid), ground_resolution(grid)
+    k = max(1, math.ceil(src_m / (dst_m * MAX_UPSAMPLING) * 1.001)) if src_m and dst_m else 1
+    coarse = grid if k == 1 else Grid(grid.crs, grid.transform * Affine.scale(k),
+                                      -(-grid.width // k), -(-grid.height // k))
+    raster = stretch_to_unit(to_panchromatic(read_raster(path, grid=coarse)))
     grey = 255.0 * (1.0 - FAINT * (1.0 - raster.data[0]))
     grey[~raster.valid] = 255.0
+    if k > 1:
+        grey = np.repeat(np.repeat(grey, k, axis=0), k, axis=1)[:grid.height, :grid.width]
     return np.repeat(np.clip(grey, 0, 255).astype(np.uint8)[:, :, None], 3, axis=2)
 
 

@@ -165,6 +165,26 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, s
     assert not out.exists() and sorted(tmp_path.iterdir()) == [blocker]
 
 
+def test_a_tiny_image_gets_a_readable_picture(tmp_path):
+    """A 12 × 12 image: the picture is enlarged past the reader's 8× by repeating pixels, not refused."""
+    import cv2
+
+    from core.render import READABLE_SIDE
+
+    grid = Grid(UTM, Affine(2.0, 0, 500_000, 0, -2.0, 4_500_000), 12, 12)
+    img = np.full((12, 12), 90, np.uint8)
+    img[:, 6] = 200  # a light line down the middle
+    write_raster(tmp_path / "tiny.tif", img, grid)
+    r = run(str(tmp_path / "tiny.tif"), "-o", str(tmp_path / "t.geojson"),
+            "--overlay", str(tmp_path / "t.png"), "--report", str(tmp_path / "t.json"), "-q")
+    assert r.returncode == 0, r.stderr
+    pic = cv2.imread(str(tmp_path / "t.png"))
+    assert pic.shape[:2] == (READABLE_SIDE, READABLE_SIDE)
+    row = pic[READABLE_SIDE - 20, :, 0].astype(int)  # below the legend: the light line, in the middle
+    assert abs(int(np.argmax(row)) - READABLE_SIDE // 2) < READABLE_SIDE // 10 and row.max() - row.min() > 20
+    assert json.loads((tmp_path / "t.json").read_text())["counts"] is not None
+
+
 def _run_on_a_terminal(*args: str) -> tuple[int, str]:
     """Run ``delineate roads`` with stderr on a pseudo-terminal; its exit code and what it drew there."""
     import os
