@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from app.settings import Settings
+from core.fileio import check_folder
 
 
 def is_loopback(host: str) -> bool:
@@ -63,6 +64,7 @@ def serve(
     if executor is not None:
         updates["executor"] = executor
     settings = Settings().model_copy(update=updates)
+    check_folder(settings.data_dir)  # the job store and job files: refused now, not on the first job
     if not settings.api_keys:
         if not is_loopback(host):
             click.echo(

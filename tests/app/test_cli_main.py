@@ -39,3 +39,13 @@ def test_unknown_command_is_one_line_exit_2():
 def test_unknown_option_is_one_line_exit_2():
     r = run("--no-such-option")
     assert r.returncode == 2 and r.stderr.count("\n") == 1
+
+
+def test_serve_refuses_a_data_dir_that_takes_no_files(tmp_path):
+    """At once, in one line, before binding a port or starting workers."""
+    (tmp_path / "a-file").write_text("x")
+    for data_dir in ("/proc/delineate-data", str(tmp_path / "a-file" / "data")):
+        r = run("serve", "--port", "0", "--data-dir", data_dir)
+        assert r.returncode == 2, r.stderr
+        assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error: cannot write")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
