@@ -63,8 +63,9 @@ def serve(
         updates["data_dir"] = Path(data_dir)
     if executor is not None:
         updates["executor"] = executor
-    settings = Settings().model_copy(update=updates)
+    settings = _settings(updates)
     check_folder(settings.data_dir)  # the job store and job files: refused now, not on the first job
+    _check_store(settings)
     if not settings.api_keys:
         if not is_loopback(host):
             click.echo(
@@ -81,3 +82,29 @@ def serve(
             )
     n = workers if workers is not None else (0 if settings.dask else settings.workers)
     Supervisor(settings, host=host, port=port, api=not no_api).run(workers=n)
+
+
+def _settings(updates: dict[str, object]) -> Settings:
+    """The settings from the environment, a bad variable as one line (exit 2)."""
+    from pydantic import ValidationError
+
+    try:
+        return Settings().model_copy(update=updates)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        name = "DELINEATE_" + "_".join(str(part) for part in err["loc"][:1]).upper()
+        raise click.ClickException(f"{name}: {err['msg']} (got {err.get('input')!r})") from None
+
+
+def _check_store(settings: Settings) -> None:
+    """Open the job store once before starting, so that a bad or unreachable one is one line (exit 2)."""
+    from app.jobs.backends import open_store
+
+    where = (settings.database_url or str(settings.data_dir)).split("@")[-1]  # no password
+    try:
+        store = open_store(settings)
+    except Exception as exc:  # any failure to open it here is the configuration's or the database's
+        reason = " ".join(str(exc).split())
+        raise click.ClickException(f"the job store ({where}) cannot be opened: {reason}") from None
+    store.close()
+

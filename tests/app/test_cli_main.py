@@ -1,7 +1,10 @@
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
+
+import pytest
 
 from core import __version__
 
@@ -49,3 +52,19 @@ def test_serve_refuses_a_data_dir_that_takes_no_files(tmp_path):
         assert r.returncode == 2, r.stderr
         assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error: cannot write")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a-file"]
+
+
+@pytest.mark.parametrize(("env", "says"), [
+    ({"DELINEATE_WORKERS": "abc"}, "DELINEATE_WORKERS: Input should be a valid integer"),
+    ({"DELINEATE_MAX_QUEUE": "-5"}, "DELINEATE_MAX_QUEUE: Input should be greater than or equal to 1"),
+    ({"DELINEATE_DATABASE_URL": "bogus://x"}, "DELINEATE_DATABASE_URL must be postgresql://"),
+    ({"DELINEATE_DATABASE_URL": "postgresql://nobody:secret@127.0.0.1:1/x"}, "cannot be opened"),
+])
+def test_serve_refuses_bad_settings_in_one_line(tmp_path, env, says):
+    """A bad variable or an unreachable job store: one line, exit 2, no password shown, nothing started."""
+    cmd = [sys.executable, "-m", "app.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "d")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env={**os.environ, **env})
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error:") and says in r.stderr
+    assert "internal error" not in r.stderr and not (tmp_path / "d").exists()
+    assert "secret" not in r.stderr and "Traceback" not in r.stderr
