@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
+from typing import Any
 
 import cv2
 import numpy as np
@@ -58,7 +59,8 @@ READABLE_SIDE = 800
 LegendRow = tuple[tuple[int, int, int] | None, str, str, str]
 
 
-def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: int = 0) -> Grid:
+def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: int = 0,
+               assume_crs: Any = None) -> Grid:
     """The grid an orthophoto is drawn on: its extent, longest side at most `max_side` pixels.
 
     Parameters
@@ -70,13 +72,15 @@ def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: 
     min_side : int
         Longest side at least this many pixels (a smaller image is enlarged, so that
         lines and the legend stay readable; :data:`READABLE_SIDE` for a picture).
+    assume_crs : CRS or str, optional
+        The CRS to take for an image that has none (as the job was given it).
 
     Raises
     ------
     RasterIOError, CRSError
         The image cannot be read or has no CRS.
     """
-    info = inspect_raster(path)
+    info = inspect_raster(path, assume_crs=assume_crs)
     res = info.ground_resolution_m
     if res is None:
         raise RasterIOError(f"{os.fspath(path)}: the image has no CRS, so lines cannot be drawn on it")
@@ -93,19 +97,21 @@ def image_grid(path: str | os.PathLike[str], *, max_side: int = 2048, min_side: 
     return grid
 
 
-def background(path: str | os.PathLike[str], grid: Grid) -> np.ndarray:
+def background(path: str | os.PathLike[str], grid: Grid, *, assume_crs: Any = None) -> np.ndarray:
     """(H, W, 3) uint8 BGR: the image on `grid`, grey and faint; no-data white.
 
     A grid more than ``MAX_UPSAMPLING`` times finer than the image (a tiny
     image enlarged to a readable picture, see :func:`image_grid`) is read on
     a grid coarser by a whole factor and its pixels repeated, since the
-    reader refuses to invent that much detail.
+    reader refuses to invent that much detail. `assume_crs` as for
+    :func:`image_grid`.
     """
-    src_m, dst_m = ground_resolution(inspect_raster(path).grid), ground_resolution(grid)
+    src_m = ground_resolution(inspect_raster(path, assume_crs=assume_crs).grid)
+    dst_m = ground_resolution(grid)
     k = max(1, math.ceil(src_m / (dst_m * MAX_UPSAMPLING) * 1.001)) if src_m and dst_m else 1
     coarse = grid if k == 1 else Grid(grid.crs, grid.transform * Affine.scale(k),
                                       -(-grid.width // k), -(-grid.height // k))
-    raster = stretch_to_unit(to_panchromatic(read_raster(path, grid=coarse)))
+    raster = stretch_to_unit(to_panchromatic(read_raster(path, grid=coarse, assume_crs=assume_crs)))
     grey = 255.0 * (1.0 - FAINT * (1.0 - raster.data[0]))
     grey[~raster.valid] = 255.0
     if k > 1:

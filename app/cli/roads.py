@@ -179,7 +179,7 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
 
             write_ribbons(ribbons, refined, overwrite=overwrite)
     if overlay:
-        write_roads_overlay(overlay, image, lines, ld.grid.crs, overwrite=overwrite,
+        write_roads_overlay(overlay, image, lines, ld.grid.crs, overwrite=overwrite, assume_crs=pixel_crs,
                             graph=None if stage == "segments" else graph)
     if debug_dir:
         write_debug(ld, debug_dir)

@@ -113,8 +113,8 @@ def _stage_pictures(result: LDResult, folder: Path, *, overwrite: bool) -> list[
     from core.render import background, draw_legend, draw_lines, image_grid, line_width, png_bytes
 
     assert result.source is not None
-    grid = image_grid(result.source, max_side=2048)
-    base = background(result.source, grid)
+    grid = image_grid(result.source, max_side=2048, assume_crs=result.source_crs)
+    base = background(result.source, grid, assume_crs=result.source_crs)
     width = max(1, line_width(base) - 1)
     c = result.counts
     out = []
@@ -175,7 +175,7 @@ VERTEX_COLOURS = {1: (0, 140, 255), 2: (160, 160, 160), 3: (200, 80, 0), 4: (160
 
 
 def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: Any, *,
-                  graph: RoadGraph | None = None, max_side: int = 2048) -> np.ndarray:
+                  graph: RoadGraph | None = None, max_side: int = 2048, assume_crs: Any = None) -> np.ndarray:
     """The roads on their image: edges coloured by confidence, dubious ones dashed, vertices by degree.
 
     Without a graph (road-segs), the lines are drawn in one colour.
@@ -193,8 +193,8 @@ def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: A
         line_width,
     )
 
-    grid = image_grid(image, max_side=max_side, min_side=READABLE_SIDE)
-    img = background(image, grid)
+    grid = image_grid(image, max_side=max_side, min_side=READABLE_SIDE, assume_crs=assume_crs)
+    img = background(image, grid, assume_crs=assume_crs)
     width = line_width(img)
     rows: list[Any] = []
     if graph is None:
@@ -224,10 +224,10 @@ def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: A
 
 def write_roads_overlay(path: str | os.PathLike[str], image: str | os.PathLike[str],
                         lines: list[LineString], crs: Any, *, graph: RoadGraph | None = None,
-                        overwrite: bool = False) -> Path:
-    """Write :func:`roads_picture` as PNG, atomically."""
+                        overwrite: bool = False, assume_crs: Any = None) -> Path:
+    """Write :func:`roads_picture` as PNG, atomically (`assume_crs`: the CRS of an image that has none)."""
     from core.fileio import atomic_write_bytes
     from core.render import png_bytes
 
-    return atomic_write_bytes(path, png_bytes(roads_picture(image, lines, crs, graph=graph)),
-                              overwrite=overwrite)
+    picture = roads_picture(image, lines, crs, graph=graph, assume_crs=assume_crs)
+    return atomic_write_bytes(path, png_bytes(picture), overwrite=overwrite)

@@ -217,6 +217,9 @@ class LDResult:
     params : LDParams
     source : str or None
         The image path.
+    source_crs : CRS or str or None
+        The CRS assumed for an image that has none (``assume_crs``), so that
+        pictures of it can be drawn; None when the image has its own.
     """
 
     grid: Grid
@@ -228,6 +231,7 @@ class LDResult:
     timings: dict[str, float]
     params: LDParams
     source: str | None = None
+    source_crs: Any = None
 
 
 @dataclass(frozen=True)
@@ -594,7 +598,7 @@ def delineate_segments(
             progress(done, len(tasks))
     tile_results = [r for r in results if r is not None]
     result = _assemble(grid, tile_results, p, keep_debug, t_norm, time.perf_counter() - t_wall)
-    return replace(result, source=str(path))
+    return replace(result, source=str(path), source_crs=assume_crs)
 
 
 def _assemble(grid: Grid, results: list[_TileResult], p: LDParams, keep_debug: bool,

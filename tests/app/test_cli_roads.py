@@ -105,6 +105,23 @@ def test_no_crs_refused_unless_pixel_crs(tmp_path):
     assert r.returncode == 0, r.stderr
 
 
+def test_pictures_of_an_image_without_crs_use_the_assumed_one(tmp_path, scene):
+    """--pixel-crs reaches the overlay and the debug pictures too (they were refused after the job)."""
+    import rasterio
+
+    with rasterio.open(scene / "image.tif") as ds:
+        img, transform = ds.read(1), ds.transform
+    path = write_raster(tmp_path / "nocrs.tif", img, Grid(None, transform, img.shape[1], img.shape[0]))
+    r = run(str(path), "-o", str(tmp_path / "o.geojson"), "--pixel-crs", "EPSG:32618",
+            "--overlay", str(tmp_path / "o.png"), "--debug-dir", str(tmp_path / "dbg"),
+            "--report", str(tmp_path / "r.json"), "-q")
+    assert r.returncode == 0, r.stderr
+    g = RoadGraph.read_geojson(tmp_path / "o.geojson")
+    assert g.n_edges > 0 and (tmp_path / "r.json").exists()
+    _check_picture(tmp_path / "o.png", scene / "image.tif", g)  # the same place as on the georeferenced image
+    assert {"mask.png", "rpaths.png", "road_segs.png"} <= {f.name for f in (tmp_path / "dbg").iterdir()}
+
+
 def test_all_nodata(tmp_path):
     path = write_raster(tmp_path / "nd.tif", np.zeros((128, 128), np.uint8), _grid(), nodata=0)
     _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "no valid pixels")
