@@ -59,7 +59,7 @@ def check_folder(folder: str | os.PathLike[str], *, for_path: str | os.PathLike[
     """
     target = Path(folder)
     what = Path(for_path) if for_path is not None else target
-    probe = target if str(target) else Path(".")
+    probe = target  # Path("") is Path("."), which exists
     while not probe.exists() and probe != probe.parent:
         probe = probe.parent
     if not probe.is_dir():

@@ -92,7 +92,7 @@ def _settings(updates: dict[str, object]) -> Settings:
         return Settings().model_copy(update=updates)
     except ValidationError as exc:
         err = exc.errors()[0]
-        name = "DELINEATE_" + "_".join(str(part) for part in err["loc"][:1]).upper()
+        name = "DELINEATE_" + (str(err["loc"][0]).upper() if err["loc"] else "*")
         raise click.ClickException(f"{name}: {err['msg']} (got {err.get('input')!r})") from None
 
 

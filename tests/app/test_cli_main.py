@@ -9,9 +9,9 @@ import pytest
 from core import __version__
 
 
-def run(*args: str) -> subprocess.CompletedProcess[str]:
+def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True,
-                          timeout=120)
+                          timeout=120, env={**os.environ, **env} if env else None)
 
 
 def test_version():
@@ -62,8 +62,7 @@ def test_serve_refuses_a_data_dir_that_takes_no_files(tmp_path):
 ])
 def test_serve_refuses_bad_settings_in_one_line(tmp_path, env, says):
     """A bad variable or an unreachable job store: one line, exit 2, no password shown, nothing started."""
-    cmd = [sys.executable, "-m", "app.cli", "serve", "--port", "0", "--data-dir", str(tmp_path / "d")]
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env={**os.environ, **env})
+    r = run("serve", "--port", "0", "--data-dir", str(tmp_path / "d"), env=env)
     assert r.returncode == 2, r.stderr
     assert r.stderr.count("\n") == 1 and r.stderr.startswith("delineate: error:") and says in r.stderr
     assert "internal error" not in r.stderr and not (tmp_path / "d").exists()
