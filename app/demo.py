@@ -8,7 +8,7 @@ Runs with the embedded defaults and nothing to install beyond the project:
 3. the evaluation against the scene's reference (``delineate evaluate``) →
    ``OUT/report.json`` and ``OUT/overlay.png`` (TP green, FP red, FN blue).
 
-It prints the paths and the scores. ``python -m app.demo --out DIR``.
+It prints the paths and the scores. ``python -m delineate.app.demo --out DIR``.
 """
 
 from __future__ import annotations
@@ -19,18 +19,18 @@ import sys
 import time
 from pathlib import Path
 
-from core.errors import CoreError
+from delineate.core.errors import CoreError
 
 
 def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) -> dict[str, object]:
     """Run the demo into `out` (replacing an earlier demo there) and return its summary."""
-    from core.evaluation.overlay import render_overlay, write_overlay
-    from core.evaluation.report import evaluate_files
-    from core.fileio import atomic_write_json
-    from core.parallel import default_workers
-    from core.roads.job import extract_roads, operating_point
-    from core.roads.outputs import write_roads_overlay
-    from core.synth import generate_scene
+    from delineate.core.evaluation.overlay import render_overlay, write_overlay
+    from delineate.core.evaluation.report import evaluate_files
+    from delineate.core.fileio import atomic_write_json
+    from delineate.core.parallel import default_workers
+    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.roads.outputs import write_roads_overlay
+    from delineate.core.synth import generate_scene
 
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -73,8 +73,8 @@ def run(out: Path, *, seed: int = 7, size: int = 1024, resolution: float = 2.0) 
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Command-line entry: ``python -m app.demo [--out DIR]``."""
-    parser = argparse.ArgumentParser(prog="python -m app.demo", description=__doc__.splitlines()[0])
+    """Command-line entry: ``python -m delineate.app.demo [--out DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m delineate.app.demo", description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("out") / "demo", help="output folder")
     parser.add_argument("--seed", type=int, default=7)
     args = parser.parse_args(argv)

@@ -12,7 +12,7 @@ from typing import Any
 
 import yaml
 
-from app.api import create_app
+from delineate.app.api import create_app
 
 OPENAPI_YAML = Path(__file__).resolve().parents[1] / "openapi.yaml"
 

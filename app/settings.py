@@ -1,7 +1,7 @@
 """Service configuration: environment variables with the ``DELINEATE_`` prefix.
 
 Served through :func:`get_settings`, a cached dependency that tests override
-(``app.dependency_overrides[get_settings] = lambda: Settings(...)``). Core code
+(``delineate.app.dependency_overrides[get_settings] = lambda: Settings(...)``). Core code
 never reads settings; it gets explicit arguments.
 
 Lists (``DELINEATE_DATA_ROOTS``, ``DELINEATE_API_KEYS``) are given as a JSON

@@ -1,6 +1,6 @@
 """Benchmark: accuracy of road-segs (LD → SF) and of the road graph (→ SNL).
 
-Synthetic scenes (``core.synth``; 10 seeds of each kind by default, 1024² at
+Synthetic scenes (``delineate.core.synth``; 10 seeds of each kind by default, 1024² at
 2 m, cached under out/bench/accuracy/) and the real sets in ../shared/data/roads:
 the three Massachusetts tiles (Mnih 2013; 1 m, no-data masked out) and the
 SpaceNet 3 Las Vegas chip (CC BY-SA 4.0). The tolerance is 2 LD pixels (8 m
@@ -49,9 +49,9 @@ def _scores(rep: Any) -> dict[str, Any]:
 def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any], *,
                  resolution: float, operating_point_name: str, assume_crs: Any = None,
                  also_at_m: float | None = None, second_resolution: float | None = None) -> dict[str, Any]:
-    from core.evaluation import evaluate
-    from core.roads.job import extract_roads, operating_point
-    from core.vector import reproject
+    from delineate.core.evaluation import evaluate
+    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.vector import reproject
 
     t = time.perf_counter()
     params = operating_point(operating_point_name, resolution_m=resolution,
@@ -73,8 +73,8 @@ def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any
 
 
 def synthetic(kind: str, seed: int) -> tuple[Path, list[Any], Any, list[Any]]:
-    from core.synth import generate_scene
-    from core.vector import read_lines, read_polygons
+    from delineate.core.synth import generate_scene
+    from delineate.core.vector import read_lines, read_polygons
 
     out = CACHE / f"{kind}_{seed}"
     if not (out / "scene.json").exists():
@@ -103,9 +103,9 @@ def _read_metric(tile: Any) -> tuple[np.ndarray, np.ndarray, Any, list[Any], lis
     import rasterio
     from rasterio.warp import Resampling, calculate_default_transform, reproject
 
-    from core.raster import Grid
-    from core.vector import local_metric_crs
-    from core.vector import reproject as reproject_geoms
+    from delineate.core.raster import Grid
+    from delineate.core.vector import local_metric_crs
+    from delineate.core.vector import reproject as reproject_geoms
 
     with rasterio.open(tile.image) as ds:
         rgb = ds.read([1, 2, 3]).astype(np.float32)
@@ -135,7 +135,7 @@ def skimage_baseline(tile: Any) -> dict[str, Any]:
     from skimage.filters import sato, threshold_otsu
     from skimage.morphology import skeletonize
 
-    from core.evaluation import evaluate
+    from delineate.core.evaluation import evaluate
 
     rgb, valid, grid, reference, dont = _read_metric(tile)
     grey = (0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]) / 255.0

@@ -30,7 +30,7 @@ CACHE = REPO / "out" / "bench" / "editing"
 
 
 def _scene(seed: int) -> Path:
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     out = CACHE / f"rural_{seed}"
     if not (out / "scene.json").exists():
@@ -40,8 +40,8 @@ def _scene(seed: int) -> Path:
 
 def _trace_piece(image: Path, piece: shapely.LineString, tol: float) -> tuple[shapely.LineString, int]:
     """Trace a missed piece with as few clicks as keep it within `tol`; returns the line and clicks."""
-    from core.errors import InvalidInputError
-    from core.roads.tracing import trace
+    from delineate.core.errors import InvalidInputError
+    from delineate.core.roads.tracing import trace
 
     fractions = [0.0, 1.0]
     for _ in range(6):
@@ -81,10 +81,10 @@ def _remove_false(session: Any, fp: shapely.LineString) -> int:
 
 
 def edit_scene(seed: int, *, target: float, tol: float, max_actions: int) -> dict[str, Any]:
-    from core.evaluation import evaluate
-    from core.roads.editing import EditSession
-    from core.roads.job import extract_roads, operating_point
-    from core.vector import read_lines, read_polygons, reproject
+    from delineate.core.evaluation import evaluate
+    from delineate.core.roads.editing import EditSession
+    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.vector import read_lines, read_polygons, reproject
 
     sc = _scene(seed)
     auto = extract_roads(sc / "image.tif", params=operating_point("balanced")).graph

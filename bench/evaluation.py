@@ -23,7 +23,7 @@ from itertools import pairwise
 import numpy as np
 import shapely
 
-from core.evaluation import evaluate
+from delineate.core.evaluation import evaluate
 
 BLOCK_M = 100.0
 
@@ -105,7 +105,7 @@ def main() -> None:
     runs = [run(km, args.repeat) for km in args.sizes]
     growth = {f"{b['km_target']:g}/{a['km_target']:g}": round(b["median_s"] / a["median_s"], 3)
               for a, b in pairwise(runs)}
-    print(json.dumps({"benchmark": "core.evaluation.evaluate", "repeat": args.repeat,
+    print(json.dumps({"benchmark": "delineate.core.evaluation.evaluate", "repeat": args.repeat,
                       "python": platform.python_version(), "cpus": os.cpu_count(),
                       "runs": runs, "growth_ratio": growth}, indent=2))
 

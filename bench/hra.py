@@ -31,8 +31,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "core" / 
 
 from refine3d.hra_scenes import offsets, perturbed, reference, resampled_copy
 
-from core.roads.refine3d import refine_3d
-from core.synth import generate_scene
+from delineate.core.roads.refine3d import refine_3d
+from delineate.core.synth import generate_scene
 
 #: The copies after the orthophoto: (resolution_m, shift_px, crs, keep).
 COPIES = [(1.25, 0.0, None, None), (1.0, 0.37, None, None), (1.0, 0.0, "EPSG:3857", None),

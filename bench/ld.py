@@ -1,6 +1,6 @@
 """Benchmark: LD → SF speed, scaling and memory on synthetic scenes; a 1 m 20,000² input end to end.
 
-Scenes are made once with ``core.synth`` and cached under out/bench/scenes/.
+Scenes are made once with ``delineate.core.synth`` and cached under out/bench/scenes/.
 Every measurement runs in a fresh process (``--measure``) so peak RSS is its
 own; the LD tiles run on a pool of 2 workers, whose peak RSS is reported
 apart (``workers_peak_rss_mb`` is the largest worker). Prints JSON.
@@ -32,7 +32,7 @@ CACHE = REPO / "out" / "bench" / "scenes"
 
 def scene(size: int, resolution: float, seed: int = 11) -> Path:
     """A cached rural scene of `size`² pixels at `resolution` m."""
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     out = CACHE / f"rural_{size}_{resolution:g}m"
     if not (out / "scene.json").exists():
@@ -44,8 +44,8 @@ def scene(size: int, resolution: float, seed: int = 11) -> Path:
 
 def measure(image: str, resolution: float, workers: int, stage: str) -> dict[str, object]:
     """One run in this process (called through --measure)."""
-    from core.roads.job import extract_roads, operating_point
-    from core.roads.pipeline import LDParams, delineate_segments
+    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.roads.pipeline import LDParams, delineate_segments
 
     t = time.perf_counter()
     if stage == "segments":

@@ -24,7 +24,7 @@ from affine import Affine
 from pyproj import CRS
 from rasterio.windows import Window
 
-from core.raster import Grid, RasterWriter, inspect_raster
+from delineate.core.raster import Grid, RasterWriter, inspect_raster
 
 CACHE = Path(__file__).resolve().parents[1] / "out" / "bench"
 
@@ -44,7 +44,7 @@ def make_image(path: Path, size: int, *, overviews: bool) -> None:
 
 READER = """
 import json, resource, sys, time
-from core.raster import read_raster
+from delineate.core.raster import read_raster
 t = time.perf_counter()
 r = read_raster(sys.argv[1], resolution=float(sys.argv[2]))
 dt = time.perf_counter() - t

@@ -26,9 +26,9 @@ from pyproj import CRS
 from shapely.geometry import shape
 from skimage.morphology import skeletonize
 
-from core.raster import Grid, write_raster
-from core.roads.mst import MSTParams, spanning_forest
-from core.roads.paths import PathParams, parse_paths
+from delineate.core.raster import Grid, write_raster
+from delineate.core.roads.mst import MSTParams, spanning_forest
+from delineate.core.roads.paths import PathParams, parse_paths
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED = REPO.parent / "shared" / "data"
@@ -90,7 +90,7 @@ def massachusetts(name: str) -> RealTile:
 
 def spacenet_vegas() -> RealTile:
     """The SpaceNet 3 Las Vegas chip with its 38 centre lines (lon/lat)."""
-    from core.vector import read_lines
+    from delineate.core.vector import read_lines
 
     folder = SHARED / "roads" / "spacenet_vegas0"
     ref = read_lines(folder / "reference.geojson")

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import httpx
 
-from core.synth import generate_scene
+from delineate.core.synth import generate_scene
 
 
 def free_port() -> int:
@@ -39,9 +39,9 @@ def start(data_dir: Path, root: Path, workers: int) -> tuple[subprocess.Popen, s
     port = free_port()
     env = {k: v for k, v in os.environ.items() if not k.startswith("DELINEATE_")}
     env.update(DELINEATE_DATA_ROOTS=str(root), DELINEATE_POLL_S="0.05", DELINEATE_MAX_QUEUE="1000")
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "serve", "--port", str(port), "--data-dir",
-                             str(data_dir), "--workers", str(workers)], env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    cmd = [sys.executable, "-m", "delineate.app.cli", "serve", "--port", str(port), "--data-dir",
+           str(data_dir), "--workers", str(workers)]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     base = f"http://127.0.0.1:{port}"
     for _ in range(600):
         try:

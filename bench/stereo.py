@@ -43,7 +43,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from core.stereo import StereoParams, run_stereo
+from delineate.core.stereo import StereoParams, run_stereo
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_DATA = ROOT.parent / "shared" / "data" / "stereo"
@@ -228,7 +228,7 @@ def main() -> None:
     rows = {name: bench_pair(args.data / name, name, args.matches, args.repeat) for name in PAIRS}
     pool = {k: pooled(rows, k) for k in ("ours", "ours_semantic", "ours_n300", "sift_lmeds")}
     out = {
-        "benchmark": "core.stereo on Middlebury (Scharstein & Szeliski 2002, 2003)",
+        "benchmark": "delineate.core.stereo on Middlebury (Scharstein & Szeliski 2002, 2003)",
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "opencv": cv2.__version__,
                     "load_avg": [round(v, 2) for v in os.getloadavg()]},
         "settings": {"n_matches": args.matches, "repeat": args.repeat, "gross_error_px": 2.0},

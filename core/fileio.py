@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from core.errors import OutputExistsError, OutputNotWritableError
+from delineate.core.errors import OutputExistsError, OutputNotWritableError
 
 __all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "atomic_write_text",
            "check_folder", "check_output"]

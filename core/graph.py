@@ -36,11 +36,11 @@ import shapely
 from pyproj import CRS
 from shapely import LineString, Point
 
-from core import __version__
-from core.errors import CRSError, InvalidInputError, VectorIOError
-from core.fileio import check_output
-from core.linework import build_line_graph
-from core.vector import Feature, jsonable, read_features, reproject, write_geojson
+from delineate.core import __version__
+from delineate.core.errors import CRSError, InvalidInputError, VectorIOError
+from delineate.core.fileio import check_output
+from delineate.core.linework import build_line_graph
+from delineate.core.vector import Feature, jsonable, read_features, reproject, write_geojson
 
 __all__ = ["EDGE_FIELDS", "RoadGraph"]
 
@@ -141,7 +141,7 @@ class RoadGraph:
     def from_lines(cls, lines: Sequence[LineString], *, crs: CRS,
                    attrs: Sequence[Mapping[str, Any]] | None = None,
                    snap_tolerance: float = 0.5, metadata: Mapping[str, Any] | None = None) -> RoadGraph:
-        """Node a set of centre lines into a graph (see :func:`core.linework.build_line_graph`).
+        """Node a set of centre lines into a graph (see :func:`delineate.core.linework.build_line_graph`).
 
         Parameters
         ----------

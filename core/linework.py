@@ -30,7 +30,7 @@ import shapely
 from scipy.spatial import cKDTree
 from shapely import LineString, MultiLineString
 
-from core.errors import InvalidParameterError
+from delineate.core.errors import InvalidParameterError
 
 __all__ = ["Edge", "LineGraph", "acute_angle_deg", "arc_lengths", "build_line_graph", "chord_at",
            "chords_at", "split_line"]

@@ -48,7 +48,7 @@ from rasterio.errors import (
 from rasterio.vrt import WarpedVRT
 from rasterio.windows import Window
 
-from core.errors import (
+from delineate.core.errors import (
     CRSError,
     InvalidInputError,
     InvalidParameterError,

@@ -31,8 +31,8 @@ from affine import Affine
 from pyproj import CRS
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import RasterIOError
-from core.raster import (
+from delineate.core.errors import RasterIOError
+from delineate.core.raster import (
     MAX_UPSAMPLING,
     Grid,
     ground_resolution,
@@ -42,7 +42,7 @@ from core.raster import (
     target_grid,
     to_panchromatic,
 )
-from core.vector import reproject
+from delineate.core.vector import reproject
 
 __all__ = [
     "FAINT", "READABLE_SIDE", "LegendRow", "background", "canvas_grid", "confidence_colour", "draw_legend",

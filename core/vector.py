@@ -28,9 +28,9 @@ from pyproj.exceptions import CRSError as PyprojCRSError
 from shapely.geometry import mapping, shape
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import CRSError, EmptyInputError, InvalidInputError, VectorIOError
-from core.fileio import atomic_write_chunks
-from core.raster import local_utm_crs
+from delineate.core.errors import CRSError, EmptyInputError, InvalidInputError, VectorIOError
+from delineate.core.fileio import atomic_write_chunks
+from delineate.core.raster import local_utm_crs
 
 __all__ = [
     "WGS84",

@@ -14,7 +14,7 @@ exactly where the vector layers (lon/lat) are drawn.
   set, transparent elsewhere (thin lines survive the downsampling);
 * :func:`picture_png` — the BGRA picture as PNG.
 
-Rasters are read through :func:`core.raster.read_raster` (overviews, bounded
+Rasters are read through :func:`delineate.core.raster.read_raster` (overviews, bounded
 memory), so a 20,000² orthophoto costs a read of its coarsest fitting
 overview.
 """
@@ -29,9 +29,9 @@ import numpy as np
 from affine import Affine
 from pyproj import CRS, Transformer
 
-from core.errors import CRSError, InvalidParameterError
-from core.raster import Grid, inspect_raster, read_raster, stretch_to_unit, to_panchromatic
-from core.render import png_bytes
+from delineate.core.errors import CRSError, InvalidParameterError
+from delineate.core.raster import Grid, inspect_raster, read_raster, stretch_to_unit, to_panchromatic
+from delineate.core.render import png_bytes
 
 __all__ = ["WEB_MERCATOR", "WebPicture", "image_picture", "mask_picture", "picture_png", "web_grid"]
 

@@ -6,10 +6,10 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from schemas.processes import Href, OperatingPoint, Resolution, RoadExtractionInputs
+from delineate.schemas.processes import Href, OperatingPoint, Resolution, RoadExtractionInputs
 
 if TYPE_CHECKING:
-    from core.graph import RoadGraph
+    from delineate.core.graph import RoadGraph
 
 
 class RoadsRequest(BaseModel):
@@ -53,7 +53,7 @@ class RoadGraphOut(BaseModel):
 
     @classmethod
     def from_core(cls, graph: RoadGraph) -> RoadGraphOut:
-        """The document :meth:`core.graph.RoadGraph.write_geojson` writes, as a model."""
+        """The document :meth:`delineate.core.graph.RoadGraph.write_geojson` writes, as a model."""
         import json
         import tempfile
         from pathlib import Path

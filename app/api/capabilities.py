@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from app.api.deps import base_url, problems
-from core import __version__
-from schemas.jobs import Conformance, LandingPage
+from delineate.app.api.deps import base_url, problems
+from delineate.core import __version__
+from delineate.schemas.jobs import Conformance, LandingPage
 
 router = APIRouter(tags=["Capabilities"])
 

@@ -10,10 +10,10 @@ from typing import Annotated, Any
 from fastapi import Depends, Header, Request, Security
 from fastapi.security import APIKeyHeader
 
-from app.errors import PROBLEM_JSON, UnauthorizedError
-from app.jobs.backends import open_store
-from app.jobs.store import JobStore
-from app.settings import Settings, get_settings
+from delineate.app.errors import PROBLEM_JSON, UnauthorizedError
+from delineate.app.jobs.backends import open_store
+from delineate.app.jobs.store import JobStore
+from delineate.app.settings import Settings, get_settings
 
 API_KEY_HEADER = "X-API-Key"
 ANONYMOUS = "anonymous"

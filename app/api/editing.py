@@ -22,15 +22,15 @@ from fastapi import APIRouter, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import JSONResponse
 
-from app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
-from app.api.jobs import JobId, owned_job
-from app.errors import BadRequestError, ConflictError, NotFoundError
-from app.jobs import editing
-from app.jobs.documents import iso, job_dir
-from app.jobs.inputs import check_raster, check_vector, resolve_href
-from app.jobs.store import Job, JobStore
-from app.settings import Settings
-from schemas.editing import (
+from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
+from delineate.app.api.jobs import JobId, owned_job
+from delineate.app.errors import BadRequestError, ConflictError, NotFoundError
+from delineate.app.jobs import editing
+from delineate.app.jobs.documents import iso, job_dir
+from delineate.app.jobs.inputs import check_raster, check_vector, resolve_href
+from delineate.app.jobs.store import Job, JobStore
+from delineate.app.settings import Settings
+from delineate.schemas.editing import (
     EditResult,
     EvaluateRequest,
     FollowRequest,
@@ -40,7 +40,7 @@ from schemas.editing import (
     TraceRequest,
     UndoRequest,
 )
-from schemas.processes import GEOJSON, Href
+from delineate.schemas.processes import GEOJSON, Href
 
 router = APIRouter(tags=["Editing"])
 

@@ -21,13 +21,13 @@ from fastapi import Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, JSONResponse
 
-from app.api.deps import base_url
-from app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError, problem
-from app.jobs.documents import job_dir, results_document, status_info
-from app.jobs.inputs import check_inputs
-from app.jobs.store import ACTIVE, Job, JobStore
-from app.settings import Settings
-from schemas.processes import PROCESSES, Execute
+from delineate.app.api.deps import base_url
+from delineate.app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError, problem
+from delineate.app.jobs.documents import job_dir, results_document, status_info
+from delineate.app.jobs.inputs import check_inputs
+from delineate.app.jobs.store import ACTIVE, Job, JobStore
+from delineate.app.settings import Settings
+from delineate.schemas.processes import PROCESSES, Execute
 
 _ASYNC = re.compile(r"(^|[,;\s])respond-async($|[,;\s])")
 

@@ -8,13 +8,13 @@ from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse
 
-from app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
-from app.api.execution import finished_response
-from app.errors import NoSuchJobError, ResultNotReadyError
-from app.jobs.documents import job_dir, remove_job_files, status_info
-from app.jobs.store import Job, JobStore
-from schemas.jobs import JOB_STATUSES, JobList, JobStatus, StatusInfo
-from schemas.processes import GEOJSON, GEOTIFF, PNG
+from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
+from delineate.app.api.execution import finished_response
+from delineate.app.errors import NoSuchJobError, ResultNotReadyError
+from delineate.app.jobs.documents import job_dir, remove_job_files, status_info
+from delineate.app.jobs.store import Job, JobStore
+from delineate.schemas.jobs import JOB_STATUSES, JobList, JobStatus, StatusInfo
+from delineate.schemas.processes import GEOJSON, GEOTIFF, PNG
 
 router = APIRouter(tags=["Jobs"])
 

@@ -5,18 +5,18 @@ descriptions, execution), jobs (list, status, results, dismiss), a road
 job's display products, editing (``/v1/trace``, ``/v1/follow``, versioned
 edits of a road job's graph), uploads, the plain-REST ``/v1/roads``
 shortcut, and the viewer page (``/viewer``). Jobs never run here: the API
-writes them to the store and worker processes run them (``app.jobs``).
+writes them to the store and worker processes run them (``delineate.app.jobs``).
 """
 
 from __future__ import annotations
 
 from fastapi import FastAPI
 
-from app.api import capabilities, editing, jobs, processes, products, uploads, v1
-from app.api.deps import problems
-from app.errors import add_exception_handlers
-from app.viewer import add_viewer
-from core import __version__
+from delineate.app.api import capabilities, editing, jobs, processes, products, uploads, v1
+from delineate.app.api.deps import problems
+from delineate.app.errors import add_exception_handlers
+from delineate.app.viewer import add_viewer
+from delineate.core import __version__
 
 
 def create_app() -> FastAPI:

@@ -11,12 +11,12 @@ from typing import Any
 
 from fastapi import APIRouter, Request, Response
 
-from app.api.deps import IdempotencyKey, OwnerDep, Prefer, SettingsDep, StoreDep, base_url, problems
-from app.api.execution import execute
-from app.errors import NoSuchProcessError
-from core import __version__
-from schemas.jobs import ProcessDescription, ProcessList, StatusInfo
-from schemas.processes import GEOJSON, GEOTIFF, JSON, PNG, PROCESSES, Execute, ProcessSpec
+from delineate.app.api.deps import IdempotencyKey, OwnerDep, Prefer, SettingsDep, StoreDep, base_url, problems
+from delineate.app.api.execution import execute
+from delineate.app.errors import NoSuchProcessError
+from delineate.core import __version__
+from delineate.schemas.jobs import ProcessDescription, ProcessList, StatusInfo
+from delineate.schemas.processes import GEOJSON, GEOTIFF, JSON, PNG, PROCESSES, Execute, ProcessSpec
 
 router = APIRouter(tags=["Processes"])
 

@@ -1,6 +1,6 @@
 """``/jobs/{id}/products``: a finished road job's display products (what the viewer draws).
 
-The worker writes them beside the outputs (:mod:`app.jobs.products`): the
+The worker writes them beside the outputs (:mod:`delineate.app.jobs.products`): the
 orthophoto and the MASK warped to EPSG:3857 as PNG with their lon/lat
 bounds, the road-segs, reference and TP/FP/FN pieces as GeoJSON, and the
 graph as a GeoPackage. Jobs of other processes, and road jobs finished
@@ -14,13 +14,13 @@ from typing import Annotated, Any
 from fastapi import APIRouter, Path, Request
 from fastapi.responses import FileResponse
 
-from app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
-from app.api.jobs import JobId, owned_job
-from app.errors import NotFoundError, ResultNotReadyError
-from app.jobs.documents import job_dir
-from app.jobs.products import products_dir, read_manifest
-from schemas.jobs import ProductList
-from schemas.processes import GEOJSON, GEOTIFF, PNG
+from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
+from delineate.app.api.jobs import JobId, owned_job
+from delineate.app.errors import NotFoundError, ResultNotReadyError
+from delineate.app.jobs.documents import job_dir
+from delineate.app.jobs.products import products_dir, read_manifest
+from delineate.schemas.jobs import ProductList
+from delineate.schemas.processes import GEOJSON, GEOTIFF, PNG
 
 router = APIRouter(tags=["Jobs"])
 

@@ -22,11 +22,11 @@ from fastapi.responses import JSONResponse
 from python_multipart.exceptions import MultipartParseError
 from python_multipart.multipart import MultipartParser, parse_options_header
 
-from app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
-from app.errors import BadRequestError, NotFoundError, PayloadTooLargeError
-from app.jobs.documents import iso, remove_upload_files
-from app.jobs.store import Upload
-from schemas.jobs import UploadInfo
+from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
+from delineate.app.errors import BadRequestError, NotFoundError, PayloadTooLargeError
+from delineate.app.jobs.documents import iso, remove_upload_files
+from delineate.app.jobs.store import Upload
+from delineate.schemas.jobs import UploadInfo
 
 router = APIRouter(tags=["Uploads"])
 

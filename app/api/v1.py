@@ -8,11 +8,11 @@ from fastapi import APIRouter, Request, Response
 from fastapi.exceptions import RequestValidationError
 from pydantic import ValidationError
 
-from app.api.deps import IdempotencyKey, OwnerDep, Prefer, SettingsDep, StoreDep, problems
-from app.api.execution import execute
-from schemas.jobs import StatusInfo
-from schemas.processes import GEOJSON, Execute, OutputSpec, RoadExtractionInputs
-from schemas.roads import RoadGraphOut, RoadsRequest
+from delineate.app.api.deps import IdempotencyKey, OwnerDep, Prefer, SettingsDep, StoreDep, problems
+from delineate.app.api.execution import execute
+from delineate.schemas.jobs import StatusInfo
+from delineate.schemas.processes import GEOJSON, Execute, OutputSpec, RoadExtractionInputs
+from delineate.schemas.roads import RoadGraphOut, RoadsRequest
 
 router = APIRouter(tags=["Shortcuts"])
 

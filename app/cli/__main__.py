@@ -1,5 +1,5 @@
-"""``python -m app.cli`` runs the ``delineate`` command."""
+"""``python -m delineate.app.cli`` runs the ``delineate`` command."""
 
-from app.cli.main import cli
+from delineate.app.cli.main import cli
 
 cli()

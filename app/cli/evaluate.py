@@ -9,9 +9,9 @@ from typing import Any
 
 import click
 
-from app.cli.options import StageProgress, echo_json, input_file, overwrite_opt, quiet_opt
-from core import __version__
-from core.fileio import atomic_write_bytes, atomic_write_json, check_output
+from delineate.app.cli.options import StageProgress, echo_json, input_file, overwrite_opt, quiet_opt
+from delineate.core import __version__
+from delineate.core.fileio import atomic_write_bytes, atomic_write_json, check_output
 
 _out_file = click.Path(dir_okay=False, writable=True)
 
@@ -81,11 +81,11 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
     inputs = [derived, reference] + [p for p in (dont_evaluate, image) if p is not None]
     _check_outputs({"-o": output, "--pieces": pieces, "--overlay": overlay}, inputs,
                    overwrite=overwrite)
-    from core.evaluation.report import evaluate_files  # deferred: keeps --help fast
-    from core.vector import write_geojson
+    from delineate.core.evaluation.report import evaluate_files  # deferred: keeps --help fast
+    from delineate.core.vector import write_geojson
 
     if image is not None:
-        from core.evaluation.overlay import image_grid
+        from delineate.core.evaluation.overlay import image_grid
         image_grid(image)  # fail on a bad image before the evaluation runs
     progress = StageProgress(quiet)
     progress("evaluation", 0, 1)
@@ -95,7 +95,7 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
     piece_set = report.match.pieces() if (pieces or overlay) and report.match is not None else None
     png = None
     if overlay is not None and piece_set is not None:
-        from core.evaluation.overlay import overlay_png, render_overlay
+        from delineate.core.evaluation.overlay import overlay_png, render_overlay
         progress("overlay picture", 0, 1)
         png = overlay_png(render_overlay(piece_set, crs=report.inputs.metric_crs, report=report,
                                          image=image))

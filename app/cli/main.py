@@ -1,7 +1,7 @@
 """The ``delineate`` command: a click group, one module per command, rio-style.
 
 User errors end in one line on stderr and exit status 2, never a traceback:
-click's usage errors and every :class:`core.errors.CoreError` are caught here
+click's usage errors and every :class:`delineate.core.errors.CoreError` are caught here
 and printed as ``delineate: error: <message>``. Set ``DELINEATE_DEBUG=1`` to
 let unexpected exceptions through with their traceback.
 """
@@ -15,18 +15,18 @@ from typing import Any
 
 import click
 
-from core import __version__
-from core.errors import CoreError
+from delineate.core import __version__
+from delineate.core.errors import CoreError
 
 #: command name → "module:attribute"; modules are imported when first used,
 #: so ``delineate --version`` does not pay for GDAL and OpenCV.
 COMMANDS: dict[str, str] = {
-    "roads": "app.cli.roads:roads",
-    "synth": "app.cli.synth:synth",
-    "evaluate": "app.cli.evaluate:evaluate",
-    "stereo": "app.cli.stereo:stereo",
-    "serve": "app.cli.serve:serve",
-    "submit": "app.cli.submit:submit",
+    "roads": "delineate.app.cli.roads:roads",
+    "synth": "delineate.app.cli.synth:synth",
+    "evaluate": "delineate.app.cli.evaluate:evaluate",
+    "stereo": "delineate.app.cli.stereo:stereo",
+    "serve": "delineate.app.cli.serve:serve",
+    "submit": "delineate.app.cli.submit:submit",
 }
 
 EXIT_USER_ERROR = 2

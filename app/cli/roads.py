@@ -1,7 +1,7 @@
 """``delineate roads``: the road graph (LD → SF → SNL) or the road-segs (LD → SF) of an orthophoto.
 
 With ``--dem`` (or ``--las``) the graph is refined by the high-resolution
-analysis (:func:`core.roads.refine3d.refine_3d`) over every image given: 3-D
+analysis (:func:`delineate.core.roads.refine3d.refine_3d`) over every image given: 3-D
 centre lines with z in metres, fitted widths and road attributes, and
 optionally the ribbon polygons (``--ribbons``).
 """
@@ -14,13 +14,13 @@ from typing import Any
 
 import click
 
-from app.cli.options import StageProgress, input_file, note, overwrite_opt, quiet_opt
-from core.fileio import atomic_write_json, check_folder, check_output
-from core.parallel import default_workers
-from core.raster import inspect_raster
-from core.roads.job import OPERATING_POINTS, extract_roads, operating_point
-from core.roads.outputs import metadata, write_debug, write_roads_overlay, write_segments
-from core.roads.pipeline import RESOLUTION_RANGE_M, delineate_segments
+from delineate.app.cli.options import StageProgress, input_file, note, overwrite_opt, quiet_opt
+from delineate.core.fileio import atomic_write_json, check_folder, check_output
+from delineate.core.parallel import default_workers
+from delineate.core.raster import inspect_raster
+from delineate.core.roads.job import OPERATING_POINTS, extract_roads, operating_point
+from delineate.core.roads.outputs import metadata, write_debug, write_roads_overlay, write_segments
+from delineate.core.roads.pipeline import RESOLUTION_RANGE_M, delineate_segments
 
 _out = click.Path(dir_okay=False)
 
@@ -109,7 +109,7 @@ def _check_hra(images: tuple[str, ...], stage: str, hra: dict[str, Any], ribbons
         return False
     if stage != "graph":
         raise click.BadParameter("--dem/--las need --stage graph", param_hint="--stage")
-    from core.roads.refine3d import check_inputs
+    from delineate.core.roads.refine3d import check_inputs
 
     check_inputs(images, assume_crs=pixel_crs, **hra)
     return True
@@ -155,7 +155,7 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
                                    keep_debug=debug_dir is not None, progress=bars)
             ld, graph = result.ld, result.graph
             if refine:
-                from core.roads.refine3d import refine_3d
+                from delineate.core.roads.refine3d import refine_3d
 
                 bars("HRA", 0, 1)
                 refined = refine_3d(graph, list(images), dem=dem, dsm=dsm, las=las, dem_units=dem_units,
@@ -175,7 +175,7 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
         if gpkg:
             graph.write_gpkg(gpkg, overwrite=overwrite)
         if ribbons and refined is not None:
-            from core.roads.refine3d import write_ribbons
+            from delineate.core.roads.refine3d import write_ribbons
 
             write_ribbons(ribbons, refined, overwrite=overwrite)
     if overlay:
@@ -194,8 +194,8 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
 
 
 def _evaluate(lines: list[Any], crs: Any, reference: str) -> dict[str, Any]:
-    from core.evaluation.report import evaluate
-    from core.vector import read_lines, reproject
+    from delineate.core.evaluation.report import evaluate
+    from delineate.core.vector import read_lines, reproject
 
     ref = read_lines(reference)
     rep = evaluate(lines, reproject(ref.geometries, ref.crs, crs), tolerance_m=8.0)

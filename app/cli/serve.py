@@ -7,8 +7,8 @@ from pathlib import Path
 
 import click
 
-from app.settings import Settings
-from core.fileio import check_folder
+from delineate.app.settings import Settings
+from delineate.core.fileio import check_folder
 
 
 def is_loopback(host: str) -> bool:
@@ -56,7 +56,7 @@ def serve(
     for a shared store), MAX_QUEUE, JOB_TIMEOUT_S, MAX_ATTEMPTS and more. With
     no API keys configured, the server listens on loopback only.
     """
-    from app.jobs.supervisor import Supervisor
+    from delineate.app.jobs.supervisor import Supervisor
 
     updates: dict[str, object] = {}
     if data_dir is not None:
@@ -98,7 +98,7 @@ def _settings(updates: dict[str, object]) -> Settings:
 
 def _check_store(settings: Settings) -> None:
     """Open the job store once before starting, so that a bad or unreachable one is one line (exit 2)."""
-    from app.jobs.backends import open_store
+    from delineate.app.jobs.backends import open_store
 
     where = (settings.database_url or str(settings.data_dir)).split("@")[-1]  # no password
     try:

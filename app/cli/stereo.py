@@ -20,8 +20,8 @@ from typing import Any, Literal
 
 import click
 
-from app.cli.options import echo_json, input_file, note, overwrite_opt, quiet_opt
-from core.fileio import atomic_write_json, check_output
+from delineate.app.cli.options import echo_json, input_file, note, overwrite_opt, quiet_opt
+from delineate.core.fileio import atomic_write_json, check_output
 
 _out = click.Path(dir_okay=False)
 
@@ -105,7 +105,7 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
     "timings": ...}, pixel coordinates with (0, 0) at the centre of the
     top-left pixel. Every output is written only when all the work is done.
     """
-    from core.stereo import StereoParams, run_stereo, write_disparity, write_stereo_overlay
+    from delineate.core.stereo import StereoParams, run_stereo, write_disparity, write_stereo_overlay
 
     if disparity and no_dense:
         raise click.BadParameter("--disparity needs the dense stage (drop --no-dense)",
@@ -131,8 +131,8 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
 
 def _read_labels(path: str) -> Any:
     """Label codes from a label image (one band of codes, or RGB in the overlay colours)."""
-    from core.raster import read_raster
-    from core.stereo.overlay import labels_from_picture
+    from delineate.core.raster import read_raster
+    from delineate.core.stereo.overlay import labels_from_picture
 
     raster = read_raster(path, require_crs=False)
     data = raster.data[0] if raster.count == 1 else raster.data[:3].transpose(1, 2, 0)
@@ -157,9 +157,9 @@ def train_overlay(images: tuple[str, ...], labels: tuple[str, ...], synthetic: i
 
     Labels: 1 sky, 2 water, 3 vegetation, 4 rock/soil, 5 man-made (0 unused).
     """
-    from core.stereo.build_model import synthetic_training_set
-    from core.stereo.io import load_image
-    from core.stereo.overlay import train_overlay as train
+    from delineate.core.stereo.build_model import synthetic_training_set
+    from delineate.core.stereo.io import load_image
+    from delineate.core.stereo.overlay import train_overlay as train
 
     if not images and synthetic is None:
         raise click.BadParameter("give IMAGES with --labels, or --synthetic N")
@@ -196,7 +196,7 @@ def consistency(images: tuple[str, ...], output: str | None, n_matches: int, no_
     Every pair (i, j), i < j, is matched; each certified match of (i, j) is
     carried to view k through (j, k) and directly through (i, k).
     """
-    from core.stereo import StereoParams, self_consistency
+    from delineate.core.stereo import StereoParams, self_consistency
 
     if len(images) < 3:
         raise click.BadParameter(f"give three or more images, got {len(images)}", param_hint="IMAGES")

@@ -11,8 +11,8 @@ from typing import Any
 
 import click
 
-from app.cli.options import echo_json, overwrite_opt, quiet_opt
-from core.fileio import atomic_write_bytes, check_folder, check_output
+from delineate.app.cli.options import echo_json, overwrite_opt, quiet_opt
+from delineate.core.fileio import atomic_write_bytes, check_folder, check_output
 
 EXTENSIONS = {
     "application/geo+json": ".geojson",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from app.cli.options import StageProgress, echo_json, overwrite_opt
+from delineate.app.cli.options import StageProgress, echo_json, overwrite_opt
 
 _KINDS = ("rural", "grid", "mountain")
 
@@ -43,7 +43,7 @@ def synth(outdir: Path, seed: int, kind: str, size: int, resolution: float, rgb:
     scene.json (what was drawn; written last). A JSON summary is printed on stdout; -q
     silences the progress lines on stderr.
     """
-    from core.synth import generate_scene  # deferred: numpy, GDAL and OpenCV load here
+    from delineate.core.synth import generate_scene  # deferred: numpy, GDAL and OpenCV load here
 
     if erase > 0 and kind != "grid":
         raise click.BadParameter(f"--erase applies to --kind grid only, not {kind}",

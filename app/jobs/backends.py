@@ -9,7 +9,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from app.jobs.store import SCHEMA, JobStore
+from delineate.app.jobs.store import SCHEMA, JobStore
 
 __all__ = ["PostgresStore", "SQLiteStore", "open_store"]
 
@@ -106,7 +106,7 @@ def open_store(settings: Any) -> JobStore:
     elif url and url.startswith("sqlite:///"):
         store = SQLiteStore(url.removeprefix("sqlite:///"))
     elif url:
-        from app.errors import BadRequestError
+        from delineate.app.errors import BadRequestError
 
         raise BadRequestError(f"DELINEATE_DATABASE_URL must be postgresql://… or sqlite:///…, got {url!r}")
     else:

@@ -13,8 +13,8 @@ import time
 from collections.abc import Iterable
 from typing import Any
 
-from app.jobs.documents import callbacks_for, remove_job_files
-from app.jobs.store import Job, JobStore
+from delineate.app.jobs.documents import callbacks_for, remove_job_files
+from delineate.app.jobs.store import Job, JobStore
 
 
 def deliver_due(store: JobStore, *, attempts: int, backoff_s: float, client: Any = None) -> int:

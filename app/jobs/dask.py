@@ -2,11 +2,11 @@
 
 The supervisor's :class:`DaskDispatcher` claims jobs from the store, as a
 local worker would, and submits each as one Dask task (:func:`run_on_dask`)
-that runs :func:`app.jobs.worker.run_claimed` on a Dask worker: the heartbeat,
+that runs :func:`delineate.app.jobs.worker.run_claimed` on a Dask worker: the heartbeat,
 progress and results go to the store from there. Inside that task the road
 job's LD tiles fan out as Dask tasks of their own, through the worker's
 client (``worker_client().get_executor()``, a ``concurrent.futures``
-executor that :func:`core.parallel.run_tasks` accepts).
+executor that :func:`delineate.core.parallel.run_tasks` accepts).
 
 The store stays the source of truth: a task whose Dask worker dies stops
 renewing its lease, and the reaper re-queues or fails the job; a task that
@@ -27,10 +27,10 @@ from typing import Any
 # rasterio (through core.roads.job) can race the event loop unpickling another job's LD tile
 # (core.roads.pipeline imports rasterio too), and one of them sees rasterio half-initialised
 # ("cannot import name guard_transform"; seen in CI with two jobs on two workers).
-import core.roads.job  # noqa: F401
-from app.jobs.backends import open_store
-from app.jobs.store import JobStore
-from app.settings import Settings
+import delineate.core.roads.job  # noqa: F401
+from delineate.app.jobs.backends import open_store
+from delineate.app.jobs.store import JobStore
+from delineate.app.settings import Settings
 
 _STORES: dict[str, JobStore] = {}
 
@@ -39,7 +39,7 @@ def run_on_dask(job_id: str, worker: str, settings_doc: dict[str, Any]) -> str:
     """The Dask task of one job (runs on a Dask worker)."""
     from distributed import worker_client
 
-    from app.jobs.worker import run_claimed
+    from delineate.app.jobs.worker import run_claimed
 
     settings = Settings.model_validate(settings_doc)
     key = settings.database_url or str(settings.data_dir)

@@ -8,8 +8,8 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from app.jobs.store import Job, Upload
-from schemas.processes import INLINE_BY_DEFAULT, PROCESSES
+from delineate.app.jobs.store import Job, Upload
+from delineate.schemas.processes import INLINE_BY_DEFAULT, PROCESSES
 
 REL_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
 

@@ -3,7 +3,7 @@
 These run in the API process (in its thread pool), unlike jobs: each is an
 interactive step bounded by core's windows (a trace reads at most
 ``max_window_px``² pixels), and at most :data:`MAX_TOOLS` run at once.
-Graphs travel as the GeoJSON text :meth:`core.graph.RoadGraph.write_geojson`
+Graphs travel as the GeoJSON text :meth:`delineate.core.graph.RoadGraph.write_geojson`
 writes, which is what the store keeps per version; coordinates come and go
 as ``[lon, lat]``. Core modules are imported inside the functions, so the
 API process loads them only when an editing endpoint is first used.
@@ -22,14 +22,14 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.errors import NotFoundError
-from schemas.editing import AddEdge, DeleteEdge, FollowRequest, Join, MoveVertex, SplitEdge
+from delineate.app.errors import NotFoundError
+from delineate.schemas.editing import AddEdge, DeleteEdge, FollowRequest, Join, MoveVertex, SplitEdge
 
 if TYPE_CHECKING:
     from pyproj import CRS
     from shapely import LineString
 
-    from core.graph import RoadGraph
+    from delineate.core.graph import RoadGraph
 
 #: Tools (trace, follow, evaluate) running at once in the API process.
 MAX_TOOLS = 2
@@ -50,7 +50,7 @@ def _wgs84() -> CRS:
 
 
 def _to_lonlat(line: LineString, crs: CRS) -> LineString:
-    from core.vector import reproject
+    from delineate.core.vector import reproject
 
     out = reproject([line], crs, _wgs84())[0]
     assert out.geom_type == "LineString"
@@ -82,7 +82,7 @@ def _feature(line_lonlat: LineString, **properties: Any) -> dict[str, Any]:
 def trace_feature(image: Path, points: Sequence[Sequence[float]], *, resolution: float | None = None
                   ) -> dict[str, Any]:
     """The traced road through lon/lat `points` as a GeoJSON Feature (``length_m``, ``cost``, ...)."""
-    from core.roads.tracing import TraceParams, trace
+    from delineate.core.roads.tracing import TraceParams, trace
 
     with _tool():
         result = trace(str(image), points, crs=_wgs84(), params=TraceParams(resolution_m=resolution))
@@ -98,9 +98,9 @@ def follow_feature(image: Path, body: FollowRequest) -> dict[str, Any]:
     """The followed road as a GeoJSON Feature (``length_m``, ``stopped``, ...)."""
     import math
 
-    from core.errors import InvalidInputError
-    from core.raster import inspect_raster
-    from core.roads.tracing import FollowParams, follow
+    from delineate.core.errors import InvalidInputError
+    from delineate.core.raster import inspect_raster
+    from delineate.core.roads.tracing import FollowParams, follow
 
     crs = inspect_raster(image).grid.crs
     if crs is None:
@@ -130,7 +130,7 @@ def follow_feature(image: Path, body: FollowRequest) -> dict[str, Any]:
 
 def read_graph(text: str) -> RoadGraph:
     """A road graph from its GeoJSON text."""
-    from core.graph import RoadGraph
+    from delineate.core.graph import RoadGraph
 
     with tempfile.TemporaryDirectory(prefix="delineate-graph-") as tmp:
         path = Path(tmp) / "roads.geojson"
@@ -214,8 +214,8 @@ def _need_vertex(graph: RoadGraph, vertex_id: int) -> None:
 def _traced(image: Path, points: Sequence[Sequence[float]], crs: CRS, graph_crs: CRS
             ) -> tuple[LineString, float]:
     """A traced line in the graph's CRS, and its support."""
-    from core.roads.tracing import trace
-    from core.vector import reproject
+    from delineate.core.roads.tracing import trace
+    from delineate.core.vector import reproject
 
     with _tool():
         result = trace(str(image), points, crs=crs)
@@ -236,7 +236,7 @@ def apply_edit(text: str, edit: AddEdge | DeleteEdge | MoveVertex | Join | Split
     """
     from shapely import LineString
 
-    from core.roads.editing import EditSession
+    from delineate.core.roads.editing import EditSession
 
     graph = read_graph(text)
     session = EditSession.start(graph)
@@ -284,8 +284,8 @@ def carry_ids(restored: str, undone: str) -> str:
 def evaluate_graph(text: str, reference: Path, *, dont_evaluate: Path | None, tolerance: float,
                    apls_snap: float) -> dict[str, Any]:
     """The evaluation report of a graph against reference lines (as the road job's report has it)."""
-    from core.evaluation.report import evaluate
-    from core.vector import read_lines, read_polygons, reproject
+    from delineate.core.evaluation.report import evaluate
+    from delineate.core.vector import read_lines, read_polygons, reproject
 
     graph = read_graph(text)
     ref = read_lines(reference)

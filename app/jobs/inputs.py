@@ -27,9 +27,9 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlsplit
 
-from app.errors import BadRequestError, InputRefusedError
-from core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
-from schemas.processes import GEOJSON, Href
+from delineate.app.errors import BadRequestError, InputRefusedError
+from delineate.core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
+from delineate.schemas.processes import GEOJSON, Href
 
 #: GDAL raster drivers an input may use: none of them reads other files or URLs.
 RASTER_DRIVERS = ("GTiff", "COG", "PNG", "JPEG", "JP2OpenJPEG", "GPKG")
@@ -109,7 +109,7 @@ def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> i
     """Open a raster's header and return its declared pixel count (see the module text)."""
     import rasterio
 
-    from core.raster import inspect_raster
+    from delineate.core.raster import inspect_raster
 
     with open(path, "rb") as fh:
         head = fh.read(64).lstrip()
@@ -131,7 +131,7 @@ def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> i
 
 def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> None:
     """Check that a vector file is of an allowed kind and size and holds lines (or polygons)."""
-    from core.vector import read_lines, read_polygons
+    from delineate.core.vector import read_lines, read_polygons
 
     if path.suffix.lower() not in VECTOR_SUFFIXES:
         raise InvalidInputError(f"{name}: a vector file must be one of {', '.join(sorted(VECTOR_SUFFIXES))}")

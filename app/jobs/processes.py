@@ -1,7 +1,7 @@
 """What each process does in a worker: core's functions on the checked inputs, files out.
 
 A runner gets the job's inputs (hrefs already resolved to paths) and a
-:class:`~app.jobs.worker.JobContext` (the output folder, progress, the tile
+:class:`~delineate.app.jobs.worker.JobContext` (the output folder, progress, the tile
 executor) and returns ``{output name: file name}``. Core modules are
 imported inside the runners: the API process never loads them, and a process
 whose core module is not there yet fails its jobs with a clear message.
@@ -14,17 +14,17 @@ from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from app.jobs.worker import JobContext
+    from delineate.app.jobs.worker import JobContext
 
 Runner = Callable[[dict[str, Any], "JobContext"], dict[str, str]]
 
 
 def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     """LD → SF → SNL (+ HRA with a DEM); roads, report, overlay (+ ribbons)."""
-    from app.jobs.products import write_road_products
-    from core.fileio import atomic_write_json
-    from core.roads.job import extract_roads, operating_point
-    from core.roads.outputs import write_roads_overlay
+    from delineate.app.jobs.products import write_road_products
+    from delineate.core.fileio import atomic_write_json
+    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.roads.outputs import write_roads_overlay
 
     image = inputs["image"]
     params = operating_point(
@@ -38,7 +38,7 @@ def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
     graph, files = result.graph, {}
     if inputs.get("dem"):
         ctx.progress("3-D refinement", 0, 1)
-        from core.roads.refine3d import refine_3d, write_ribbons
+        from delineate.core.roads.refine3d import refine_3d, write_ribbons
 
         refined = refine_3d(
             graph, [image, *inputs.get("images", [])], dem=inputs["dem"], dsm=inputs.get("dsm")
@@ -50,8 +50,8 @@ def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
     evaluation = None
     if inputs.get("reference"):
         ctx.progress("evaluation", 0, 1)
-        from core.evaluation.report import evaluate
-        from core.vector import read_lines, reproject
+        from delineate.core.evaluation.report import evaluate
+        from delineate.core.vector import read_lines, reproject
 
         ref = read_lines(inputs["reference"])
         evaluation = evaluate(
@@ -78,17 +78,17 @@ def run_stereo_matching(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
     """Certified matches (+ dense disparity); matches, disparity, overlay."""
     import importlib
 
-    from core.errors import CoreError
+    from delineate.core.errors import CoreError
 
     try:  # core.stereo is written alongside; until it has its API the process fails its jobs clearly
-        stereo: Any = importlib.import_module("core.stereo")
+        stereo: Any = importlib.import_module("delineate.core.stereo")
         run_stereo, write_disparity = stereo.run_stereo, stereo.write_disparity
         write_stereo_overlay = getattr(stereo, "write_stereo_overlay", None)  # the picture is optional
     except (ImportError, AttributeError) as err:
         raise CoreError(f"stereo matching is not available in this version: {err}") from err
     import numpy as np
 
-    from core.fileio import atomic_write_json
+    from delineate.core.fileio import atomic_write_json
 
     ctx.progress("matching", 0, 1)
     fundamental = inputs.get("fundamental")
@@ -110,8 +110,8 @@ def run_stereo_matching(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
 
 def run_evaluation(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     """Scores of a derived network against a reference; report, overlay."""
-    from core.evaluation.report import evaluate_files
-    from core.fileio import atomic_write_bytes, atomic_write_json
+    from delineate.core.evaluation.report import evaluate_files
+    from delineate.core.fileio import atomic_write_bytes, atomic_write_json
 
     ctx.progress("evaluation", 0, 1)
     report = evaluate_files(
@@ -126,7 +126,7 @@ def run_evaluation(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     atomic_write_json(ctx.outdir / "report.json", report.to_dict())
     files = {"report": "report.json"}
     if report.match is not None:
-        from core.evaluation.overlay import overlay_png, render_overlay
+        from delineate.core.evaluation.overlay import overlay_png, render_overlay
 
         png = overlay_png(render_overlay(report.match.pieces(), crs=report.inputs.metric_crs, report=report))
         atomic_write_bytes(ctx.outdir / "overlay.png", png)

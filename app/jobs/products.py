@@ -19,7 +19,7 @@ evaluation     evaluation.geojson    the TP/FP/FN pieces, property ``class`` (wi
 ``products/products.json`` lists them: ``{name: {"file", "mediaType",
 "title", "bbox"?}}``; ``bbox`` is ``[west, south, east, north]`` in degrees,
 the corners an image overlay is stretched between. The API serves them at
-``/jobs/{id}/products[/{name}]`` (:mod:`app.api.products`).
+``/jobs/{id}/products[/{name}]`` (:mod:`delineate.app.api.products`).
 """
 
 from __future__ import annotations
@@ -27,13 +27,13 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from core.fileio import atomic_write_bytes, atomic_write_json
-from schemas.processes import GEOJSON, GEOTIFF, PNG
+from delineate.core.fileio import atomic_write_bytes, atomic_write_json
+from delineate.schemas.processes import GEOJSON, GEOTIFF, PNG
 
 if TYPE_CHECKING:
-    from core.evaluation.report import EvaluationReport
-    from core.graph import RoadGraph
-    from core.roads.job import RoadsResult
+    from delineate.core.evaluation.report import EvaluationReport
+    from delineate.core.graph import RoadGraph
+    from delineate.core.roads.job import RoadsResult
 
 PRODUCTS_DIR = "products"
 MANIFEST = "products.json"
@@ -90,9 +90,9 @@ def write_road_products(
     dict
         The manifest.
     """
-    from core.roads.outputs import seg_features, write_mask
-    from core.vector import read_lines, write_geojson
-    from core.webmap import image_picture, mask_picture, picture_png
+    from delineate.core.roads.outputs import seg_features, write_mask
+    from delineate.core.vector import read_lines, write_geojson
+    from delineate.core.webmap import image_picture, mask_picture, picture_png
 
     folder = products_dir(outdir)
     folder.mkdir(parents=True, exist_ok=True)

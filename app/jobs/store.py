@@ -1,9 +1,9 @@
 """The job store: the one source of truth about jobs, in SQLite or PostgreSQL.
 
 Plain SQL behind one interface (:class:`JobStore`), with two dialects:
-:class:`~app.jobs.backends.SQLiteStore` (one file in the data folder, WAL
+:class:`~delineate.app.jobs.backends.SQLiteStore` (one file in the data folder, WAL
 mode; write transactions are ``BEGIN IMMEDIATE``) and
-:class:`~app.jobs.backends.PostgresStore` (psycopg 3; claims use ``FOR UPDATE
+:class:`~delineate.app.jobs.backends.PostgresStore` (psycopg 3; claims use ``FOR UPDATE
 SKIP LOCKED`` so several hosts share one queue).
 
 A job's life, as rows change::
@@ -36,8 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from app.errors import ConflictError, QueueFullError
-from app.jobs.versions import GRAPH_SCHEMA, GraphVersion, GraphVersionStore
+from delineate.app.errors import ConflictError, QueueFullError
+from delineate.app.jobs.versions import GRAPH_SCHEMA, GraphVersion, GraphVersionStore
 
 __all__ = ["ACTIVE", "Callback", "GraphVersion", "Job", "JobStore", "Upload"]
 

@@ -33,11 +33,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
-from app.jobs.backends import open_store
-from app.jobs.callbacks import CallbackSender, notify_failed
-from app.jobs.documents import remove_job_files, remove_upload_files
-from app.jobs.store import JobStore
-from app.settings import Settings
+from delineate.app.jobs.backends import open_store
+from delineate.app.jobs.callbacks import CallbackSender, notify_failed
+from delineate.app.jobs.documents import remove_job_files, remove_upload_files
+from delineate.app.jobs.store import JobStore
+from delineate.app.settings import Settings
 
 _PR_SET_PDEATHSIG = 1
 
@@ -100,14 +100,14 @@ class Supervisor:
 
     def _start_worker(self) -> None:
         name = f"{socket.gethostname()}:{os.getpid()}:{uuid.uuid4().hex[:8]}"
-        self.workers[name] = self._spawn(["-m", "app.jobs.worker", "--id", name], signal.SIGKILL)
+        self.workers[name] = self._spawn(["-m", "delineate.app.jobs.worker", "--id", name], signal.SIGKILL)
 
     def _start_api(self) -> None:
         self.api_proc = self._spawn(
             [
                 "-m",
                 "uvicorn",
-                "app.api.main:create_app",
+                "delineate.app.api.main:create_app",
                 "--factory",
                 "--host",
                 self.host,
@@ -136,7 +136,7 @@ class Supervisor:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             fh.close()
-            from core.errors import CoreError
+            from delineate.core.errors import CoreError
 
             raise CoreError(f"another delineate serve is running on {self.settings.data_dir}") from None
         fh.write(f"{os.getpid()}\n")
@@ -198,7 +198,7 @@ class Supervisor:
             self._start_api()
             self.log(f"API on http://{self.host}:{self.port}")
         if self.settings.dask:
-            from app.jobs.dask import DaskDispatcher
+            from delineate.app.jobs.dask import DaskDispatcher
 
             self.dispatcher = DaskDispatcher(self.settings, store, slots=workers or None)
             self.log(

@@ -21,7 +21,7 @@ from contextlib import AbstractContextManager
 from dataclasses import dataclass
 from typing import Any
 
-from app.errors import ConflictError
+from delineate.app.errors import ConflictError
 
 __all__ = ["GRAPH_SCHEMA", "GraphVersion", "GraphVersionStore"]
 
@@ -67,7 +67,7 @@ _LISTED = "job_id, owner, version, previous, action, detail, edges, created"
 
 
 class GraphVersionStore:
-    """The graph-version part of :class:`~app.jobs.store.JobStore` (mixed into it)."""
+    """The graph-version part of :class:`~delineate.app.jobs.store.JobStore` (mixed into it)."""
 
     def _tx(self) -> AbstractContextManager[Any]:  # pragma: no cover - the store's
         raise NotImplementedError

@@ -1,7 +1,7 @@
 """A job worker: claims jobs from the store and runs them, one at a time, in its own process.
 
 ``delineate serve`` starts these as separate OS processes
-(``python -m app.jobs.worker --id ID``); the Dask executor runs the same
+(``python -m delineate.app.jobs.worker --id ID``); the Dask executor runs the same
 :func:`run_claimed` inside a Dask task. While a job runs, a heartbeat thread
 renews its lease and writes its progress; when the store says the job is no
 longer this worker's (dismissed, timed out, or given up as dead), the job is
@@ -23,14 +23,14 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from app.errors import status_for
-from app.jobs.backends import open_store
-from app.jobs.documents import callbacks_for, job_dir, remove_job_files
-from app.jobs.processes import RUNNERS, STAGES
-from app.jobs.store import Job, JobStore
-from app.settings import Settings
-from core.errors import CancelledError, CoreError
-from schemas.processes import PROCESSES
+from delineate.app.errors import status_for
+from delineate.app.jobs.backends import open_store
+from delineate.app.jobs.documents import callbacks_for, job_dir, remove_job_files
+from delineate.app.jobs.processes import RUNNERS, STAGES
+from delineate.app.jobs.store import Job, JobStore
+from delineate.app.settings import Settings
+from delineate.core.errors import CancelledError, CoreError
+from delineate.schemas.processes import PROCESSES
 
 
 @dataclass
@@ -211,7 +211,7 @@ def run_claimed(
 
 def worker_loop(settings: Settings, worker: str) -> int:
     """Claim and run jobs until SIGTERM (a running job goes back to the queue) or the parent dies."""
-    from core.parallel import limit_threads
+    from delineate.core.parallel import limit_threads
 
     limit_threads()
     store = open_store(settings)
@@ -240,7 +240,7 @@ def worker_loop(settings: Settings, worker: str) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m app.jobs.worker --id ID``: settings come from the environment."""
+    """``python -m delineate.app.jobs.worker --id ID``: settings come from the environment."""
     parser = argparse.ArgumentParser(prog="delineate-worker")
     parser.add_argument("--id", required=True, help="this worker's lease name")
     args = parser.parse_args(argv)

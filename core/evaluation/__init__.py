@@ -1,21 +1,21 @@
 """Evaluation of extracted road networks against a reference.
 
-- :mod:`~core.evaluation.buffer` — completeness, correctness and quality by
+- :mod:`~delineate.core.evaluation.buffer` — completeness, correctness and quality by
   the buffer method (Wiedemann et al. 1998; SRI report, Appendix 1 §6.1),
   and the TP / FP / FN pieces;
-- :mod:`~core.evaluation.offset` — RMS, mean and 95th-percentile offset of the
+- :mod:`~delineate.core.evaluation.offset` — RMS, mean and 95th-percentile offset of the
   matched centrelines;
-- :mod:`~core.evaluation.apls` — APLS (SpaceNet 3, Van Etten et al. 2018);
-- :mod:`~core.evaluation.topology` — degree-2 contraction, junction matching
+- :mod:`~delineate.core.evaluation.apls` — APLS (SpaceNet 3, Van Etten et al. 2018);
+- :mod:`~delineate.core.evaluation.topology` — degree-2 contraction, junction matching
   and topology counts;
-- :mod:`~core.evaluation.report` — :func:`evaluate` / :func:`evaluate_files`
+- :mod:`~delineate.core.evaluation.report` — :func:`evaluate` / :func:`evaluate_files`
   and the :class:`EvaluationReport`;
-- :mod:`~core.evaluation.overlay` — the picture of TP, FP and FN over the
+- :mod:`~delineate.core.evaluation.overlay` — the picture of TP, FP and FN over the
   orthophoto (imported on demand: it needs OpenCV).
 """
 
-from core.evaluation.apls import APLSDirection, APLSParams, APLSResult, apls, apls_from_graphs
-from core.evaluation.buffer import (
+from delineate.core.evaluation.apls import APLSDirection, APLSParams, APLSResult, apls, apls_from_graphs
+from delineate.core.evaluation.buffer import (
     BufferMatch,
     BufferMetrics,
     BufferPieces,
@@ -25,9 +25,9 @@ from core.evaluation.buffer import (
     coverage,
     tp_fp_fn_pieces,
 )
-from core.evaluation.offset import OffsetStats, centerline_offset
-from core.evaluation.report import EvaluationInputs, EvaluationReport, evaluate, evaluate_files
-from core.evaluation.topology import (
+from delineate.core.evaluation.offset import OffsetStats, centerline_offset
+from delineate.core.evaluation.report import EvaluationInputs, EvaluationReport, evaluate, evaluate_files
+from delineate.core.evaluation.topology import (
     JunctionMatch,
     TopologyCounts,
     contract_degree_two,

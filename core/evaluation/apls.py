@@ -2,8 +2,8 @@
 
 The buffer method counts length; APLS asks whether the network *routes*
 like the reference. Both networks become graphs
-(:func:`core.linework.build_line_graph`, then
-:func:`core.evaluation.topology.contract_degree_two`, so that the result does
+(:func:`delineate.core.linework.build_line_graph`, then
+:func:`delineate.core.evaluation.topology.contract_degree_two`, so that the result does
 not depend on how the lines were split into features), and:
 
 1. control points are placed on each graph: its vertices, plus points
@@ -54,10 +54,10 @@ from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import InvalidParameterError
-from core.evaluation.lines import as_lines
-from core.evaluation.topology import contract_degree_two
-from core.linework import LineGraph, build_line_graph
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.lines import as_lines
+from delineate.core.evaluation.topology import contract_degree_two
+from delineate.core.linework import LineGraph, build_line_graph
 
 __all__ = ["APLSDirection", "APLSParams", "APLSResult", "apls", "apls_from_graphs"]
 
@@ -88,7 +88,7 @@ class APLSParams:
     seed : int
         Seed of that subsample.
     graph_snap_m : float
-        Snap tolerance of :func:`core.linework.build_line_graph` when the
+        Snap tolerance of :func:`delineate.core.linework.build_line_graph` when the
         graphs are built from lines.
     """
 
@@ -341,7 +341,7 @@ def apls_from_graphs(proposal: LineGraph, ground_truth: LineGraph, *,
     Parameters
     ----------
     proposal, ground_truth : LineGraph
-        Graphs in one metric CRS (as from :func:`core.linework.build_line_graph`;
+        Graphs in one metric CRS (as from :func:`delineate.core.linework.build_line_graph`;
         degree-2 vertices are contracted here).
     params : APLSParams, optional
         Defaults: SpaceNet 3 (4 m snap, 50 m control-point spacing, 10 m
@@ -368,7 +368,7 @@ def apls(proposal: Iterable[BaseGeometry], ground_truth: Iterable[BaseGeometry],
     ----------
     proposal, ground_truth : iterable of shapely geometry
         Lines in one metric CRS; each set is noded into a graph with
-        :func:`core.linework.build_line_graph` (``params.graph_snap_m``).
+        :func:`delineate.core.linework.build_line_graph` (``params.graph_snap_m``).
     params : APLSParams, optional
         See :func:`apls_from_graphs`.
 

@@ -43,9 +43,9 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import InvalidParameterError
-from core.evaluation.lines import Segments, as_lines, as_polygons, remove_regions
-from core.vector import Feature
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.lines import Segments, as_lines, as_polygons, remove_regions
+from delineate.core.vector import Feature
 
 __all__ = [
     "BufferMatch",
@@ -299,7 +299,7 @@ def coverage(lines: np.ndarray, other: np.ndarray, *, tolerance_m: float) -> Cov
     Parameters
     ----------
     lines, other : (L,) and (M,) ndarray of shapely.LineString
-        In one metric CRS (as from :func:`core.evaluation.lines.as_lines`).
+        In one metric CRS (as from :func:`delineate.core.evaluation.lines.as_lines`).
     tolerance_m : float
         Distance within which a point of `lines` counts as matched.
 

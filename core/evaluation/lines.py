@@ -1,6 +1,6 @@
 """Line sets for the evaluation: clean input, remove don't-evaluate regions, split into segments.
 
-Every metric of :mod:`core.evaluation` works on plain 2-D LineStrings in one
+Every metric of :mod:`delineate.core.evaluation` works on plain 2-D LineStrings in one
 metric CRS. :func:`as_lines` turns whatever the caller has (LineStrings,
 MultiLineStrings, collections, None) into that; :func:`remove_regions` cuts
 the don't-evaluate regions out of both sides (SRI report, Appendix 1 §6:
@@ -18,7 +18,7 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import InvalidInputError
+from delineate.core.errors import InvalidInputError
 
 __all__ = ["Segments", "as_lines", "as_polygons", "remove_regions", "total_length"]
 

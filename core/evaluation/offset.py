@@ -1,6 +1,6 @@
 """How far matched centrelines sit from the reference: RMS, mean and 95th percentile offset.
 
-The buffer method (:mod:`core.evaluation.buffer`) says which derived lines
+The buffer method (:mod:`delineate.core.evaluation.buffer`) says which derived lines
 are within the tolerance; this says how well they are placed. The matched
 derived pieces are sampled at equal steps of about a metre and each sample's
 distance to the nearest reference line is taken; the statistics weight every
@@ -22,9 +22,9 @@ from typing import Any
 import numpy as np
 import shapely
 
-from core.errors import InvalidParameterError
-from core.evaluation.buffer import Coverage
-from core.evaluation.lines import Segments
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.buffer import Coverage
+from delineate.core.evaluation.lines import Segments
 
 __all__ = ["OffsetStats", "centerline_offset"]
 

@@ -11,7 +11,7 @@ and gives completeness, correctness, quality and APLS.
 The lines go through the picture grid's affine transform after being
 reprojected from the metric CRS into the image's CRS; without an image the
 picture is a white canvas over the data's extent. The image is read with
-:func:`core.raster.read_raster` on a grid whose longest side is at most
+:func:`delineate.core.raster.read_raster` on a grid whose longest side is at most
 ``max_side`` pixels (the finest overview that suffices is used).
 """
 
@@ -25,11 +25,11 @@ from typing import Any
 import numpy as np
 from pyproj import CRS
 
-from core.errors import InvalidParameterError
-from core.evaluation.buffer import BufferPieces
-from core.fileio import atomic_write_bytes
-from core.raster import Grid
-from core.render import (
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.buffer import BufferPieces
+from delineate.core.fileio import atomic_write_bytes
+from delineate.core.raster import Grid
+from delineate.core.render import (
     READABLE_SIDE,
     LegendRow,
     background,
@@ -104,7 +104,7 @@ def render_overlay(pieces: BufferPieces, *, crs: CRS | None, report: Any = None,
     Parameters
     ----------
     pieces : BufferPieces
-        From :meth:`core.evaluation.buffer.BufferMatch.pieces`.
+        From :meth:`delineate.core.evaluation.buffer.BufferMatch.pieces`.
     crs : pyproj.CRS or None
         CRS of the pieces (the evaluation's metric CRS).
     report : EvaluationReport, optional
@@ -113,7 +113,7 @@ def render_overlay(pieces: BufferPieces, *, crs: CRS | None, report: Any = None,
         Orthophoto drawn faint behind the lines; its grid is the picture's.
     max_side : int
         Longest side of the picture over an image, in pixels (a small image is
-        enlarged to :data:`core.render.READABLE_SIDE`).
+        enlarged to :data:`delineate.core.render.READABLE_SIDE`).
     canvas_side : int
         Longest side of the white canvas used without an image.
 

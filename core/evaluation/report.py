@@ -1,7 +1,7 @@
 """The evaluation of a derived road network against a reference, as one report.
 
 :func:`evaluate` takes two line sets in one metric CRS and runs every
-measure of :mod:`core.evaluation` on them after cutting the don't-evaluate
+measure of :mod:`delineate.core.evaluation` on them after cutting the don't-evaluate
 regions out of both (SRI report, Appendix 1 §6): the buffer method's
 completeness, correctness and quality, the centreline offsets of the matched
 length, APLS, the junction matching and the topology counts.
@@ -33,13 +33,13 @@ import shapely
 from pyproj import CRS
 from shapely.geometry.base import BaseGeometry
 
-from core import __version__
-from core.errors import EmptyInputError
-from core.evaluation.apls import APLSParams, APLSResult, apls_from_graphs
-from core.evaluation.buffer import BufferMatch, BufferMetrics, buffer_match, check_tolerance
-from core.evaluation.lines import as_lines, as_polygons, remove_regions, total_length
-from core.evaluation.offset import OffsetStats, centerline_offset
-from core.evaluation.topology import (
+from delineate.core import __version__
+from delineate.core.errors import EmptyInputError
+from delineate.core.evaluation.apls import APLSParams, APLSResult, apls_from_graphs
+from delineate.core.evaluation.buffer import BufferMatch, BufferMetrics, buffer_match, check_tolerance
+from delineate.core.evaluation.lines import as_lines, as_polygons, remove_regions, total_length
+from delineate.core.evaluation.offset import OffsetStats, centerline_offset
+from delineate.core.evaluation.topology import (
     JunctionMatch,
     TopologyCounts,
     contract_degree_two,
@@ -47,8 +47,8 @@ from core.evaluation.topology import (
     match_junctions,
     topology_counts,
 )
-from core.linework import build_line_graph
-from core.vector import local_metric_crs, read_lines, read_polygons, reproject
+from delineate.core.linework import build_line_graph
+from delineate.core.vector import local_metric_crs, read_lines, read_polygons, reproject
 
 __all__ = ["EvaluationInputs", "EvaluationReport", "crs_label", "evaluate", "evaluate_files"]
 
@@ -319,9 +319,9 @@ def evaluate_files(derived_path: str | os.PathLike[str], reference_path: str | o
     ----------
     derived_path, reference_path : path-like
         Line files in any CRS (GeoJSON RFC 7946 or with a legacy ``crs``
-        member, GeoPackage, Shapefile: whatever :func:`core.vector.read_lines`
+        member, GeoPackage, Shapefile: whatever :func:`delineate.core.vector.read_lines`
         reads). Both are reprojected into the local metric (UTM) CRS of the
-        reference (:func:`core.vector.local_metric_crs`).
+        reference (:func:`delineate.core.vector.local_metric_crs`).
     tolerance_m, apls_snap_m, apls_params, with_apls
         As for :func:`evaluate`.
     dont_evaluate : path-like, optional

@@ -4,7 +4,7 @@ A road network's topology is what survives re-digitising it: the junctions
 (vertices of degree 3 or more), the dead ends (degree 1), the road segments
 between them and how they connect. :func:`contract_degree_two` removes the
 degree-2 vertices where one line merely continues into the next, so that the
-counts here and the APLS of :mod:`core.evaluation.apls` do not depend on how
+counts here and the APLS of :mod:`delineate.core.evaluation.apls` do not depend on how
 the lines were split into features.
 
 Junctions of the derived network are matched one-to-one with those of the
@@ -35,8 +35,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from shapely import MultiLineString
 
-from core.evaluation.buffer import check_tolerance
-from core.linework import Edge, LineGraph
+from delineate.core.evaluation.buffer import check_tolerance
+from delineate.core.linework import Edge, LineGraph
 
 __all__ = [
     "JunctionMatch",
@@ -54,7 +54,7 @@ def contract_degree_two(graph: LineGraph) -> LineGraph:
     Parameters
     ----------
     graph : LineGraph
-        As from :func:`core.linework.build_line_graph` (edge ends equal their
+        As from :func:`delineate.core.linework.build_line_graph` (edge ends equal their
         vertices' coordinates exactly).
 
     Returns

@@ -19,7 +19,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from core.errors import InvalidInputError
+from delineate.core.errors import InvalidInputError
 
 __all__ = ["CostPath", "least_cost_path", "mask_cost"]
 

@@ -1,7 +1,7 @@
 """Editing a road graph: every change a new version, every version undoable.
 
 The edits a person makes to an automatic result (report Appendix 1 §7):
-add a road (a traced line, :func:`core.roads.tracing.trace`), delete an
+add a road (a traced line, :func:`delineate.core.roads.tracing.trace`), delete an
 edge, move a vertex, join two ends. An :class:`EditSession` keeps the
 versions; :meth:`EditSession.undo` goes back one. A new line is noded into
 the graph: its ends snap to a vertex within ``snap_m`` or split the edge
@@ -20,9 +20,9 @@ import numpy as np
 import shapely
 from shapely import LineString, Point
 
-from core.errors import InvalidInputError
-from core.graph import RoadGraph
-from core.linework import acute_angle_deg, chord_at, split_line
+from delineate.core.errors import InvalidInputError
+from delineate.core.graph import RoadGraph
+from delineate.core.linework import acute_angle_deg, chord_at, split_line
 
 __all__ = ["Edit", "EditSession"]
 

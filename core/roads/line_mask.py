@@ -27,7 +27,7 @@ detector with Steger's sub-pixel centre-line criterion and hysteresis
 
 The MASK is therefore sparser than the paper's (about 2–6 % of the pixels
 instead of 11 %): it holds centre lines rather than line-like blobs, which
-the bounded MST (:mod:`core.roads.mst`) links just as well and more cheaply.
+the bounded MST (:mod:`delineate.core.roads.mst`) links just as well and more cheaply.
 
 Thresholds are in units of the detector's own noise: for every scale the
 robust spread (1.4826 × MAD) of the across-line curvature over the valid
@@ -52,7 +52,7 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.errors import InvalidInputError, InvalidParameterError
 
 __all__ = ["LineMask", "LineMaskParams", "LineResponse", "estimate_noise", "line_mask", "line_response"]
 

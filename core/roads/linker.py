@@ -13,7 +13,7 @@ throw out what cannot be road. This module follows its design:
   any part of another seg within ``touch_m`` (5–10 m): join, no further
   test; another end within ``end_search_px`` (the 10–30 px area search):
   join if the MASK holds an acceptably dense path between them (found by
-  the least-cost path search F*, :mod:`core.roads.costpath`), or without
+  the least-cost path search F*, :mod:`delineate.core.roads.costpath`), or without
   evidence when both are dead ends that continue each other well; the
   tangent's straight extrapolation (``tangent_search_px``) hitting exactly
   one other seg: a T-intersection (we accept the first hit unless another
@@ -53,10 +53,10 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.linework import acute_angle_deg, arc_lengths, chord_at, chords_at
-from core.roads.costpath import least_cost_path, mask_cost
-from core.roads.network import (
+from delineate.core.errors import InvalidParameterError
+from delineate.core.linework import acute_angle_deg, arc_lengths, chord_at, chords_at
+from delineate.core.roads.costpath import least_cost_path, mask_cost
+from delineate.core.roads.network import (
     LinkerResult,
     PixelEdge,
     Seg2,
@@ -218,7 +218,7 @@ class LinkerParams:
     parallel_merge_px : float
         Two edges between the same two vertices within this Hausdorff
         distance of each other are one road traced twice, and one goes (see
-        :func:`~core.roads.network.merge_parallel_edges`); 0 turns it off.
+        :func:`~delineate.core.roads.network.merge_parallel_edges`); 0 turns it off.
         Merged before the spur and component rules, which then see one
         road, not a braid. On the ten rural bench scenes at 4 m
         ``balanced`` the graphs held 292 junctions for 121 true ones
@@ -232,7 +232,7 @@ class LinkerParams:
         Each junction moves to where straight lines fitted to its arms
         between these arc lengths from it meet, by at most
         ``junction_fit_near_px`` (see
-        :func:`~core.roads.network.refine_junctions`); a far bound of 0
+        :func:`~delineate.core.roads.network.refine_junctions`); a far bound of 0
         turns it off. In pixels, because what displaces a vertex (an arm's
         trace curving into its road, or running along the verge for its
         last pixels) is a matter of the detector's scale in pixels. On the
@@ -271,7 +271,7 @@ class LinkerParams:
         other for ``zip_min_run_px`` to ``zip_max_run_px`` of arc from it
         are one stretch of road traced twice (a side road's trace that ran
         along its road's verge before it ended): the junction moves to
-        where they part (see :func:`~core.roads.network.zip_shared_arms`),
+        where they part (see :func:`~delineate.core.roads.network.zip_shared_arms`),
         before the refinement; ``zip_within_px`` 0 turns it off. Longer
         runs are left alone (a seg that follows a road for 40 m and more
         is a road beside it or the road itself, and its junction a matter
@@ -325,7 +325,7 @@ class LinkerParams:
     hairpin_deg : float
         Two ends of input segs within ``vertex_px`` of each other, pointing
         the same way to within this angle, with no third end or seg near,
-        make no vertex (see :func:`~core.roads.network.hairpin_pairs`): a
+        make no vertex (see :func:`~delineate.core.roads.network.hairpin_pairs`): a
         road does not turn back on itself in a vertex, and what meets so is
         a road's end and a trace along some boundary beside it. The stronger
         seg's end (by ``weights``, else length) is then a dead end and
@@ -765,7 +765,7 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     ones 0.95 and 27 m; longer than 15 px (60 m) and under 0.5 they were 20
     bad links (1.9 km) to 8 good ones (0.6 km). A refused end stays free
     for the focused and bridge searches.
-    See :func:`core.roads.job.operating_point` for what the graph gained.
+    See :func:`delineate.core.roads.job.operating_point` for what the graph gained.
     """
     out = []
     dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
@@ -988,7 +988,7 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
     curve did not tell true gaps from false ones either (a faded stretch is
     12% of the road's contrast in the synthetic scenes), so the geometry
     and the two roads' looks are the evidence. The rule's effect on the
-    graph is in :func:`core.roads.job.operating_point`.
+    graph is in :func:`delineate.core.roads.job.operating_point`.
     """
     if not p.evidence_free or p.bridge_search_m <= 0:
         return []
@@ -1447,7 +1447,7 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     fillers : sequence of (n, 2) ndarray
         Segs the filter rejected for reasons that make them unfit to extend
         a road on their own but not to close a gap (``GAP_FILLING`` in
-        :mod:`core.roads.pipeline`: too wide, one-sided): a dead end is
+        :mod:`delineate.core.roads.pipeline`: too wide, one-sided): a dead end is
         extended along one that continues it well only when the seg's far
         end touches another seg, so it never leaves a new dead end.
 

@@ -29,7 +29,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.errors import InvalidInputError, InvalidParameterError
 
 __all__ = ["MSTParams", "SpanningForest", "grid_offsets", "spanning_forest"]
 
@@ -111,7 +111,7 @@ def spanning_forest(mask: np.ndarray, *, tangent: np.ndarray | None = None,
         The MASK.
     tangent : (H, W) ndarray of float, optional
         Line direction per point in radians (from
-        :class:`core.roads.line_mask.LineMask`); enables direction weighting.
+        :class:`delineate.core.roads.line_mask.LineMask`); enables direction weighting.
     polarity : (H, W) ndarray of int, optional
         +1 / −1 per point; points of different polarity are not joined.
     params : MSTParams, optional

@@ -1,6 +1,6 @@
 """The road graph the linker works on, in pixels: vertex clustering, noding, and network semantics.
 
-:mod:`core.roads.linker` decides links; this module turns *road-segs2* (the
+:mod:`delineate.core.roads.linker` decides links; this module turns *road-segs2* (the
 input segs plus the links) into a graph and applies what the SRI linker knows
 about road networks (Appendix 2 §2, §3; Definitions):
 
@@ -44,7 +44,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 from shapely import LineString
 
-from core.linework import arc_lengths, build_line_graph
+from delineate.core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",

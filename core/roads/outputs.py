@@ -21,11 +21,11 @@ import numpy as np
 from rasterio.windows import Window
 from shapely import LineString
 
-from core import __version__
-from core.graph import RoadGraph
-from core.raster import RasterWriter
-from core.roads.pipeline import LDResult, RoadSeg
-from core.vector import Feature, jsonable, write_geojson
+from delineate.core import __version__
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import RasterWriter
+from delineate.core.roads.pipeline import LDResult, RoadSeg
+from delineate.core.vector import Feature, jsonable, write_geojson
 
 __all__ = [
     "metadata", "roads_picture", "seg_features", "write_debug", "write_mask", "write_roads_overlay",
@@ -109,8 +109,8 @@ def write_debug(result: LDResult, debug_dir: str | os.PathLike[str], *, overwrit
 
 def _stage_pictures(result: LDResult, folder: Path, *, overwrite: bool) -> list[Path]:
     """mask.png, rpaths.png, road_segs.png: each LD stage over the faint image."""
-    from core.fileio import atomic_write_bytes
-    from core.render import background, draw_legend, draw_lines, image_grid, line_width, png_bytes
+    from delineate.core.fileio import atomic_write_bytes
+    from delineate.core.render import background, draw_legend, draw_lines, image_grid, line_width, png_bytes
 
     assert result.source is not None
     grid = image_grid(result.source, max_side=2048, assume_crs=result.source_crs)
@@ -182,7 +182,7 @@ def roads_picture(image: str | os.PathLike[str], lines: list[LineString], crs: A
     """
     from shapely import Point
 
-    from core.render import (
+    from delineate.core.render import (
         READABLE_SIDE,
         background,
         confidence_colour,
@@ -226,8 +226,8 @@ def write_roads_overlay(path: str | os.PathLike[str], image: str | os.PathLike[s
                         lines: list[LineString], crs: Any, *, graph: RoadGraph | None = None,
                         overwrite: bool = False, assume_crs: Any = None) -> Path:
     """Write :func:`roads_picture` as PNG, atomically (`assume_crs`: the CRS of an image that has none)."""
-    from core.fileio import atomic_write_bytes
-    from core.render import png_bytes
+    from delineate.core.fileio import atomic_write_bytes
+    from delineate.core.render import png_bytes
 
     picture = roads_picture(image, lines, crs, graph=graph, assume_crs=assume_crs)
     return atomic_write_bytes(path, png_bytes(picture), overwrite=overwrite)

@@ -42,9 +42,9 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.roads.mst import SpanningForest
-from core.roads.ragged import Polylines
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.roads.mst import SpanningForest
+from delineate.core.roads.ragged import Polylines
 
 __all__ = ["PathParams", "RPath", "parse_paths"]
 
@@ -331,7 +331,7 @@ def parse_paths(forest: SpanningForest, *, rc: np.ndarray | None = None,
     Parameters
     ----------
     forest : SpanningForest
-        From :func:`core.roads.mst.spanning_forest`.
+        From :func:`delineate.core.roads.mst.spanning_forest`.
     rc : (N, 2) ndarray of float, optional
         Sub-pixel (row, col) of the forest's points (default: the integer
         points themselves).

@@ -5,10 +5,10 @@ Appendix 1 §4.1–4.3):
 
 1. read the orthophoto at the LD resolution (default 4 m, 2–8 m allowed) on
    a metric grid, RGB → panchromatic, robust stretch to [0, 1];
-2. MASK (:func:`core.roads.line_mask.line_mask`);
-3. bounded spanning forest (:func:`core.roads.mst.spanning_forest`);
-4. RPATHS (:func:`core.roads.paths.parse_paths`);
-5. SF (:func:`core.roads.semantic_filter.semantic_filter`) → road-segs.
+2. MASK (:func:`delineate.core.roads.line_mask.line_mask`);
+3. bounded spanning forest (:func:`delineate.core.roads.mst.spanning_forest`);
+4. RPATHS (:func:`delineate.core.roads.paths.parse_paths`);
+5. SF (:func:`delineate.core.roads.semantic_filter.semantic_filter`) → road-segs.
 
 Large images run as tiles of ``tile_px`` pixels with a halo of ``halo_px`` on
 every side, each tile a task for a process pool. The brightness stretch and
@@ -38,13 +38,20 @@ from rasterio.windows import Window
 from scipy.spatial import cKDTree
 from shapely import LineString
 
-from core.errors import EmptyInputError, InvalidParameterError
-from core.parallel import run_tasks
-from core.raster import Grid, ground_resolution, inspect_raster, read_raster, target_grid, to_panchromatic
-from core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
-from core.roads.mst import MSTParams, spanning_forest
-from core.roads.paths import PathParams, parse_paths
-from core.roads.semantic_filter import SegScores, SemanticFilterParams, semantic_filter
+from delineate.core.errors import EmptyInputError, InvalidParameterError
+from delineate.core.parallel import run_tasks
+from delineate.core.raster import (
+    Grid,
+    ground_resolution,
+    inspect_raster,
+    read_raster,
+    target_grid,
+    to_panchromatic,
+)
+from delineate.core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
+from delineate.core.roads.mst import MSTParams, spanning_forest
+from delineate.core.roads.paths import PathParams, parse_paths
+from delineate.core.roads.semantic_filter import SegScores, SemanticFilterParams, semantic_filter
 
 __all__ = [
     "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments", "ld_grid",
@@ -95,7 +102,7 @@ class LDParams:
         `filler_end_px` of a road-seg's end. No other can close a gap (the
         linker takes such a seg from a dead end within its ``end_search_px``
         to a seg within its ``touch_m``), and at 16384² there are 300,000 of
-        them. :func:`core.roads.job.extract_roads` sets both from its
+        them. :func:`delineate.core.roads.job.extract_roads` sets both from its
         ``LinkerParams``; the defaults are the linker's at ``complete``.
     """
 

@@ -105,11 +105,11 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.linework import arc_lengths
-from core.roads.line_mask import LineMask
-from core.roads.paths import RPath
-from core.roads.ragged import Polylines, grouped_mean, grouped_median
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.linework import arc_lengths
+from delineate.core.roads.line_mask import LineMask
+from delineate.core.roads.paths import RPath
+from delineate.core.roads.ragged import Polylines, grouped_mean, grouped_median
 
 __all__ = ["PIECEWISE", "Seg", "SegScores", "SemanticFilterParams", "semantic_filter",
            "split_at_salient_points"]
@@ -230,7 +230,7 @@ class SemanticFilterParams:
         4 m), a little wider than `narrow_px`: the rough-only segs of that
         kind measured 8 m wide lay 2.4 km on roads and 0.4 km off, at 10 m
         1.7 km on and 0.8 km off, at 12 m 0.1 km on and 3.0 km off. See
-        :func:`core.roads.job.operating_point` for what the graph gained.
+        :func:`delineate.core.roads.job.operating_point` for what the graph gained.
     profile_half_px : float
         Half-length of the cross profiles.
     max_water_level : float
@@ -264,7 +264,7 @@ class SemanticFilterParams:
         sensor noise alone never makes a seg textured); such a seg is not a
         candidate the linker may extend a road along. Off (inf) unless the
         operating point sets it, and only where the image is at least twice
-        as fine as the LD grid. See :func:`core.roads.job.operating_point` for the measurements.
+        as fine as the LD grid. See :func:`delineate.core.roads.job.operating_point` for the measurements.
     verge_shift : bool
         Move a lit verge onto the road beside it (``SegScores.shift_px``;
         needs the finer image and a finite `max_texture`, see
@@ -277,7 +277,7 @@ class SemanticFilterParams:
         the road's dark centre may lie (metres), the texture under which
         that side is a road surface and the texture over which the other
         side is a forest (the operating points set it with `max_texture`;
-        see :func:`core.roads.job.operating_point`).
+        see :func:`delineate.core.roads.job.operating_point`).
     piece_px, piece_min_px : float
         A seg of at least ``piece_min_px`` rejected only for
         :data:`PIECEWISE` reasons is judged again in pieces of at most
@@ -927,7 +927,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     Parameters
     ----------
     paths : list of RPath
-        From :func:`core.roads.paths.parse_paths`.
+        From :func:`delineate.core.roads.paths.parse_paths`.
     image : (H, W) ndarray
         The panchromatic image the MASK was made from (any grey scale).
     lm : LineMask

@@ -8,7 +8,7 @@ do most of that work:
 * :func:`trace` — the least-cost path through two or more clicked points on
   a cost raster made from the image's line response (the dense form of the
   MASK: cheap on a line of the right polarity, dear elsewhere), found with
-  F* (Dijkstra, :mod:`core.roads.costpath`) and then moved onto the
+  F* (Dijkstra, :mod:`delineate.core.roads.costpath`) and then moved onto the
   ridge of the response with sub-pixel precision;
 * :func:`follow` — a road follower: from a seed point and direction it
   steps along the road, each step matching the cross profile of the road
@@ -34,10 +34,10 @@ from pyproj import CRS
 from rasterio.windows import Window
 from shapely import LineString
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.raster import Grid, Raster, inspect_raster, read_raster, target_grid, to_panchromatic
-from core.roads.costpath import least_cost_path
-from core.roads.line_mask import LineMaskParams, line_response
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.raster import Grid, Raster, inspect_raster, read_raster, target_grid, to_panchromatic
+from delineate.core.roads.costpath import least_cost_path
+from delineate.core.roads.line_mask import LineMaskParams, line_response
 
 __all__ = ["FollowParams", "FollowResult", "TraceParams", "TraceResult", "follow", "trace"]
 

@@ -16,12 +16,19 @@ References
        similarity, judgmental certainty and stereo correspondence", IUW 1998.
 """
 
-from core.stereo.api import StereoResult, run_stereo
-from core.stereo.io import read_fundamental, write_disparity
-from core.stereo.overlay import LABEL_COLOURS, LABELS, OverlayModel, load_model, scene_sketch, train_overlay
-from core.stereo.params import StereoParams
-from core.stereo.picture import write_stereo_overlay
-from core.stereo.sct import self_consistency, transfer
+from delineate.core.stereo.api import StereoResult, run_stereo
+from delineate.core.stereo.io import read_fundamental, write_disparity
+from delineate.core.stereo.overlay import (
+    LABEL_COLOURS,
+    LABELS,
+    OverlayModel,
+    load_model,
+    scene_sketch,
+    train_overlay,
+)
+from delineate.core.stereo.params import StereoParams
+from delineate.core.stereo.picture import write_stereo_overlay
+from delineate.core.stereo.sct import self_consistency, transfer
 
 __all__ = [
     "LABELS",

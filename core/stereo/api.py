@@ -2,12 +2,12 @@
 
 The stages, in the order of Appendix 3 Figure 4:
 
-1. read the pair and match its brightness (:mod:`core.stereo.io`);
+1. read the pair and match its brightness (:mod:`delineate.core.stereo.io`);
 2. wavelet features and homogeneous regions (§4.1, §4.2 step 1);
 3. the scene sketch of both images (§4.4);
 4. the ambiguity matrix on the candidate lattice (§4.2);
 5. initial matching of about N pairs by increasing ambiguity (§4.3), the
-   right points refined to sub-pixel (:mod:`core.stereo.subpixel`, not in
+   right points refined to sub-pixel (:mod:`delineate.core.stereo.subpixel`, not in
    the paper);
 6. the filters: semantic, fundamental matrix, occlusion boundary,
    Mahalanobis (§4.4–4.7), then the dense model's consensus;
@@ -30,19 +30,19 @@ from typing import Any
 import numpy as np
 from scipy.stats import chi2
 
-from core.errors import EmptyInputError
-from core.raster import Grid
-from core.stereo import filters
-from core.stereo._blas import single_blas_thread
-from core.stereo.dense import dense_model, densify, disparity_range
-from core.stereo.features import FeatureImage, feature_image, wavelet_features
-from core.stereo.geometry import Epipolar
-from core.stereo.io import StereoImage, load_pair, read_fundamental
-from core.stereo.matching import initial_matches
-from core.stereo.overlay import LABELS, OverlayModel, load_model, scene_sketch
-from core.stereo.params import StereoParams
-from core.stereo.subpixel import refine_right
-from core.stereo.uniqueness import ambiguity
+from delineate.core.errors import EmptyInputError
+from delineate.core.raster import Grid
+from delineate.core.stereo import filters
+from delineate.core.stereo._blas import single_blas_thread
+from delineate.core.stereo.dense import dense_model, densify, disparity_range
+from delineate.core.stereo.features import FeatureImage, feature_image, wavelet_features
+from delineate.core.stereo.geometry import Epipolar
+from delineate.core.stereo.io import StereoImage, load_pair, read_fundamental
+from delineate.core.stereo.matching import initial_matches
+from delineate.core.stereo.overlay import LABELS, OverlayModel, load_model, scene_sketch
+from delineate.core.stereo.params import StereoParams
+from delineate.core.stereo.subpixel import refine_right
+from delineate.core.stereo.uniqueness import ambiguity
 
 __all__ = ["StereoResult", "run_stereo"]
 

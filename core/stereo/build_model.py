@@ -1,10 +1,10 @@
 """Build the built-in scene-sketch models from the project's synthetic scenes.
 
-    python -m core.stereo.build_model [--scenes 64] [--out core/stereo/data]
+    python -m delineate.core.stereo.build_model [--scenes 64] [--out core/stereo/data]
 
-draws ``--scenes`` labelled landscapes with :func:`core.stereo.scenes.synthetic_scene`
+draws ``--scenes`` labelled landscapes with :func:`delineate.core.stereo.scenes.synthetic_scene`
 (seeds 0 … n − 1), trains one CART on their RGB 4 × 4-block features and one
-on their grey ones (:func:`core.stereo.overlay.train_overlay`, depth 12,
+on their grey ones (:func:`delineate.core.stereo.overlay.train_overlay`, depth 12,
 10 samples per leaf), and writes ``overlay_rgb.yml.gz`` and
 ``overlay_grey.yml.gz``, the package data that :func:`builtin_model` loads.
 The same training is ``delineate stereo train-overlay --synthetic 64 -o model.yml``.
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from core.stereo.overlay import OverlayModel, train_overlay
-from core.stereo.scenes import synthetic_scene
+from delineate.core.stereo.overlay import OverlayModel, train_overlay
+from delineate.core.stereo.scenes import synthetic_scene
 
 __all__ = ["main", "synthetic_models", "synthetic_training_set"]
 

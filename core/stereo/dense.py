@@ -1,6 +1,6 @@
 """Dense modelling: disparity everywhere the scene allows it (Appendix 3 §4.8).
 
-:func:`dense_model` matches every pixel semi-globally (:mod:`core.stereo.sgm`)
+:func:`dense_model` matches every pixel semi-globally (:mod:`delineate.core.stereo.sgm`)
 inside the disparity range that the matches of its epipolar band allow,
 checks each left disparity against the right image's (left–right
 consistency), and marks depth discontinuities and occlusions — the
@@ -39,9 +39,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from core.stereo.geometry import Epipolar
-from core.stereo.io import StereoImage
-from core.stereo.sgm import OUT_OF_RANGE, aggregate, census, cost_volume, right_volume, winner
+from delineate.core.stereo.geometry import Epipolar
+from delineate.core.stereo.io import StereoImage
+from delineate.core.stereo.sgm import OUT_OF_RANGE, aggregate, census, cost_volume, right_volume, winner
 
 __all__ = ["DenseModel", "dense_model", "densify", "disparity_range"]
 
@@ -152,7 +152,7 @@ def dense_model(left: StereoImage, right: StereoImage, geom: Epipolar, dmin: int
     p1, p2 : float
         Smoothness penalties.
     ad_weight, ad_truncation : float
-        The absolute-difference term of the costs (:func:`core.stereo.sgm.cost_volume`).
+        The absolute-difference term of the costs (:func:`delineate.core.stereo.sgm.cost_volume`).
 
     Returns
     -------

@@ -253,7 +253,7 @@ def feature_image(features: np.ndarray, colour: np.ndarray, scale: np.ndarray, *
         Per-band σ over both images of the pair.
     snr, spacing, gamma, border
         Homogeneity threshold, lattice spacing, support-weight colour scale
-        (0: no weights) and excluded border, as in :class:`~core.stereo.params.StereoParams`.
+        (0: no weights) and excluded border, as in :class:`~delineate.core.stereo.params.StereoParams`.
     valid : (H, W) ndarray of bool, optional
         Pixels that hold data.
 

@@ -41,8 +41,8 @@ import cv2
 import numpy as np
 from scipy.stats import chi2
 
-from core.stereo.geometry import epipolar_distance
-from core.stereo.overlay import UNMATCHABLE
+from delineate.core.stereo.geometry import epipolar_distance
+from delineate.core.stereo.overlay import UNMATCHABLE
 
 __all__ = ["consensus_filter", "fundamental_filter", "mahalanobis_filter", "occlusion_filter",
            "semantic_filter"]

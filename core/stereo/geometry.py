@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.errors import InvalidInputError
+from delineate.core.errors import InvalidInputError
 
 __all__ = ["RECTIFIED_F", "Epipolar", "epipolar_distance"]
 

@@ -1,6 +1,6 @@
 """Inputs and outputs of the stereo matcher: the image pair, a fundamental matrix, the disparity file.
 
-Images are read through :func:`core.raster.read_raster` (PNG, JPEG, TIFF,
+Images are read through :func:`delineate.core.raster.read_raster` (PNG, JPEG, TIFF,
 grey or RGB, with or without a CRS), brought to grey levels 0–255 (8-bit
 data as is, deeper data stretched between its 0.5 and 99.5 percentiles), and
 the right image's grey levels are mapped linearly onto the left's mean and
@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from core.errors import EmptyInputError, InvalidInputError
-from core.fileio import atomic_write_bytes, check_output
-from core.raster import Grid, Raster, read_raster, stretch_to_unit, to_panchromatic, write_raster
+from delineate.core.errors import EmptyInputError, InvalidInputError
+from delineate.core.fileio import atomic_write_bytes, check_output
+from delineate.core.raster import Grid, Raster, read_raster, stretch_to_unit, to_panchromatic, write_raster
 
 if TYPE_CHECKING:
-    from core.stereo.api import StereoResult
+    from delineate.core.stereo.api import StereoResult
 
 __all__ = ["StereoImage", "load_image", "load_pair", "read_fundamental", "write_disparity"]
 

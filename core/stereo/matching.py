@@ -1,6 +1,6 @@
 """Initial matching: about N pairs in order of increasing ambiguity (Appendix 3 §4.3).
 
-The unambiguous candidates of :func:`core.stereo.uniqueness.ambiguity` are
+The unambiguous candidates of :func:`delineate.core.stereo.uniqueness.ambiguity` are
 visited by increasing A (steps 1–4, 11) and a pair (p, q*) is accepted when
 
 * step 5, the global ambiguity check: no matchable point of the right image
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.stereo.features import FeatureImage, descriptor_at, query_weights
-from core.stereo.uniqueness import Ambiguity, weighted_sq_distances
+from delineate.core.stereo.features import FeatureImage, descriptor_at, query_weights
+from delineate.core.stereo.uniqueness import Ambiguity, weighted_sq_distances
 
 __all__ = ["InitialMatches", "Targets", "initial_matches", "matchable_targets"]
 

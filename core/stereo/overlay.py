@@ -14,8 +14,8 @@ Labels (uint8 codes) and the colours of the paper's figures 10–11:
 in its training set).
 
 A built-in model ships with the package (``core/stereo/data/``), trained
-by ``python -m core.stereo.build_model`` on labelled synthetic scenes that
-:mod:`core.stereo.scenes` draws; ``delineate stereo train-overlay`` trains
+by ``python -m delineate.core.stereo.build_model`` on labelled synthetic scenes that
+:mod:`delineate.core.stereo.scenes` draws; ``delineate stereo train-overlay`` trains
 one from the user's labelled images. Unlike the paper ("no post-processing
 is performed") the block labels are smoothed by a 3 × 3 majority vote,
 which removes the isolated blocks the features cannot decide.
@@ -41,7 +41,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from core.errors import InvalidInputError, InvalidParameterError, OutputExistsError, RasterIOError
+from delineate.core.errors import InvalidInputError, InvalidParameterError, OutputExistsError, RasterIOError
 
 __all__ = [
     "BLOCK",
@@ -205,7 +205,7 @@ def load_model(path: str | os.PathLike[str]) -> OverlayModel:
 def builtin_model(channels: int) -> OverlayModel:
     """The shipped model for grey (1) or RGB (3) images."""
     name = "overlay_rgb.yml.gz" if channels == 3 else "overlay_grey.yml.gz"
-    with resources.as_file(resources.files("core.stereo") / "data" / name) as path:
+    with resources.as_file(resources.files("delineate.core.stereo") / "data" / name) as path:
         model = load_model(path)
     return OverlayModel(model.tree, model.channels, "built-in")
 

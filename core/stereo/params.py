@@ -5,14 +5,14 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Literal
 
-from core.errors import InvalidParameterError
+from delineate.core.errors import InvalidParameterError
 
 __all__ = ["StereoParams"]
 
 
 @dataclass(frozen=True)
 class StereoParams:
-    """Every option of :func:`core.stereo.run_stereo` (pixels unless stated).
+    """Every option of :func:`delineate.core.stereo.run_stereo` (pixels unless stated).
 
     Attributes
     ----------

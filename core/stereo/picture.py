@@ -5,7 +5,7 @@ found, lines shown are the disparity vectors"): each certified match is a
 line from its left point to where its conjugate lies, in its semantic
 label's colour, with a dot coloured by certainty (red 0 → green 1). The
 right panel is the scene sketch in the paper's colours over the same faint
-image. A legend (:func:`core.render.draw_legend`) counts the matches per label.
+image. A legend (:func:`delineate.core.render.draw_legend`) counts the matches per label.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
-from core.fileio import atomic_write_bytes, check_output
-from core.render import FAINT, LegendRow, confidence_colour, draw_legend, png_bytes
-from core.stereo.overlay import LABEL_COLOURS, LABELS
+from delineate.core.fileio import atomic_write_bytes, check_output
+from delineate.core.render import FAINT, LegendRow, confidence_colour, draw_legend, png_bytes
+from delineate.core.stereo.overlay import LABEL_COLOURS, LABELS
 
 if TYPE_CHECKING:
-    from core.stereo.api import StereoResult
+    from delineate.core.stereo.api import StereoResult
 
 __all__ = ["stereo_picture", "write_stereo_overlay"]
 

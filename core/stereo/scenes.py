@@ -197,7 +197,7 @@ def synthetic_scene(seed: int, *, shape: tuple[int, int] = (192, 256)) -> tuple[
     image : (H, W, 3) ndarray of uint8
         RGB.
     labels : (H, W) ndarray of uint8
-        Codes of :data:`core.stereo.overlay.LABELS` (1–5).
+        Codes of :data:`delineate.core.stereo.overlay.LABELS` (1–5).
     """
     rng = np.random.default_rng([seed, 1999])
     lab = _layout(rng, shape)

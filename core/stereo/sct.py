@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import InvalidInputError
-from core.stereo.api import StereoResult, run_stereo
-from core.stereo.geometry import Epipolar
-from core.stereo.params import StereoParams
+from delineate.core.errors import InvalidInputError
+from delineate.core.stereo.api import StereoResult, run_stereo
+from delineate.core.stereo.geometry import Epipolar
+from delineate.core.stereo.params import StereoParams
 
 __all__ = ["self_consistency", "transfer"]
 

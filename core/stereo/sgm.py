@@ -30,7 +30,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from core.stereo.geometry import Epipolar
+from delineate.core.stereo.geometry import Epipolar
 
 __all__ = ["aggregate", "census", "cost_volume", "right_volume", "winner"]
 

@@ -1,7 +1,7 @@
 """Sub-pixel position of the right point of a match, by Lucas–Kanade on the grey levels.
 
 The paper reports its matches at pixel precision. The uniqueness search
-(:mod:`core.stereo.uniqueness`) finds q* on the pixel grid, and a parabola
+(:mod:`delineate.core.stereo.uniqueness`) finds q* on the pixel grid, and a parabola
 through the descriptor distances of its neighbours is a poor interpolant:
 the wavelet detail bands change several-fold within one pixel, so the
 distance curve is neither a parabola nor a V, and the vertex locks onto

@@ -23,12 +23,12 @@ lattice):
   §4.3 step 6 (mutual consistency) needs.
 
 Distances use the query's adaptive support weights (see
-:mod:`core.stereo.features`). The rectified case computes each row's band
+:mod:`delineate.core.stereo.features`). The rectified case computes each row's band
 with two matrix products; a given F gathers each candidate's band.
 ``q_sub`` is a first sub-pixel estimate of the conjugate, the vertex of a
 parabola through the squared distances of its horizontal (and vertical)
-neighbours; :func:`core.stereo.run_stereo` reports the grey-level
-refinement of :mod:`core.stereo.subpixel` instead, which is several times
+neighbours; :func:`delineate.core.stereo.run_stereo` reports the grey-level
+refinement of :mod:`delineate.core.stereo.subpixel` instead, which is several times
 more accurate.
 
 References
@@ -43,8 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.stereo.features import FeatureImage, descriptor_at, descriptor_rows, query_weights
-from core.stereo.geometry import Epipolar
+from delineate.core.stereo.features import FeatureImage, descriptor_at, descriptor_rows, query_weights
+from delineate.core.stereo.geometry import Epipolar
 
 __all__ = ["Ambiguity", "ambiguity", "weighted_sq_distances"]
 

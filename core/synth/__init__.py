@@ -8,8 +8,8 @@ the files; :func:`make_layout` and :func:`grid_pattern` give the geometry
 without writing anything.
 """
 
-from core.synth.grid import GridPattern, grid_pattern
-from core.synth.layout import (
+from delineate.core.synth.grid import GridPattern, grid_pattern
+from delineate.core.synth.layout import (
     KINDS,
     ROAD_CLASSES,
     Ambiguity,
@@ -26,7 +26,7 @@ from core.synth.layout import (
     make_layout,
     translate_layout,
 )
-from core.synth.scene import SCENE_FILES, SceneFiles, SceneParams, generate_scene, scene_grids
+from delineate.core.synth.scene import SCENE_FILES, SceneFiles, SceneParams, generate_scene, scene_grids
 
 __all__ = [
     "KINDS",

@@ -18,10 +18,10 @@ import shapely
 import shapely.ops
 from shapely import LineString
 
-from core.synth.layout import Layout, Road
-from core.synth.noise import rng
-from core.synth.palette import RenderStyle, colour
-from core.synth.strokes import Stroke
+from delineate.core.synth.layout import Layout, Road
+from delineate.core.synth.noise import rng
+from delineate.core.synth.palette import RenderStyle, colour
+from delineate.core.synth.strokes import Stroke
 
 __all__ = ["road_strokes", "water_strokes"]
 

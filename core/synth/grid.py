@@ -23,9 +23,9 @@ import shapely.ops
 from numpy.random import Generator
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.synth.layout import Field, Layout, Road, clip_lines
-from core.synth.noise import rng
+from delineate.core.errors import InvalidParameterError
+from delineate.core.synth.layout import Field, Layout, Road, clip_lines
+from delineate.core.synth.noise import rng
 
 __all__ = ["GridPattern", "grid_layout", "grid_pattern"]
 

@@ -19,8 +19,8 @@ from numpy.random import Generator
 from shapely import Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.synth.curves import tangent_at, unit
-from core.synth.layout import (
+from delineate.core.synth.curves import tangent_at, unit
+from delineate.core.synth.layout import (
     Ambiguity,
     Building,
     CanopyPatch,
@@ -30,9 +30,9 @@ from core.synth.layout import (
     Road,
     Stretch,
 )
-from core.synth.net import Buckets, Net
-from core.synth.noise import rng
-from core.synth.vegetation import fields_and_forests, scatter_trees
+from delineate.core.synth.net import Buckets, Net
+from delineate.core.synth.noise import rng
+from delineate.core.synth.vegetation import fields_and_forests, scatter_trees
 
 __all__ = ["DressParams", "dress", "rectangle"]
 

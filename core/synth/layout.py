@@ -23,7 +23,7 @@ from scipy.spatial import cKDTree
 from shapely import LineString, Point, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.errors import InvalidParameterError
+from delineate.core.errors import InvalidParameterError
 
 __all__ = [
     "KINDS",
@@ -419,13 +419,13 @@ def make_layout(kind: str, *, seed: int = 0, extent_m: float,
     if erase > 0 and kind != "grid":
         raise InvalidParameterError(f"erase applies to the grid kind only, not {kind!r}")
     if kind == "grid":
-        from core.synth.grid import grid_layout
+        from delineate.core.synth.grid import grid_layout
         layout = grid_layout(seed=seed, extent_m=extent_m, erase=erase)
     elif kind == "rural":
-        from core.synth.rural import rural_layout
+        from delineate.core.synth.rural import rural_layout
         layout = rural_layout(seed=seed, extent_m=extent_m)
     else:
-        from core.synth.mountain import mountain_layout
+        from delineate.core.synth.mountain import mountain_layout
         layout = mountain_layout(seed=seed, extent_m=extent_m)
     if origin != (0.0, 0.0):
         layout = translate_layout(layout, *origin)

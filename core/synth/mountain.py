@@ -3,7 +3,7 @@
 This is the contextual setting the linker was built for (Fischler & Heller,
 "Automated Techniques for Road Network Modeling", SRI report, Appendix 2,
 §4, Figs. 12–20: "a rural mountainous environment"). The valley axis is the
-river; the terrain (see :mod:`core.synth.terrain`) rises from the valley
+river; the terrain (see :mod:`delineate.core.synth.terrain`) rises from the valley
 floor by a few hundred metres. The valley road follows the river on the
 floor and crosses it once on a bridge; switchback roads leave it and climb
 the slope away from the river in legs joined by hairpin bends of 15–30 m
@@ -21,7 +21,7 @@ import shapely
 from numpy.random import Generator
 from shapely import LineString, Point
 
-from core.synth.curves import (
+from delineate.core.synth.curves import (
     Move,
     finish,
     graph_curve,
@@ -32,11 +32,11 @@ from core.synth.curves import (
     turtle,
     unit,
 )
-from core.synth.landcover import DressParams, dress
-from core.synth.layout import Layout, River
-from core.synth.net import Net, Rules
-from core.synth.noise import rng
-from core.synth.rural import RuralParams, branch, leave_margin
+from delineate.core.synth.landcover import DressParams, dress
+from delineate.core.synth.layout import Layout, River
+from delineate.core.synth.net import Net, Rules
+from delineate.core.synth.noise import rng
+from delineate.core.synth.rural import RuralParams, branch, leave_margin
 
 __all__ = ["MountainParams", "mountain_layout"]
 

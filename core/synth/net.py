@@ -26,7 +26,7 @@ from numpy.random import Generator
 from shapely import LineString, Point
 from shapely.geometry.base import BaseGeometry
 
-from core.synth.layout import River, Road
+from delineate.core.synth.layout import River, Road
 
 __all__ = ["Buckets", "Net", "Rules", "chop"]
 
@@ -177,7 +177,7 @@ class Net:
         ----------
         line : shapely.LineString
         road_class, width_m, surface, material, fade_m
-            As in :class:`core.synth.layout.Road`.
+            As in :class:`delineate.core.synth.layout.Road`.
         ends : sequence of (int, float)
             ``(road_id, arc position)`` of the roads it joins.
         attachable : bool

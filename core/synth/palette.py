@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.synth.noise import rng
+from delineate.core.synth.noise import rng
 
 __all__ = ["COLOURS", "RenderStyle", "colour", "make_style"]
 

@@ -1,7 +1,7 @@
 """What a scene's files say about it: the reference road graph, the don't-evaluate regions, scene.json.
 
 The reference is built from the drawn centrelines clipped to the image
-extent with :func:`core.linework.build_line_graph`, which puts vertices at
+extent with :func:`delineate.core.linework.build_line_graph`, which puts vertices at
 every crossing (X-junctions), at every T where a road starts on another one,
 and at the dead ends; each edge carries the attributes of the road it is a
 piece of (width as drawn, surface, class) and how much of it is hidden under
@@ -20,11 +20,11 @@ import shapely
 from shapely import Point
 from shapely.geometry.base import BaseGeometry
 
-from core.linework import LineGraph, build_line_graph
-from core.synth.layout import CanopyPatch, Layout, Road
-from core.synth.net import chop
-from core.synth.palette import RenderStyle
-from core.vector import Feature
+from delineate.core.linework import LineGraph, build_line_graph
+from delineate.core.synth.layout import CanopyPatch, Layout, Road
+from delineate.core.synth.net import chop
+from delineate.core.synth.palette import RenderStyle
+from delineate.core.vector import Feature
 
 __all__ = ["BORDER_M", "Reference", "dont_evaluate_features", "graph_summary",
            "reference_features", "scene_document"]

@@ -4,11 +4,11 @@ A strip is composed in world coordinates, bottom layer first: fields (tone,
 furrows, patchiness, grain, faint boundaries), forest stands with their
 shadows, the river with its banks, paved lots, buildings (gable roofs lit on
 the sun side, shadows), road shoulders, bridge decks and road surfaces
-(:mod:`core.synth.strokes`), then tree crowns with their shadows (the canopy
+(:mod:`delineate.core.synth.strokes`), then tree crowns with their shadows (the canopy
 over roads among them); the terrain's hillshade modulates it all, a Gaussian
 PSF blurs it, Gaussian sensor noise is added, and it is quantised to 8 bits.
 Every source of randomness is a function of position (see
-:mod:`core.synth.noise`), so strips join without seams and the image does
+:mod:`delineate.core.synth.noise`), so strips join without seams and the image does
 not depend on the strip height.
 """
 
@@ -23,13 +23,13 @@ from affine import Affine
 from rasterio.features import rasterize
 from shapely.geometry.base import BaseGeometry
 
-from core.raster import Grid
-from core.synth.brushes import road_strokes, water_strokes
-from core.synth.layout import Building, Layout
-from core.synth.noise import block_normal, lattice_noise, smooth_noise
-from core.synth.palette import RenderStyle, colour
-from core.synth.strokes import StripWindow, paint_strokes
-from core.synth.terrain import Terrain
+from delineate.core.raster import Grid
+from delineate.core.synth.brushes import road_strokes, water_strokes
+from delineate.core.synth.layout import Building, Layout
+from delineate.core.synth.noise import block_normal, lattice_noise, smooth_noise
+from delineate.core.synth.palette import RenderStyle, colour
+from delineate.core.synth.strokes import StripWindow, paint_strokes
+from delineate.core.synth.terrain import Terrain
 
 __all__ = ["Painter"]
 

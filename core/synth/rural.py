@@ -24,12 +24,12 @@ import shapely.ops
 from numpy.random import Generator
 from shapely import LineString, Point
 
-from core.synth.curves import finish, graph_curve, heading_of, hermite, min_radius, offset_along
-from core.synth.curves import tangent_at as _tangent
-from core.synth.landcover import dress
-from core.synth.layout import Layout, ParallelPair, River, Road
-from core.synth.net import Net, Rules
-from core.synth.noise import rng
+from delineate.core.synth.curves import finish, graph_curve, heading_of, hermite, min_radius, offset_along
+from delineate.core.synth.curves import tangent_at as _tangent
+from delineate.core.synth.landcover import dress
+from delineate.core.synth.layout import Layout, ParallelPair, River, Road
+from delineate.core.synth.net import Net, Rules
+from delineate.core.synth.noise import rng
 
 __all__ = ["RuralParams", "branch", "leave_margin", "rural_layout"]
 

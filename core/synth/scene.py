@@ -5,8 +5,8 @@ Files (see :data:`SCENE_FILES`): ``image.tif`` (uint8, 1 band or RGB),
 the image's: a different grid on purpose), ``reference.geojson`` (the road
 graph), ``dont_evaluate.geojson`` and ``scene.json`` (what was drawn).
 Everything is written into a hidden staging folder inside the output folder
-through the atomic writers of :mod:`core.raster`, :mod:`core.vector` and
-:mod:`core.fileio`, then moved into place with ``scene.json`` last: a folder
+through the atomic writers of :mod:`delineate.core.raster`, :mod:`delineate.core.vector` and
+:mod:`delineate.core.fileio`, then moved into place with ``scene.json`` last: a folder
 holding ``scene.json`` holds a complete scene, and a failure leaves the
 previous scene (if any) as it was.
 
@@ -29,17 +29,17 @@ from affine import Affine
 from pyproj import CRS
 from rasterio.windows import Window
 
-from core import __version__
-from core.errors import InvalidInputError, InvalidParameterError, OutputExistsError
-from core.fileio import atomic_write_json, check_folder
-from core.raster import Grid, RasterWriter
-from core.synth.layout import KINDS, Layout, make_layout
-from core.synth.palette import make_style
-from core.synth.reference import dont_evaluate_features, reference_features, scene_document
-from core.synth.render import Painter
-from core.synth.surface import Surface
-from core.synth.terrain import make_terrain
-from core.vector import write_geojson
+from delineate.core import __version__
+from delineate.core.errors import InvalidInputError, InvalidParameterError, OutputExistsError
+from delineate.core.fileio import atomic_write_json, check_folder
+from delineate.core.raster import Grid, RasterWriter
+from delineate.core.synth.layout import KINDS, Layout, make_layout
+from delineate.core.synth.palette import make_style
+from delineate.core.synth.reference import dont_evaluate_features, reference_features, scene_document
+from delineate.core.synth.render import Painter
+from delineate.core.synth.surface import Surface
+from delineate.core.synth.terrain import make_terrain
+from delineate.core.vector import write_geojson
 
 __all__ = ["CRS_EPSG", "ORIGIN", "SCENE_FILES", "SceneFiles", "SceneParams", "generate_scene",
            "scene_grids"]

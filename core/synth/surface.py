@@ -14,11 +14,11 @@ import shapely
 from affine import Affine
 from rasterio.features import rasterize
 
-from core.raster import Grid
-from core.synth.layout import Layout
-from core.synth.noise import smooth_noise
-from core.synth.strokes import StripWindow
-from core.synth.terrain import Terrain
+from delineate.core.raster import Grid
+from delineate.core.synth.layout import Layout
+from delineate.core.synth.noise import smooth_noise
+from delineate.core.synth.strokes import StripWindow
+from delineate.core.synth.terrain import Terrain
 
 __all__ = ["Surface"]
 

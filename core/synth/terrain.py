@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from core.synth.layout import Layout
-from core.synth.noise import lattice_noise
+from delineate.core.synth.layout import Layout
+from delineate.core.synth.noise import lattice_noise
 
 __all__ = ["Terrain", "make_terrain"]
 

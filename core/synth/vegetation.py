@@ -19,8 +19,8 @@ from numpy.random import Generator
 from shapely import Polygon
 from shapely.geometry.base import BaseGeometry
 
-from core.synth.layout import Building, Field, Forest, Lot
-from core.synth.net import Net, chop
+from delineate.core.synth.layout import Building, Field, Forest, Lot
+from delineate.core.synth.net import Net, chop
 
 __all__ = ["COVERS", "fields_and_forests", "scatter_trees"]
 

@@ -25,7 +25,7 @@ def live_server(tmp_path_factory) -> Iterator[str]:
     port = free_port()
     env = {**os.environ, "DELINEATE_DATA_DIR": str(tmp_path_factory.mktemp("server-data"))}
     proc = subprocess.Popen(
-        [sys.executable, "-m", "uvicorn", "app.api.main:create_app", "--factory",
+        [sys.executable, "-m", "uvicorn", "delineate.app.api.main:create_app", "--factory",
          "--host", "127.0.0.1", "--port", str(port), "--log-level", "warning"],
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
     base = f"http://127.0.0.1:{port}"

@@ -2,8 +2,8 @@ from __future__ import annotations
 
 import httpx
 
-from app.openapi import OPENAPI_YAML, openapi_yaml
-from core import __version__
+from delineate.app.openapi import OPENAPI_YAML, openapi_yaml
+from delineate.core import __version__
 
 
 def test_landing_page_links(live_server):

@@ -16,9 +16,9 @@ from click.testing import CliRunner
 from pyproj import CRS
 from shapely import LineString
 
-from app.cli.main import cli
-from core.raster import Grid, write_raster
-from core.vector import Feature, write_geojson
+from delineate.app.cli.main import cli
+from delineate.core.raster import Grid, write_raster
+from delineate.core.vector import Feature, write_geojson
 
 UTM11 = CRS.from_epsg(32611)
 X0, Y0 = 660_000.0, 4_011_000.0

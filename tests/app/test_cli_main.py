@@ -6,11 +6,11 @@ import sys
 
 import pytest
 
-from core import __version__
+from delineate.core import __version__
 
 
 def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "app.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "delineate.app.cli", *args], capture_output=True, text=True,
                           timeout=120, env={**os.environ, **env} if env else None)
 
 
@@ -20,7 +20,7 @@ def test_version():
 
 
 def test_help_describes_every_command():
-    from app.cli.main import COMMANDS
+    from delineate.app.cli.main import COMMANDS
 
     r = run("--help")
     assert r.returncode == 0

@@ -10,20 +10,20 @@ import pytest
 from affine import Affine
 from pyproj import CRS
 
-from core.graph import RoadGraph
-from core.raster import Grid, write_raster
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid, write_raster
 
 UTM = CRS.from_epsg(32618)
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "app.cli", "roads", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", *args], capture_output=True,
                           text=True, timeout=300)
 
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     return generate_scene(tmp_path_factory.mktemp("scene"), seed=3, size=512, resolution=2.0).outdir
 
@@ -54,8 +54,8 @@ def _check_picture(png: Path, image: Path, g: RoadGraph) -> None:
     """A readable size, and coloured (not grey) pixels along most of the graph's edges."""
     import cv2
 
-    from core.render import READABLE_SIDE, image_grid
-    from core.vector import reproject
+    from delineate.core.render import READABLE_SIDE, image_grid
+    from delineate.core.vector import reproject
 
     img = cv2.imread(str(png))
     grid = image_grid(image, min_side=READABLE_SIDE)
@@ -186,7 +186,7 @@ def test_a_tiny_image_gets_a_readable_picture(tmp_path):
     """A 12 × 12 image: the picture is enlarged past the reader's 8× by repeating pixels, not refused."""
     import cv2
 
-    from core.render import READABLE_SIDE
+    from delineate.core.render import READABLE_SIDE
 
     grid = Grid(UTM, Affine(2.0, 0, 500_000, 0, -2.0, 4_500_000), 12, 12)
     img = np.full((12, 12), 90, np.uint8)
@@ -208,8 +208,8 @@ def _run_on_a_terminal(*args: str) -> tuple[int, str]:
     import pty
 
     master, slave = pty.openpty()
-    proc = subprocess.Popen([sys.executable, "-m", "app.cli", "roads", *args], stdout=subprocess.DEVNULL,
-                            stderr=slave)
+    proc = subprocess.Popen([sys.executable, "-m", "delineate.app.cli", "roads", *args],
+                            stdout=subprocess.DEVNULL, stderr=slave)
     os.close(slave)
     chunks = []
     while True:

@@ -10,18 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.graph import RoadGraph
-from core.raster import Grid, read_raster, write_raster
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid, read_raster, write_raster
 
 
 def run(*args: str) -> subprocess.CompletedProcess[str]:
-    return subprocess.run([sys.executable, "-m", "app.cli", "roads", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", *args], capture_output=True,
                           text=True, timeout=300)
 
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     return generate_scene(tmp_path_factory.mktemp("scene3d"), seed=3, size=512, resolution=1.0).outdir
 
@@ -30,7 +30,7 @@ def run_here(*args: str) -> subprocess.CompletedProcess[str]:
     """The command in this process (click's runner): the same exit codes and stderr, without the start-up."""
     from click.testing import CliRunner
 
-    from app.cli.main import cli
+    from delineate.app.cli.main import cli
 
     res = CliRunner().invoke(cli, ["roads", *args])
     return subprocess.CompletedProcess(args, res.exit_code, res.stdout, res.stderr)

@@ -17,9 +17,9 @@ import rasterio
 from cliassert import assert_user_error
 from click.testing import CliRunner
 
-from app.cli.main import cli
-from core.stereo.overlay import LABEL_COLOURS, load_model
-from core.stereo.scenes import synthetic_scene
+from delineate.app.cli.main import cli
+from delineate.core.stereo.overlay import LABEL_COLOURS, load_model
+from delineate.core.stereo.scenes import synthetic_scene
 
 
 def _load_pairs() -> ModuleType:

@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from app.cli.main import cli
-from core.synth import SCENE_FILES
+from delineate.app.cli.main import cli
+from delineate.core.synth import SCENE_FILES
 
 
 def _run(*args: str):

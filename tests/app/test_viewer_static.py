@@ -9,7 +9,7 @@ from pathlib import Path
 
 import httpx
 
-from app.viewer import STATIC
+from delineate.app.viewer import STATIC
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -30,7 +30,7 @@ def test_the_page_and_every_file_it_names_are_served(live_server):
 
 def test_every_static_file_is_package_data():
     config = tomllib.loads((REPO / "pyproject.toml").read_text())
-    patterns = config["tool"]["setuptools"]["package-data"]["app.viewer"]
+    patterns = config["tool"]["setuptools"]["package-data"]["delineate.app.viewer"]
     files = [p.relative_to(STATIC.parent).as_posix() for p in STATIC.rglob("*") if p.is_file()]
     assert len(files) >= 10
     # setuptools globs: '*' does not cross a folder

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from core.errors import OutputExistsError, OutputNotWritableError
-from core.fileio import atomic_write_text, check_folder, check_output
+from delineate.core.errors import OutputExistsError, OutputNotWritableError
+from delineate.core.fileio import atomic_write_text, check_folder, check_output
 
 
 def test_a_missing_folder_is_accepted_and_not_created(tmp_path):

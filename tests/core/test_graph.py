@@ -8,8 +8,8 @@ import pytest
 from pyproj import CRS
 from shapely import LineString
 
-from core.errors import OutputExistsError, VectorIOError
-from core.graph import RoadGraph
+from delineate.core.errors import OutputExistsError, VectorIOError
+from delineate.core.graph import RoadGraph
 
 UTM = CRS.from_epsg(32618)
 

@@ -7,8 +7,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.linework import acute_angle_deg, build_line_graph, chord_at, split_line
+from delineate.core.errors import InvalidParameterError
+from delineate.core.linework import acute_angle_deg, build_line_graph, chord_at, split_line
 
 
 def _degrees(graph):

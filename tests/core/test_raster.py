@@ -9,7 +9,7 @@ from affine import Affine
 from pyproj import CRS
 from rasterio.windows import Window
 
-from core.errors import (
+from delineate.core.errors import (
     CRSError,
     InvalidInputError,
     InvalidParameterError,
@@ -17,7 +17,7 @@ from core.errors import (
     RasterIOError,
     ResourceLimitError,
 )
-from core.raster import (
+from delineate.core.raster import (
     Grid,
     RasterWriter,
     ground_resolution,
@@ -234,7 +234,7 @@ def test_panchromatic_and_stretch_do_not_modify_input(tmp_path):
 
 def test_panchromatic_refuses_two_bands_without_alpha():
     grid = _grid()
-    from core.raster import Raster
+    from delineate.core.raster import Raster
 
     r = Raster(np.zeros((2, 48, 64), np.uint8), grid, np.ones((48, 64), bool))
     with pytest.raises(InvalidInputError):

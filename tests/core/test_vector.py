@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 from pyproj import CRS
 from shapely import LineString, Point, Polygon
 
-from core.errors import CRSError, EmptyInputError, OutputExistsError, VectorIOError
-from core.vector import (
+from delineate.core.errors import CRSError, EmptyInputError, OutputExistsError, VectorIOError
+from delineate.core.vector import (
     WGS84,
     Feature,
     local_metric_crs,

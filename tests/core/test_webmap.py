@@ -5,9 +5,9 @@ import pytest
 from affine import Affine
 from pyproj import CRS, Transformer
 
-from core.errors import CRSError, InvalidParameterError
-from core.raster import Grid, write_raster
-from core.webmap import WEB_MERCATOR, image_picture, mask_picture, picture_png, web_grid
+from delineate.core.errors import CRSError, InvalidParameterError
+from delineate.core.raster import Grid, write_raster
+from delineate.core.webmap import WEB_MERCATOR, image_picture, mask_picture, picture_png, web_grid
 
 UTM = CRS.from_epsg(32618)
 X0, Y0 = 420_000.0, 4_510_000.0

@@ -30,19 +30,19 @@ import numpy as np
 from pyproj import CRS
 from shapely import LineString
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.graph import RoadGraph
-from core.raster import linear_unit_m
-from core.roads.refine3d.attributes import edge_attributes, ribbon_polygon, surface_stats
-from core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation
-from core.roads.refine3d.imagery import ImageLayer, load_image
-from core.roads.refine3d.inputs import check_inputs
-from core.roads.refine3d.monoplot import Centerlines, generalize, heights, monoplot
-from core.roads.refine3d.params import Refine3DParams
-from core.roads.refine3d.report import build_report
-from core.roads.refine3d.ribbon import Fit, best_width, fit_edges, profiles, width_search
-from core.roads.refine3d.visibility import Selection, occlusion, select_images
-from core.vector import Feature, write_geojson
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import linear_unit_m
+from delineate.core.roads.refine3d.attributes import edge_attributes, ribbon_polygon, surface_stats
+from delineate.core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation
+from delineate.core.roads.refine3d.imagery import ImageLayer, load_image
+from delineate.core.roads.refine3d.inputs import check_inputs
+from delineate.core.roads.refine3d.monoplot import Centerlines, generalize, heights, monoplot
+from delineate.core.roads.refine3d.params import Refine3DParams
+from delineate.core.roads.refine3d.report import build_report
+from delineate.core.roads.refine3d.ribbon import Fit, best_width, fit_edges, profiles, width_search
+from delineate.core.roads.refine3d.visibility import Selection, occlusion, select_images
+from delineate.core.vector import Feature, write_geojson
 
 __all__ = ["Refine3DResult", "check_inputs", "refine_3d", "write_ribbons"]
 
@@ -60,7 +60,7 @@ class Refine3DResult:
         One ribbon polygon per edge (``edge_id``, ``from``, ``to``, ``width_m``), graph CRS.
     visibility : list of dict
         The visibility table, one row per (edge, image) (see
-        :class:`core.roads.refine3d.visibility.Selection`).
+        :class:`delineate.core.roads.refine3d.visibility.Selection`).
     report : dict
         Per-stage counts and timings, width and z statistics, the DEM, DSM and images used.
     """
@@ -93,7 +93,7 @@ def _elevation(graph: RoadGraph, bounds: tuple[float, float, float, float], *, d
     if las is not None and (dem_grid is None or dsm_grid is None):
         import rasterio.warp
 
-        from core.roads.refine3d.las import grid_point_cloud, read_las
+        from delineate.core.roads.refine3d.las import grid_point_cloud, read_las
 
         cloud = read_las(las, assume_crs=assume_crs, units=units)
         box = bounds if cloud.crs == graph.crs else tuple(rasterio.warp.transform_bounds(
@@ -357,7 +357,7 @@ def refine_3d(graph: RoadGraph, images: Sequence[str | Path], *, dem: str | Path
         `dem` / `dsm` do not give. At least one of `dem` and `las` is needed.
     dem_units : {"m", "ft", "us-ft"}, optional
         Vertical unit of the DEM, DSM and cloud (default: from their CRS, see
-        :func:`core.roads.refine3d.elevation.vertical_unit`).
+        :func:`delineate.core.roads.refine3d.elevation.vertical_unit`).
     params : Refine3DParams, optional
     assume_crs : CRS-like, optional
         CRS for images and point clouds that declare none (DEMs and DSMs must declare theirs).
@@ -414,7 +414,7 @@ def write_ribbons(path: str | os.PathLike[str], result: Refine3DResult, *, overw
     path : path-like
     result : Refine3DResult
     overwrite : bool
-        Replace an existing file (otherwise :class:`core.errors.OutputExistsError`).
+        Replace an existing file (otherwise :class:`delineate.core.errors.OutputExistsError`).
 
     Returns
     -------

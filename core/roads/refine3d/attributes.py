@@ -35,8 +35,8 @@ import numpy as np
 import shapely
 from shapely import LineString
 
-from core.roads.refine3d.imagery import ImageLayer
-from core.roads.refine3d.params import Refine3DParams
+from delineate.core.roads.refine3d.imagery import ImageLayer
+from delineate.core.roads.refine3d.params import Refine3DParams
 
 __all__ = ["edge_attributes", "grades", "ribbon_polygon", "surface_stats"]
 

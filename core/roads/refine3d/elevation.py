@@ -38,8 +38,8 @@ from pyproj import CRS, Transformer
 from rasterio.windows import Window, from_bounds
 from scipy import ndimage
 
-from core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
-from core.raster import Grid, ground_resolution, inspect_raster, linear_unit_m, read_raster
+from delineate.core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
+from delineate.core.raster import Grid, ground_resolution, inspect_raster, linear_unit_m, read_raster
 
 __all__ = ["UNITS", "ElevationGrid", "parse_units", "read_elevation", "vertical_unit"]
 

@@ -1,7 +1,7 @@
 """The HRA's images: each orthophoto read onto a north-up grid in the road graph's CRS, with gradients.
 
 Each input image (any CRS, resolution, band count and data type) is read,
-through :func:`core.raster.read_raster`'s warped reads, onto a grid in the
+through :func:`delineate.core.raster.read_raster`'s warped reads, onto a grid in the
 road graph's CRS that covers the roads, at the image's own ground resolution
 (or :attr:`Refine3DParams.min_pixel_m` when finer, and coarser again if the
 product would pass a pixel budget), on the image's own lattice when it is in
@@ -35,7 +35,14 @@ from pyproj import CRS
 from rasterio.windows import Window
 from scipy import ndimage
 
-from core.raster import Grid, RasterInfo, inspect_raster, linear_unit_m, read_raster, to_panchromatic
+from delineate.core.raster import (
+    Grid,
+    RasterInfo,
+    inspect_raster,
+    linear_unit_m,
+    read_raster,
+    to_panchromatic,
+)
 
 __all__ = ["MAX_LAYER_PIXELS", "ImageLayer", "load_image"]
 
@@ -182,7 +189,7 @@ def load_image(path: str | os.PathLike[str], *, index: int, bounds: tuple[float,
     Parameters
     ----------
     path : path-like
-        Any raster :func:`core.raster.read_raster` reads (1–4 bands).
+        Any raster :func:`delineate.core.raster.read_raster` reads (1–4 bands).
     index : int
         Its position among the inputs.
     bounds : (left, bottom, right, top)

@@ -18,9 +18,9 @@ from typing import Any
 import rasterio.warp
 from pyproj import CRS
 
-from core.errors import CRSError, InvalidInputError, InvalidParameterError, RasterIOError
-from core.raster import RasterInfo, inspect_raster
-from core.roads.refine3d.elevation import parse_units
+from delineate.core.errors import CRSError, InvalidInputError, InvalidParameterError, RasterIOError
+from delineate.core.raster import RasterInfo, inspect_raster
+from delineate.core.roads.refine3d.elevation import parse_units
 
 __all__ = ["check_inputs"]
 
@@ -55,7 +55,7 @@ def _model(path: Any, what: str, footprint: RasterInfo) -> None:
 
 
 def _cloud(path: Any, assume_crs: Any, footprint: RasterInfo) -> None:
-    from core.roads.refine3d.las import _laspy
+    from delineate.core.roads.refine3d.las import _laspy
 
     p = os.fspath(path)
     if not os.path.isfile(p):

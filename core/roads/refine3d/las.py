@@ -2,7 +2,7 @@
 
 laspy is an optional dependency (``pip install delineate[las]``; ``lazrs``
 decodes LAZ); it is imported when a point cloud is first read and its
-absence is a :class:`core.errors.CoreError` that says how to install it.
+absence is a :class:`delineate.core.errors.CoreError` that says how to install it.
 
 Gridding (the report had its DEM and canopy model given; here users bring
 point clouds): the DEM is the linear interpolant on the Delaunay
@@ -33,9 +33,9 @@ from affine import Affine
 from pyproj import CRS
 from scipy.spatial import Delaunay, QhullError
 
-from core.errors import CoreError, CRSError, EmptyInputError, InvalidInputError, RasterIOError
-from core.raster import Grid, linear_unit_m
-from core.roads.refine3d.elevation import ElevationGrid, vertical_unit
+from delineate.core.errors import CoreError, CRSError, EmptyInputError, InvalidInputError, RasterIOError
+from delineate.core.raster import Grid, linear_unit_m
+from delineate.core.roads.refine3d.elevation import ElevationGrid, vertical_unit
 
 __all__ = ["GROUND_CLASS", "PointCloud", "grid_point_cloud", "read_las"]
 
@@ -56,7 +56,7 @@ class PointCloud:
     classification : (N,) ndarray of uint8
     crs : pyproj.CRS
     unit_source : str
-        How the vertical unit was decided (see :func:`core.roads.refine3d.elevation.vertical_unit`).
+        How the vertical unit was decided (see :func:`delineate.core.roads.refine3d.elevation.vertical_unit`).
     source : str
     """
 

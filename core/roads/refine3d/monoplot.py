@@ -34,9 +34,9 @@ import shapely
 from scipy.sparse.linalg import spsolve
 from shapely import LineString
 
-from core.graph import RoadGraph
-from core.raster import linear_unit_m
-from core.roads.refine3d.elevation import ElevationGrid
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import linear_unit_m
+from delineate.core.roads.refine3d.elevation import ElevationGrid
 
 __all__ = ["Centerlines", "edge_keys", "generalize", "monoplot", "smooth_1d"]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from core.errors import InvalidParameterError
+from delineate.core.errors import InvalidParameterError
 
 __all__ = ["Refine3DParams"]
 
@@ -45,7 +45,7 @@ _BOUNDS: tuple[tuple[str, float, float], ...] = (
 
 @dataclass(frozen=True)
 class Refine3DParams:
-    """Options of :func:`core.roads.refine3d.refine_3d`; every length is in metres on the ground.
+    """Options of :func:`delineate.core.roads.refine3d.refine_3d`; every length is in metres on the ground.
 
     Attributes
     ----------

@@ -12,13 +12,13 @@ from typing import Any
 
 import numpy as np
 
-from core.graph import RoadGraph
-from core.roads.refine3d.elevation import ElevationGrid
-from core.roads.refine3d.imagery import ImageLayer
-from core.roads.refine3d.monoplot import Centerlines
-from core.roads.refine3d.params import Refine3DParams
-from core.roads.refine3d.ribbon import Fit
-from core.roads.refine3d.visibility import Selection
+from delineate.core.graph import RoadGraph
+from delineate.core.roads.refine3d.elevation import ElevationGrid
+from delineate.core.roads.refine3d.imagery import ImageLayer
+from delineate.core.roads.refine3d.monoplot import Centerlines
+from delineate.core.roads.refine3d.params import Refine3DParams
+from delineate.core.roads.refine3d.ribbon import Fit
+from delineate.core.roads.refine3d.visibility import Selection
 
 __all__ = ["build_report"]
 
@@ -44,7 +44,7 @@ def _model(grid: ElevationGrid | None) -> dict[str, Any] | None:
 def build_report(graph: RoadGraph, cl: Centerlines, layers: Sequence[ImageLayer], selection: Selection,
                  fit: Fit, *, dem: ElevationGrid, dsm: ElevationGrid | None, timings: dict[str, float],
                  params: Refine3DParams) -> dict[str, Any]:
-    """The report of one :func:`core.roads.refine3d.refine_3d` run.
+    """The report of one :func:`delineate.core.roads.refine3d.refine_3d` run.
 
     Parameters
     ----------

@@ -42,7 +42,7 @@ Departures from the report, where current tools allow better:
   (:func:`deblur_width`): gradient extrema of a road narrower than about three
   blur σ lie further apart than its edges;
 * the surface normal is not a free parameter: the across-road slope is read
-  from the DEM (see :mod:`core.roads.refine3d.attributes`).
+  from the DEM (see :mod:`delineate.core.roads.refine3d.attributes`).
 
 References
 ----------
@@ -57,9 +57,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from core.roads.refine3d.imagery import ImageLayer
-from core.roads.refine3d.monoplot import Centerlines, smooth_1d, stiffness
-from core.roads.refine3d.params import Refine3DParams
+from delineate.core.roads.refine3d.imagery import ImageLayer
+from delineate.core.roads.refine3d.monoplot import Centerlines, smooth_1d, stiffness
+from delineate.core.roads.refine3d.params import Refine3DParams
 
 __all__ = ["Fit", "Profiles", "deblur_width", "fit_edges", "profiles", "width_search"]
 

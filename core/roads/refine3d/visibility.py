@@ -13,7 +13,7 @@ Following the report [1]_, the table is built in passes:
 3. *Filter on local contrast and resolution*: an image passes for an edge
    when it is at most :attr:`Refine3DParams.max_image_resolution_m`, sees at
    least :attr:`Refine3DParams.min_visible_fraction` of the edge, and shows
-   edge evidence (see :mod:`core.roads.refine3d.ribbon`) of at least
+   edge evidence (see :mod:`delineate.core.roads.refine3d.ribbon`) of at least
    :attr:`Refine3DParams.min_contrast`.
 4. *Keep the best few*: the passing images are ranked by evidence ×
    seen fraction × a resolution weight and at most
@@ -37,11 +37,11 @@ from typing import Any
 
 import numpy as np
 
-from core.graph import RoadGraph
-from core.roads.refine3d.elevation import ElevationGrid
-from core.roads.refine3d.imagery import ImageLayer
-from core.roads.refine3d.monoplot import Centerlines
-from core.roads.refine3d.params import Refine3DParams
+from delineate.core.graph import RoadGraph
+from delineate.core.roads.refine3d.elevation import ElevationGrid
+from delineate.core.roads.refine3d.imagery import ImageLayer
+from delineate.core.roads.refine3d.monoplot import Centerlines
+from delineate.core.roads.refine3d.params import Refine3DParams
 
 __all__ = ["Selection", "canopy_height", "occlusion", "select_images"]
 

@@ -15,12 +15,12 @@ KEY_STORE = "delineate.apiKey"
 
 
 def chromium_paths() -> tuple[str, str]:
-    """The browser and its driver; a failure (never a skip) when they are missing: .ci/run installs them."""
+    """The browser and its driver; a failure (never a skip) when they are missing."""
     browser = shutil.which("chromium") or shutil.which("chromium-browser")
     driver = shutil.which("chromedriver")
     if browser is None or driver is None:
         pytest.fail("the viewer tests need Chromium and its WebDriver: "
-                    "apt-get install chromium chromium-driver (.ci/run installs them)")
+                    "scripts/system-packages.sh installs them (make test runs it)")
     return browser, driver
 
 

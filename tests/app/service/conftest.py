@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from servicekit import Server
 
-from core.synth import generate_scene
+from delineate.core.synth import generate_scene
 
 KEYS = ["alpha-key-0001", "beta-key-0002"]
 
@@ -63,7 +63,7 @@ def make_server(tmp_path, data_root) -> Iterator[Callable[..., Server]]:
 
 @pytest.fixture(scope="session")
 def postgres_url() -> Iterator[str]:
-    """A PostgreSQL server: DELINEATE_TEST_POSTGRES_DSN (.ci/run starts one), else one of our own."""
+    """A PostgreSQL server: DELINEATE_TEST_POSTGRES_DSN if set, else a throwaway one of our own."""
     import os
 
     from servicekit import Postgres, postgres_binaries
@@ -73,7 +73,8 @@ def postgres_url() -> Iterator[str]:
         return
     bindir = postgres_binaries()
     if bindir is None:
-        pytest.skip("no PostgreSQL binaries (apt-get install postgresql); .ci/run installs them")
+        pytest.fail("the store tests need PostgreSQL's server binaries: scripts/system-packages.sh "
+                    "installs them (make test runs it)")
     pg = Postgres(bindir).start()
     yield pg.url
     pg.stop()
@@ -82,7 +83,7 @@ def postgres_url() -> Iterator[str]:
 @pytest.fixture(params=["sqlite", "postgresql"])
 def store(request, tmp_path):
     """An empty job store of each kind."""
-    from app.jobs.backends import PostgresStore, SQLiteStore
+    from delineate.app.jobs.backends import PostgresStore, SQLiteStore
 
     if request.param == "sqlite":
         s = SQLiteStore(tmp_path / "jobs.sqlite")

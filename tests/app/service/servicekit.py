@@ -15,7 +15,7 @@ from typing import Any
 
 import httpx
 
-from app.jobs.backends import SQLiteStore
+from delineate.app.jobs.backends import SQLiteStore
 
 FINISHED = ("successful", "failed", "dismissed")
 
@@ -66,7 +66,7 @@ class Server:
             [
                 sys.executable,
                 "-m",
-                "app.cli",
+                "delineate.app.cli",
                 "serve",
                 "--host",
                 self.host,

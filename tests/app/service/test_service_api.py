@@ -10,9 +10,9 @@ import httpx
 from conftest import KEYS
 from servicekit import submit, wait_job
 
-from core.roads.job import OPERATING_POINTS
-from core.roads.pipeline import RESOLUTION_RANGE_M
-from schemas import processes as edge
+from delineate.core.roads.job import OPERATING_POINTS
+from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
+from delineate.schemas import processes as edge
 
 OGC = "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
 
@@ -68,7 +68,7 @@ def test_edge_bounds_agree_with_core():
 def submit_cli(server, *args: str, key: str | None = KEYS[0]) -> subprocess.CompletedProcess[str]:
     """``delineate submit road-extraction --server … [--api-key …] ARGS``."""
     auth = ["--api-key", key] if key else []
-    cmd = [sys.executable, "-m", "app.cli", "submit", "road-extraction", "--server", server.base]
+    cmd = [sys.executable, "-m", "delineate.app.cli", "submit", "road-extraction", "--server", server.base]
     cmd += [*auth, *args]
     return subprocess.run(cmd, capture_output=True, text=True, timeout=120)
 

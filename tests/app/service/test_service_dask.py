@@ -58,7 +58,7 @@ def test_jobs_run_on_the_cluster_and_fan_out_their_tiles(make_server, cluster, s
         [
             sys.executable,
             "-m",
-            "app.cli",
+            "delineate.app.cli",
             "roads",
             str(small / "image.tif"),
             "-o",

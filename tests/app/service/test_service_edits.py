@@ -14,8 +14,8 @@ from pyproj import CRS
 from servicekit import submit, wait_job
 from shapely.geometry import shape
 
-from app.api.deps import key_owner
-from core.vector import WGS84, read_lines, reproject
+from delineate.app.api.deps import key_owner
+from delineate.core.vector import WGS84, read_lines, reproject
 
 ALPHA, BETA = KEYS
 PROBLEM = "application/problem+json"

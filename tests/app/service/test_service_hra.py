@@ -6,7 +6,7 @@ import pytest
 from conftest import KEYS
 from servicekit import submit, wait_job
 
-pytest.importorskip("core.roads.refine3d")
+pytest.importorskip("delineate.core.roads.refine3d")
 
 
 def test_road_job_with_a_dem_adds_the_3d_refinement(server, small):

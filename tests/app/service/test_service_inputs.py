@@ -11,9 +11,9 @@ from conftest import KEYS
 from rasterio.transform import from_origin
 from servicekit import files_under, submit
 
-from app.errors import BadRequestError, InputRefusedError
-from app.jobs.inputs import resolve_href
-from core.errors import InvalidInputError
+from delineate.app.errors import BadRequestError, InputRefusedError
+from delineate.app.jobs.inputs import resolve_href
+from delineate.core.errors import InvalidInputError
 
 ALPHA = KEYS[0]
 

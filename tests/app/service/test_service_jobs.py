@@ -26,7 +26,7 @@ def cli_roads(image, out, *extra):
         [
             sys.executable,
             "-m",
-            "app.cli",
+            "delineate.app.cli",
             "roads",
             str(image),
             "-o",

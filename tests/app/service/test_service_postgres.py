@@ -23,7 +23,7 @@ def database(postgres_url):
 
 
 def test_jobs_with_the_postgres_store(make_server, database, small, large):
-    from app.jobs.backends import PostgresStore
+    from delineate.app.jobs.backends import PostgresStore
 
     srv = make_server(workers=2, env={"DELINEATE_DATABASE_URL": database}).start()
     with srv.client() as c:
@@ -45,7 +45,7 @@ def test_jobs_with_the_postgres_store(make_server, database, small, large):
 
 
 def test_graph_edits_with_the_postgres_store(make_server, database, small):
-    from app.jobs.backends import PostgresStore
+    from delineate.app.jobs.backends import PostgresStore
 
     srv = make_server(workers=1, env={"DELINEATE_DATABASE_URL": database}).start()
     with srv.client() as c:

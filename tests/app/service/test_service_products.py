@@ -9,7 +9,7 @@ from conftest import KEYS
 from pyproj import Transformer
 from servicekit import finished_road_job, submit, wait_job
 
-from core.raster import inspect_raster
+from delineate.core.raster import inspect_raster
 
 ALPHA, BETA = KEYS
 

@@ -21,7 +21,7 @@ from schemathesis.checks import (
     status_code_conformance,
 )
 
-from app.openapi import openapi_document
+from delineate.app.openapi import openapi_document
 
 CHECKS = [
     not_a_server_error,

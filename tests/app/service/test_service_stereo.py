@@ -8,8 +8,8 @@ import rasterio
 from conftest import KEYS
 from servicekit import submit, wait_job
 
-if not hasattr(pytest.importorskip("core.stereo"), "run_stereo"):
-    pytest.skip("core.stereo has no run_stereo yet", allow_module_level=True)
+if not hasattr(pytest.importorskip("delineate.core.stereo"), "run_stereo"):
+    pytest.skip("delineate.core.stereo has no run_stereo yet", allow_module_level=True)
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import time
 
 import pytest
 
-from app.errors import ConflictError, QueueFullError
-from app.jobs.store import Upload
+from delineate.app.errors import ConflictError, QueueFullError
+from delineate.app.jobs.store import Upload
 
 
 def new(store, owner="o", key=None, digest="h", max_queue=100, attempts=2, timeout=60.0):

@@ -8,9 +8,9 @@ from hypothesis import strategies as st
 from networks import networks
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.evaluation.apls import APLSParams, apls
-from core.linework import split_line
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.apls import APLSParams, apls
+from delineate.core.linework import split_line
 
 ROAD = LineString([(0, 0), (100, 0)])
 

@@ -9,15 +9,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from shapely import LineString, MultiLineString, Polygon
 
-from core.errors import InvalidParameterError
-from core.evaluation.buffer import (
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.buffer import (
     buffer_match,
     buffer_metrics,
     stadium_intervals,
     tp_fp_fn_pieces,
 )
-from core.evaluation.lines import as_lines, remove_regions
-from core.linework import split_line
+from delineate.core.evaluation.lines import as_lines, remove_regions
+from delineate.core.linework import split_line
 
 H = LineString([(0, 0), (100, 0)])
 

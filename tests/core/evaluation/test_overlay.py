@@ -8,11 +8,11 @@ from affine import Affine
 from pyproj import CRS
 from shapely import LineString
 
-from core.errors import OutputExistsError, RasterIOError
-from core.evaluation import evaluate, evaluate_files
-from core.evaluation.overlay import image_grid, render_overlay, write_overlay
-from core.raster import Grid, write_raster
-from core.vector import read_lines, reproject, to_local_metric
+from delineate.core.errors import OutputExistsError, RasterIOError
+from delineate.core.evaluation import evaluate, evaluate_files
+from delineate.core.evaluation.overlay import image_grid, render_overlay, write_overlay
+from delineate.core.raster import Grid, write_raster
+from delineate.core.vector import read_lines, reproject, to_local_metric
 
 UTM11 = CRS.from_epsg(32611)
 X0, Y0 = 660_000.0, 4_011_000.0
@@ -123,7 +123,7 @@ def test_real_overlay_on_the_spacenet_chip(data_path, tmp_path):
 
 
 def test_a_small_image_is_enlarged_to_a_readable_size(tmp_path):
-    from core.render import READABLE_SIDE
+    from delineate.core.render import READABLE_SIDE
 
     grid = Grid(UTM11, Affine(2.0, 0, X0 - 100, 0, -2.0, Y0 + 250), 300, 250)  # 300 × 250 at 2 m
     tif = tmp_path / "small.tif"

@@ -13,9 +13,9 @@ from networks import networks
 from pyproj import CRS, Transformer
 from shapely import LineString, Polygon
 
-from core.errors import CRSError, EmptyInputError, InvalidParameterError, VectorIOError
-from core.evaluation import buffer_metrics, evaluate, evaluate_files
-from core.vector import Feature, read_lines, to_local_metric, write_geojson
+from delineate.core.errors import CRSError, EmptyInputError, InvalidParameterError, VectorIOError
+from delineate.core.evaluation import buffer_metrics, evaluate, evaluate_files
+from delineate.core.vector import Feature, read_lines, to_local_metric, write_geojson
 
 UTM11 = CRS.from_epsg(32611)
 ROADS = [LineString([(0, 0), (200, 0)]), LineString([(100, -100), (100, 100)]),

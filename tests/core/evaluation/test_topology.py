@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.evaluation.topology import (
+from delineate.core.errors import InvalidParameterError
+from delineate.core.evaluation.topology import (
     contract_degree_two,
     junction_points,
     match_junctions,
     topology_counts,
 )
-from core.linework import build_line_graph
+from delineate.core.linework import build_line_graph
 
 
 def _graph(lines):

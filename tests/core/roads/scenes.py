@@ -10,7 +10,7 @@ from affine import Affine
 from pyproj import CRS
 from shapely import LineString
 
-from core.raster import Grid, write_raster
+from delineate.core.raster import Grid, write_raster
 
 UTM = CRS.from_epsg(32618)
 

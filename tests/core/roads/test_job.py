@@ -10,11 +10,11 @@ import pytest
 import shapely
 from scipy.spatial import cKDTree
 
-from core.evaluation import evaluate
-from core.graph import RoadGraph
-from core.roads.job import extract_roads, operating_point
-from core.synth import generate_scene
-from core.vector import read_lines, read_polygons, reproject
+from delineate.core.evaluation import evaluate
+from delineate.core.graph import RoadGraph
+from delineate.core.roads.job import extract_roads, operating_point
+from delineate.core.synth import generate_scene
+from delineate.core.vector import read_lines, read_polygons, reproject
 
 TOL_M = 8.0  # 2 LD pixels at 4 m
 
@@ -135,7 +135,7 @@ def test_conservative_more_correct_than_complete(scenes):
 def test_ld_hands_on_only_the_gap_fillers_the_linker_can_reach(scenes):
     from dataclasses import replace
 
-    from core.roads.pipeline import fills_gaps
+    from delineate.core.roads.pipeline import fills_gaps
 
     image = scenes["rural"] / "image.tif"
     p = operating_point("balanced")
@@ -176,8 +176,8 @@ def _scored_seg(**over):
 
     from shapely import LineString
 
-    from core.roads.pipeline import RoadSeg
-    from core.roads.semantic_filter import SegScores
+    from delineate.core.roads.pipeline import RoadSeg
+    from delineate.core.roads.semantic_filter import SegScores
 
     base = SegScores(length_px=26.0, direction_consistency=1.0, arc_rms_px=0.2, width_m=6.0, asymmetry=0.1,
                      contrast=0.3, contrast_consistency=0.8, uniformity=0.2, roughness=0.08, sidedness=0.9,
@@ -196,19 +196,21 @@ def _scored_seg(**over):
     # a strip 16 m wide or more (a river bank, a field margin) is no road's strong evidence
     ({"width_m": 14.0}, True), ({"width_m": 16.0}, False)])
 def test_which_segs_are_strong_enough_to_spare_a_spur(over, strong):
-    from core.roads.job import _is_strong, operating_point
+    from delineate.core.roads.job import operating_point
+    from delineate.core.roads.segments import StrongSegParams, is_strong
+    from delineate.core.roads.semantic_filter import SemanticFilterParams
 
-    assert _is_strong(_scored_seg(**over)) is strong
+    assert is_strong(_scored_seg(**over), StrongSegParams(), SemanticFilterParams(), 4.0) is strong
     p = operating_point("balanced")
-    assert _is_strong(_scored_seg(**over), p.ld.sf, p.ld.resolution_m) is strong
+    assert is_strong(_scored_seg(**over), p.strong, p.ld.sf, p.ld.resolution_m) is strong
 
 
 def test_gap_filling_reasons_per_operating_point_and_checked():
     from dataclasses import asdict
 
-    from core.errors import InvalidParameterError
-    from core.roads.job import RoadParams
-    from core.roads.pipeline import GAP_FILLING
+    from delineate.core.errors import InvalidParameterError
+    from delineate.core.roads.job import RoadParams
+    from delineate.core.roads.pipeline import GAP_FILLING
 
     assert set(operating_point("balanced").gap_filling) == GAP_FILLING
     assert set(operating_point("conservative").gap_filling) == GAP_FILLING

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
 
 
 def _scene(noise=0.02, seed=0):

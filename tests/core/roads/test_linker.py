@@ -4,15 +4,16 @@ import numpy as np
 import pytest
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.roads.linker import (
+from delineate.core.errors import InvalidParameterError
+from delineate.core.roads import network
+from delineate.core.roads.linker import (
     LinkerParams,
     link_segments,
     parallel_duplicates,
     trim_parallel_tails,
     wiggle_deg,
 )
-from core.roads.network import (
+from delineate.core.roads.network import (
     LinkerResult,
     PixelEdge,
     cluster_ends,
@@ -20,7 +21,7 @@ from core.roads.network import (
     refine_junctions,
     zip_shared_arms,
 )
-from core.roads.pipeline import PackedMask
+from delineate.core.roads.pipeline import PackedMask
 
 SHAPE = (200, 200)
 
@@ -212,7 +213,7 @@ def test_a_spur_with_too_little_strong_evidence_is_deleted():
 
 def test_vertex_clusters_are_at_most_vertex_px_across():
     ends = [_line(50, 50 + 3 * k, 50 + 40, 50 + 3 * k + 40) for k in range(4)]  # starts 3 px apart
-    out = cluster_ends([__import__("core.roads.network", fromlist=["Seg2"]).Seg2(rc) for rc in ends],
+    out = cluster_ends([network.Seg2(rc) for rc in ends],
                        vertex_px=5.0, min_seg_px=5.0)
     starts = np.array([s.rc[0] for s in out])
     groups = {tuple(np.round(s, 6)) for s in starts}
@@ -633,7 +634,7 @@ def test_a_trace_turning_back_beside_a_roads_end_does_not_hide_it_from_the_t_sea
 
 
 def test_two_ends_side_by_side_beside_a_third_seg_are_a_fork_not_a_hairpin():
-    from core.roads.network import end_direction, hairpin_pairs
+    from delineate.core.roads.network import end_direction, hairpin_pairs
 
     a, b = _line(60, 100, 100, 100), _line(61, 103, 100, 126)
     pos = np.array([a[0], a[-1], b[0], b[-1]])
@@ -661,7 +662,7 @@ def test_the_end_of_a_long_strong_road_beyond_its_last_junction_is_kept(tail_m, 
 
 
 def test_a_hook_at_a_free_end_is_cut_and_a_bend_or_a_crowded_end_is_not():
-    from core.roads.linker import trim_hooked_ends
+    from delineate.core.roads.linker import trim_hooked_ends
 
     straight = _line(100, 20, 100, 80)
     hooked = np.vstack([straight, [[101.5, 81.5], [103, 83], [104.4, 84.4]]])  # last 6 px turn 45°
@@ -723,7 +724,7 @@ def _greedy_vertices(segs, vertex_px, min_seg_px):
 
 
 def test_vertex_clustering_matches_the_greedy_complete_linkage():
-    from core.roads.network import Seg2
+    from delineate.core.roads.network import Seg2
 
     rng = np.random.default_rng(7)
     hubs = rng.uniform(10, 190, size=(40, 2))
@@ -743,7 +744,7 @@ def test_vertex_clustering_matches_the_greedy_complete_linkage():
 
 
 def test_end_directions_of_many_lines_at_once_are_each_lines_own():
-    from core.roads.network import end_direction, end_directions
+    from delineate.core.roads.network import end_direction, end_directions
 
     rng = np.random.default_rng(1)
     rcs = [np.cumsum(rng.normal(0, 1.5, (int(rng.integers(2, 30)), 2)), axis=0) for _ in range(300)]
@@ -756,7 +757,7 @@ def test_end_directions_of_many_lines_at_once_are_each_lines_own():
 def test_ray_hits_are_every_crossing_with_another_seg_nearest_first():
     import shapely
 
-    from core.roads.linker import _ray_hits_all
+    from delineate.core.roads.linker import _ray_hits_all
 
     lines = [LineString(_line(0, 50, 199, 50)), LineString(_line(0, 80, 199, 80)),
              LineString([(100, 0), (100, 199)]), LineString([(20, 60), (40, 70), (20, 75)])]
@@ -804,7 +805,7 @@ def _cornered(base: np.ndarray, corner_deg: float, after_px: float) -> np.ndarra
 
 
 def test_a_hook_off_a_straight_road_is_cut_back_to_where_it_turns():
-    from core.roads.linker import trim_hooked_ends
+    from delineate.core.roads.linker import trim_hooked_ends
 
     hooked = _cornered(_line(100, 20, 100, 80), 42.0, 6.0)  # the turn begins 6 px from the tip
     plain, n0 = trim_hooked_ends([hooked], hook_px=4, base_px=12, min_turn_deg=30)

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.roads.mst import MSTParams, grid_offsets, spanning_forest
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.roads.mst import MSTParams, grid_offsets, spanning_forest
 
 
 def test_grid_offsets_half_plane_within_bound():

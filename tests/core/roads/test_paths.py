@@ -3,9 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.roads.mst import spanning_forest
-from core.roads.paths import PathParams, parse_paths
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.roads.mst import spanning_forest
+from delineate.core.roads.paths import PathParams, parse_paths
 
 
 def _forest(mask):

@@ -6,9 +6,9 @@ import shapely
 from affine import Affine
 from scenes import UTM, write_drawn
 
-from core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
-from core.raster import Grid, write_raster
-from core.roads.pipeline import LDParams, delineate_segments
+from delineate.core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
+from delineate.core.raster import Grid, write_raster
+from delineate.core.roads.pipeline import LDParams, delineate_segments
 
 
 def _union(result):
@@ -118,10 +118,10 @@ def test_tree_rows_of_a_rural_scene_rejected_as_textured_roads_kept(tmp_path):
     """Rural scene 3 (2 m): its hedgerows pass every 4 m test; the texture on the 2 m image tells."""
     from dataclasses import replace
 
-    from core.roads.job import operating_point
-    from core.roads.pipeline import fine_texture_applies
-    from core.synth import generate_scene
-    from core.vector import read_lines, reproject
+    from delineate.core.roads.job import operating_point
+    from delineate.core.roads.pipeline import fine_texture_applies
+    from delineate.core.synth import generate_scene
+    from delineate.core.vector import read_lines, reproject
 
     generate_scene(tmp_path / "s", seed=3, kind="rural", size=1024, resolution=2.0)
     image = tmp_path / "s" / "image.tif"
@@ -148,9 +148,9 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
     """Rural scene 3 (2 m): a road through a forest is found as its lit verge, 8 m off; moved, on it."""
     from dataclasses import replace
 
-    from core.roads.job import operating_point
-    from core.synth import generate_scene
-    from core.vector import read_lines, reproject
+    from delineate.core.roads.job import operating_point
+    from delineate.core.synth import generate_scene
+    from delineate.core.vector import read_lines, reproject
 
     generate_scene(tmp_path / "s", seed=3, kind="rural", size=1024, resolution=2.0)
     image = tmp_path / "s" / "image.tif"
@@ -178,7 +178,7 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
 
 
 def test_ld_hands_on_only_the_gap_filling_segs_that_could_close_a_gap():
-    from core.roads.pipeline import _bridging
+    from delineate.core.roads.pipeline import _bridging
 
     road = np.column_stack([np.full(60, 20.0), np.arange(60.0)])  # row 20, cols 0-59
     arm = np.column_stack([np.arange(100.0, 60.0, -1.0), np.full(40, 30.0)])  # ends at row 61

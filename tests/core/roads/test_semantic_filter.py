@@ -5,11 +5,15 @@ import functools
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.roads.line_mask import line_mask
-from core.roads.mst import spanning_forest
-from core.roads.paths import RPath, parse_paths
-from core.roads.semantic_filter import SemanticFilterParams, semantic_filter, split_at_salient_points
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.roads.line_mask import line_mask
+from delineate.core.roads.mst import spanning_forest
+from delineate.core.roads.paths import RPath, parse_paths
+from delineate.core.roads.semantic_filter import (
+    SemanticFilterParams,
+    semantic_filter,
+    split_at_salient_points,
+)
 
 
 def _run(img, **kw):

@@ -8,11 +8,11 @@ from affine import Affine
 from scenes import UTM, write_drawn
 from shapely import LineString
 
-from core.errors import InvalidInputError, InvalidParameterError
-from core.graph import RoadGraph
-from core.raster import Grid
-from core.roads.editing import EditSession
-from core.roads.tracing import FollowParams, TraceParams, follow, trace
+from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid
+from delineate.core.roads.editing import EditSession
+from delineate.core.roads.tracing import FollowParams, TraceParams, follow, trace
 
 
 @pytest.fixture(scope="module")
@@ -64,7 +64,7 @@ def test_follower_tracks_a_road_and_stops_at_its_dead_end(tmp_path):
     # a straight light road that ends in the middle of a field
     import rasterio  # noqa: F401  (the raster writer needs GDAL loaded)
 
-    from core.raster import write_raster
+    from delineate.core.raster import write_raster
 
     rng = np.random.default_rng(0)
     img = np.full((300, 300), 100.0) + rng.normal(0, 3, (300, 300))

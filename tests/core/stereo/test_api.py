@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 import rasterio
 
-from core.errors import (
+from delineate.core.errors import (
     EmptyInputError,
     InvalidInputError,
     InvalidParameterError,
     OutputExistsError,
     RasterIOError,
 )
-from core.stereo import LABELS, StereoParams, run_stereo, write_disparity, write_stereo_overlay
-from core.stereo.geometry import epipolar_distance
+from delineate.core.stereo import LABELS, StereoParams, run_stereo, write_disparity, write_stereo_overlay
+from delineate.core.stereo.geometry import epipolar_distance
 
 from .pairs import layered_pair, shift, shifted_pair, texture, write_png
 

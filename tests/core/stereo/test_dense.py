@@ -2,10 +2,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.stereo.dense import _neighbours, dense_model, densify, disparity_range
-from core.stereo.geometry import Epipolar
-from core.stereo.io import load_pair
-from core.stereo.sgm import aggregate, census
+from delineate.core.stereo.dense import _neighbours, dense_model, densify, disparity_range
+from delineate.core.stereo.geometry import Epipolar
+from delineate.core.stereo.io import load_pair
+from delineate.core.stereo.sgm import aggregate, census
 
 from .pairs import layered_pair
 

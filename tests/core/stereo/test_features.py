@@ -4,7 +4,13 @@ import numpy as np
 import pytest
 import pywt
 
-from core.stereo.features import BAND_NAMES, homogeneous, noise_sigma, pywt_offsets, wavelet_features
+from delineate.core.stereo.features import (
+    BAND_NAMES,
+    homogeneous,
+    noise_sigma,
+    pywt_offsets,
+    wavelet_features,
+)
 
 
 @pytest.fixture(scope="module")

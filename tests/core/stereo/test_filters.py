@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from core.stereo.filters import (
+from delineate.core.stereo.filters import (
     consensus_filter,
     fundamental_filter,
     mahalanobis_filter,
     occlusion_filter,
     semantic_filter,
 )
-from core.stereo.geometry import epipolar_distance
+from delineate.core.stereo.geometry import epipolar_distance
 
 from .pairs import texture
 

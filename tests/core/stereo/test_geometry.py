@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.errors import InvalidInputError
-from core.stereo.geometry import RECTIFIED_F, Epipolar, epipolar_distance
+from delineate.core.errors import InvalidInputError
+from delineate.core.stereo.geometry import RECTIFIED_F, Epipolar, epipolar_distance
 
 
 def test_rectified_lines_are_rows():

@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from core.stereo import StereoParams, run_stereo
+from delineate.core.stereo import StereoParams, run_stereo
 
 #: name → (ground-truth file, scale, invalid border)
 PAIRS = {"tsukuba": ("disp_left.pgm", 16.0, 18), "venus": ("disp_left.pgm", 8.0, 0)}

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError, OutputExistsError, RasterIOError
-from core.stereo.overlay import (
+from delineate.core.errors import InvalidInputError, OutputExistsError, RasterIOError
+from delineate.core.stereo.overlay import (
     BLOCK,
     LABEL_COLOURS,
     LABELS,
@@ -15,7 +15,7 @@ from core.stereo.overlay import (
     scene_sketch,
     train_overlay,
 )
-from core.stereo.scenes import class_patch, synthetic_scene
+from delineate.core.stereo.scenes import class_patch, synthetic_scene
 
 NATURAL = (1, 2, 3, 4)  # sky, water, vegetation, rock/soil
 

@@ -3,8 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.errors import InvalidInputError
-from core.stereo import StereoParams, run_stereo, self_consistency, transfer
+from delineate.core.errors import InvalidInputError
+from delineate.core.stereo import StereoParams, run_stereo, self_consistency, transfer
 
 from .pairs import shift, texture, write_png
 

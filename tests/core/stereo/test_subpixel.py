@@ -4,7 +4,7 @@ import cv2
 import numpy as np
 import pytest
 
-from core.stereo.subpixel import refine_right
+from delineate.core.stereo.subpixel import refine_right
 
 from .pairs import shift, texture
 

@@ -3,9 +3,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.stereo.features import feature_image, wavelet_features
-from core.stereo.geometry import Epipolar
-from core.stereo.uniqueness import ambiguity
+from delineate.core.stereo.features import feature_image, wavelet_features
+from delineate.core.stereo.geometry import Epipolar
+from delineate.core.stereo.uniqueness import ambiguity
 
 from .pairs import shift, texture
 

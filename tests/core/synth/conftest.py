@@ -6,7 +6,7 @@ from typing import Any
 
 import pytest
 
-from core.synth import generate_scene
+from delineate.core.synth import generate_scene
 
 from .helpers import RES, SIZE, Scene, load
 

@@ -13,9 +13,9 @@ from scipy.ndimage import map_coordinates
 from shapely import LineString
 from shapely.geometry.base import BaseGeometry
 
-from core.synth import SceneFiles, make_layout
-from core.synth.layout import Layout
-from core.synth.scene import ORIGIN
+from delineate.core.synth import SceneFiles, make_layout
+from delineate.core.synth.layout import Layout
+from delineate.core.synth.scene import ORIGIN
 
 SIZE = 512
 RES = 2.0

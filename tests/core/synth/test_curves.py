@@ -10,7 +10,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.synth.curves import (
+from delineate.core.synth.curves import (
     finish,
     graph_curve,
     hermite,
@@ -19,7 +19,7 @@ from core.synth.curves import (
     offset_along,
     turtle,
 )
-from core.synth.noise import rng
+from delineate.core.synth.noise import rng
 
 
 def _deviation(dense: np.ndarray, line: shapely.LineString) -> float:

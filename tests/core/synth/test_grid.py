@@ -8,9 +8,9 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.errors import InvalidParameterError
-from core.linework import build_line_graph
-from core.synth import grid_pattern
+from delineate.core.errors import InvalidParameterError
+from delineate.core.linework import build_line_graph
+from delineate.core.synth import grid_pattern
 
 
 def _interior(nodes: np.ndarray, e: float, margin: float) -> np.ndarray:

@@ -7,10 +7,10 @@ import pytest
 import shapely
 from shapely import LineString
 
-from core.errors import InvalidParameterError
-from core.linework import build_line_graph
-from core.synth import make_layout, translate_layout
-from core.synth.curves import menger_radii
+from delineate.core.errors import InvalidParameterError
+from delineate.core.linework import build_line_graph
+from delineate.core.synth import make_layout, translate_layout
+from delineate.core.synth.curves import menger_radii
 
 E = 1024.0
 

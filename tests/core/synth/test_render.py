@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.synth import make_layout
-from core.synth.noise import block_normal, lattice_noise, rng, smooth_noise
-from core.synth.palette import colour, make_style
-from core.synth.render import Painter
-from core.synth.scene import ORIGIN, scene_grids
-from core.synth.surface import Surface
-from core.synth.terrain import make_terrain
+from delineate.core.synth import make_layout
+from delineate.core.synth.noise import block_normal, lattice_noise, rng, smooth_noise
+from delineate.core.synth.palette import colour, make_style
+from delineate.core.synth.render import Painter
+from delineate.core.synth.scene import ORIGIN, scene_grids
+from delineate.core.synth.surface import Surface
+from delineate.core.synth.terrain import make_terrain
 
 
 def test_rng_streams() -> None:

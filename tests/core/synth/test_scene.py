@@ -11,11 +11,11 @@ import shapely
 from pyproj import CRS
 from rasterio.features import rasterize
 
-from core.errors import InvalidInputError, InvalidParameterError, OutputExistsError
-from core.linework import build_line_graph
-from core.synth import SCENE_FILES, generate_scene
-from core.synth.reference import BORDER_M
-from core.vector import read_features, read_lines, read_polygons, reproject
+from delineate.core.errors import InvalidInputError, InvalidParameterError, OutputExistsError
+from delineate.core.linework import build_line_graph
+from delineate.core.synth import SCENE_FILES, generate_scene
+from delineate.core.synth.reference import BORDER_M
+from delineate.core.vector import read_features, read_lines, read_polygons, reproject
 
 from .helpers import RES, SIZE, Scene, profiles, stations
 
@@ -317,7 +317,7 @@ def test_bad_arguments(tmp_path) -> None:
 
 
 def test_failure_leaves_nothing(tmp_path, monkeypatch) -> None:
-    import core.synth.scene as scene_mod
+    import delineate.core.synth.scene as scene_mod
 
     def boom(*args, **kwargs):
         raise RuntimeError("disk on fire")

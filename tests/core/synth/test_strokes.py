@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.synth.strokes import StripWindow, Stroke, paint_strokes
+from delineate.core.synth.strokes import StripWindow, Stroke, paint_strokes
 
 
 def _stroke(xy, width: float, *, butt: bool = False, alpha: float = 1.0) -> Stroke:

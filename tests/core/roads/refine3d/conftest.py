@@ -10,7 +10,7 @@ import pytest
 @pytest.fixture(scope="session")
 def scene1(tmp_path_factory) -> Path:
     """Rural scene, 512² at 1 m (seed 3): two crossing roads, one partly under a canopy patch."""
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     return generate_scene(tmp_path_factory.mktemp("hra-s1"), seed=3, size=512, resolution=1.0).outdir
 
@@ -18,7 +18,7 @@ def scene1(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def scene2(tmp_path_factory) -> Path:
     """Rural scene, 512² at 2 m (seed 5): ten edges, two canopy patches, narrow and wide roads."""
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     return generate_scene(tmp_path_factory.mktemp("hra-s2"), seed=5, size=512, resolution=2.0).outdir
 
@@ -26,7 +26,7 @@ def scene2(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def grid1(tmp_path_factory) -> Path:
     """Grid scene, 512² at 1 m (seed 7)."""
-    from core.synth import generate_scene
+    from delineate.core.synth import generate_scene
 
     return generate_scene(tmp_path_factory.mktemp("hra-g1"), seed=7, size=512, resolution=1.0,
                           kind="grid").outdir

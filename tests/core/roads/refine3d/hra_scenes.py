@@ -9,8 +9,8 @@ import shapely
 from affine import Affine
 from pyproj import CRS
 
-from core.graph import RoadGraph
-from core.raster import Grid, read_raster, write_raster
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid, read_raster, write_raster
 
 
 def resampled_copy(src: Path, dst: Path, *, resolution_m: float | None = None, shift_px: float = 0.0,
@@ -24,7 +24,7 @@ def resampled_copy(src: Path, dst: Path, *, resolution_m: float | None = None, s
     r = read_raster(src)
     g = r.grid
     if crs is not None:
-        from core.raster import target_grid
+        from delineate.core.raster import target_grid
 
         grid = target_grid(g, resolution_m or r.grid.resolution[0], crs=crs)
     else:
@@ -54,7 +54,7 @@ def dem_copy(src: Path, dst: Path, *, scale: float = 1.0, crs: str | None = None
     r = read_raster(src)
     grid = r.grid
     if crs is not None or resolution_m is not None:
-        from core.raster import target_grid
+        from delineate.core.raster import target_grid
 
         grid = target_grid(r.grid, resolution_m or r.grid.resolution[0], crs=crs)
         r = read_raster(src, grid=grid)
@@ -114,7 +114,7 @@ def reference(scene: Path) -> RoadGraph:
 def visible_edges(graph: RoadGraph, truth: RoadGraph, scene: Path) -> list[tuple[dict, dict]]:
     """(result, reference) attributes of the edges the reference calls visible: not under canopy, not
     low-contrast, not fading out, and with both road edges well inside the image (not along the border)."""
-    from core.raster import inspect_raster
+    from delineate.core.raster import inspect_raster
 
     left, bottom, right, top = inspect_raster(scene / "image.tif").grid.bounds
     inner = shapely.box(left, bottom, right, top)

@@ -9,10 +9,16 @@ import numpy as np
 import pytest
 import shapely
 
-from core.errors import CRSError, InvalidInputError, InvalidParameterError, OutputExistsError, RasterIOError
-from core.graph import RoadGraph
-from core.raster import Grid, read_raster, write_raster
-from core.roads.refine3d import Refine3DParams, refine_3d, write_ribbons
+from delineate.core.errors import (
+    CRSError,
+    InvalidInputError,
+    InvalidParameterError,
+    OutputExistsError,
+    RasterIOError,
+)
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid, read_raster, write_raster
+from delineate.core.roads.refine3d import Refine3DParams, refine_3d, write_ribbons
 
 from .hra_scenes import dem_copy, offsets, perturbed, reference, resampled_copy, visible_edges
 
@@ -71,7 +77,7 @@ def test_ribbon_fit_lowers_the_rms_centreline_offset(name, request):
 
 
 def test_end_to_end_from_extract_roads(scene1):
-    from core.roads.job import extract_roads
+    from delineate.core.roads.job import extract_roads
 
     graph = extract_roads(scene1 / "image.tif").graph
     result = _run(scene1, graph=graph)

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyproj import CRS
 
-from core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
-from core.raster import Grid, write_raster
-from core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation, vertical_unit
+from delineate.core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
+from delineate.core.raster import Grid, write_raster
+from delineate.core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation, vertical_unit
 
 UTM = CRS.from_epsg(32618)
 GRID = Grid(UTM, Affine(2.0, 0, 420000, 0, -2.0, 4510000), 64, 64)

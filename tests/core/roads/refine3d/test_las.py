@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pyproj import CRS
 
-from core.errors import CoreError, CRSError, RasterIOError
-from core.roads.refine3d.las import grid_point_cloud, read_las
+from delineate.core.errors import CoreError, CRSError, RasterIOError
+from delineate.core.roads.refine3d.las import grid_point_cloud, read_las
 
 laspy = pytest.importorskip("laspy")
 

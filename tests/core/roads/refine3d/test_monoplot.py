@@ -7,10 +7,10 @@ from hypothesis import strategies as st
 from pyproj import CRS
 from shapely import LineString
 
-from core.graph import RoadGraph
-from core.raster import Grid
-from core.roads.refine3d.elevation import ElevationGrid
-from core.roads.refine3d.monoplot import generalize, monoplot, smooth_1d
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid
+from delineate.core.roads.refine3d.elevation import ElevationGrid
+from delineate.core.roads.refine3d.monoplot import generalize, monoplot, smooth_1d
 
 UTM = CRS.from_epsg(32618)
 

@@ -4,8 +4,8 @@ import dataclasses
 
 import pytest
 
-from core.errors import InvalidParameterError
-from core.roads.refine3d import Refine3DParams
+from delineate.core.errors import InvalidParameterError
+from delineate.core.roads.refine3d import Refine3DParams
 
 
 def test_defaults_are_the_reports():

@@ -10,13 +10,13 @@ import shapely
 from scipy import ndimage
 from shapely import LineString
 
-from core.graph import RoadGraph
-from core.raster import read_raster
-from core.roads.refine3d import Refine3DParams, refine_3d
-from core.roads.refine3d.elevation import read_elevation
-from core.roads.refine3d.monoplot import monoplot
-from core.roads.refine3d.visibility import occlusion
-from core.vector import read_polygons, reproject
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import read_raster
+from delineate.core.roads.refine3d import Refine3DParams, refine_3d
+from delineate.core.roads.refine3d.elevation import read_elevation
+from delineate.core.roads.refine3d.monoplot import monoplot
+from delineate.core.roads.refine3d.visibility import occlusion
+from delineate.core.vector import read_polygons, reproject
 
 pytestmark = pytest.mark.realdata
 FT = 0.3048
@@ -32,7 +32,7 @@ def autzen(data_path):
 def test_autzen_las_gridded_to_dem_and_dsm_in_metres(autzen):
     import laspy
 
-    from core.roads.refine3d.las import grid_point_cloud, read_las
+    from delineate.core.roads.refine3d.las import grid_point_cloud, read_las
 
     folder, wkt = autzen
     cloud = read_las(folder / "autzen-thin.las", assume_crs=wkt)
@@ -47,7 +47,7 @@ def test_autzen_las_gridded_to_dem_and_dsm_in_metres(autzen):
 
 
 def test_autzen_end_to_end_in_feet_gives_z_in_metres(autzen):
-    from core.roads.job import extract_roads
+    from delineate.core.roads.job import extract_roads
 
     folder, wkt = autzen
     image = folder / "autzen.jpg"

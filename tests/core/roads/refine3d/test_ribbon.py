@@ -11,10 +11,10 @@ from affine import Affine
 from pyproj import CRS
 from shapely import LineString
 
-from core.graph import RoadGraph
-from core.raster import Grid, write_raster
-from core.roads.refine3d import Refine3DParams, refine_3d
-from core.roads.refine3d.ribbon import deblur_width
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid, write_raster
+from delineate.core.roads.refine3d import Refine3DParams, refine_3d
+from delineate.core.roads.refine3d.ribbon import deblur_width
 
 UTM = CRS.from_epsg(32618)
 X0, Y0 = 420000.0, 4510000.0

@@ -5,12 +5,12 @@ from affine import Affine
 from pyproj import CRS
 from shapely import LineString
 
-from core.graph import RoadGraph
-from core.raster import Grid
-from core.roads.refine3d import Refine3DParams
-from core.roads.refine3d.elevation import ElevationGrid
-from core.roads.refine3d.monoplot import monoplot
-from core.roads.refine3d.visibility import occlusion, select_images
+from delineate.core.graph import RoadGraph
+from delineate.core.raster import Grid
+from delineate.core.roads.refine3d import Refine3DParams
+from delineate.core.roads.refine3d.elevation import ElevationGrid
+from delineate.core.roads.refine3d.monoplot import monoplot
+from delineate.core.roads.refine3d.visibility import occlusion, select_images
 
 UTM = CRS.from_epsg(32618)
 
