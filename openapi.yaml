@@ -4321,6 +4321,16 @@ components:
           - type: 'null'
           title: Second Resolution
           description: Also delineate at this resolution (conservative) and superimpose.
+        dem_units:
+          anyOf:
+          - type: string
+            enum:
+            - m
+            - ft
+            - us-ft
+          - type: 'null'
+          title: Dem Units
+          description: Vertical unit of the DEM and DSM (needs dem); default from their CRS.
       additionalProperties: false
       type: object
       required:

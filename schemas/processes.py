@@ -13,6 +13,8 @@ from typing import Annotated, Any, Generic, Literal, TypeVar
 
 from pydantic import BaseModel, ConfigDict, Field, HttpUrl, model_validator
 
+from delineate.core.stages import Stage
+
 #: core's bounds, repeated here so that the API process does not import the algorithms
 #: (tests/app/service/test_service_api.py checks that they agree with core.roads)
 RESOLUTION_RANGE_M = (2.0, 8.0)
@@ -92,11 +94,14 @@ class RoadExtractionInputs(_Inputs):
     second_resolution: Resolution | None = Field(
         None, description="Also delineate at this resolution (conservative) and superimpose."
     )
+    dem_units: Literal["m", "ft", "us-ft"] | None = Field(
+        None, description="Vertical unit of the DEM and DSM (needs dem); default from their CRS."
+    )
 
     @model_validator(mode="after")
     def _together(self) -> RoadExtractionInputs:
-        if self.dem is None and (self.dsm is not None or self.images):
-            raise ValueError("dsm and images are used by the 3-D refinement: give dem too")
+        if self.dem is None and (self.dsm is not None or self.images or self.dem_units is not None):
+            raise ValueError("dsm, dem_units and images are used by the 3-D refinement: give dem too")
         if self.second_resolution is not None and self.second_resolution == self.resolution:
             raise ValueError("second_resolution must differ from resolution")
         return self
@@ -173,7 +178,12 @@ class Execute(BaseModel, Generic[I]):
 
 
 class ProcessSpec(BaseModel):
-    """What the service knows of a process: its inputs model and its outputs."""
+    """A process, declared once: inputs model, outputs, progress stages and the runner.
+
+    ``stages`` gives, in order, the share of the job's progress bar (percent from, to) that
+    each stage fills; ``runner`` names the worker's function as ``"module:function"``
+    (imported only in the worker, so that the API process never loads the algorithms).
+    """
 
     model_config = ConfigDict(arbitrary_types_allowed=True)
 
@@ -182,6 +192,8 @@ class ProcessSpec(BaseModel):
     description: str
     inputs: type[_Inputs]
     outputs: dict[str, dict[str, Any]]
+    stages: dict[str, tuple[int, int]]
+    runner: str
     keywords: list[str] = Field(default_factory=list)
 
 
@@ -196,6 +208,15 @@ PROCESSES: dict[str, ProcessSpec] = {
             "linker; with a DEM, the high-resolution 3-D analysis.",
             inputs=RoadExtractionInputs,
             keywords=["roads", "orthophoto", "LD", "SNL", "HRA"],
+            runner="delineate.app.jobs.processes:run_road_extraction",
+            stages={
+                Stage.LD_TILES: (2, 60),
+                Stage.LD_TILES_SECOND: (60, 70),
+                Stage.LINKING: (70, 85),
+                Stage.REFINE_3D: (85, 92),
+                Stage.EVALUATION: (92, 95),
+                Stage.WRITING: (95, 100),
+            },
             outputs={
                 "roads": {
                     "title": "Road graph",
@@ -227,6 +248,8 @@ PROCESSES: dict[str, ProcessSpec] = {
             "disparity.",
             inputs=StereoMatchingInputs,
             keywords=["stereo", "matching", "disparity"],
+            runner="delineate.app.jobs.processes:run_stereo_matching",
+            stages={Stage.MATCHING: (2, 90), Stage.WRITING: (90, 100)},
             outputs={
                 "matches": {
                     "title": "Matches",
@@ -252,6 +275,8 @@ PROCESSES: dict[str, ProcessSpec] = {
             "derived road network against a reference.",
             inputs=EvaluationInputs,
             keywords=["evaluation", "APLS", "completeness", "correctness"],
+            runner="delineate.app.jobs.processes:run_evaluation",
+            stages={Stage.EVALUATION: (2, 90), Stage.WRITING: (90, 100)},
             outputs={
                 "report": {"title": "Report", "mediaType": JSON, "description": "The evaluation report."},
                 "overlay": {

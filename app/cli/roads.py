@@ -1,26 +1,26 @@
 """``delineate roads``: the road graph (LD → SF → SNL) or the road-segs (LD → SF) of an orthophoto.
 
-With ``--dem`` (or ``--las``) the graph is refined by the high-resolution
-analysis (:func:`delineate.core.roads.refine3d.refine_3d`) over every image given: 3-D
-centre lines with z in metres, fitted widths and road attributes, and
-optionally the ribbon polygons (``--ribbons``).
+The job itself is :func:`delineate.core.roads.run.run_road_job`, which the
+service's ``road-extraction`` process runs too; this module turns options into
+a :class:`~delineate.core.roads.run.RoadJob` and checks them before any work.
 """
 
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import click
 
 from delineate.app.cli.options import StageProgress, input_file, note, overwrite_opt, quiet_opt
-from delineate.core.fileio import atomic_write_json, check_folder, check_output
+from delineate.core.fileio import check_folder, check_output
 from delineate.core.parallel import default_workers
 from delineate.core.raster import inspect_raster
-from delineate.core.roads.job import OPERATING_POINTS, extract_roads, operating_point
-from delineate.core.roads.outputs import metadata, write_debug, write_roads_overlay, write_segments
-from delineate.core.roads.pipeline import RESOLUTION_RANGE_M, delineate_segments
+from delineate.core.roads.job import OPERATING_POINTS, operating_point
+from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
+from delineate.core.roads.run import Output, RoadFiles, RoadJob, run_road_job
 
 _out = click.Path(dir_okay=False)
 
@@ -28,7 +28,8 @@ _out = click.Path(dir_okay=False)
 @click.command(short_help="Extract the road network from an orthophoto (LD → SF → SNL [→ HRA]).")
 @click.argument("images", nargs=-1, required=True, type=input_file)
 @click.option("-o", "--output", type=_out, required=True, help="GeoJSON file for the result.")
-@click.option("--stage", type=click.Choice(["graph", "segments"]), default="graph", show_default=True,
+@click.option("--stage", type=click.Choice([o.value for o in Output]), default=Output.GRAPH.value,
+              show_default=True,
               help="'graph': the linked road graph; 'segments': stop after the semantic filter.")
 @click.option("--resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=4.0,
               show_default=True, help="LD ground resolution in metres per pixel (2–8).")
@@ -95,109 +96,58 @@ def _crs_arg(value: str | None) -> str | None:
     return value
 
 
-def _check_hra(images: tuple[str, ...], stage: str, hra: dict[str, Any], ribbons: str | None,
-               pixel_crs: str | None) -> bool:
-    """Whether the HRA runs; refuse inconsistent options and bad elevation inputs before any work."""
-    on = hra["dem"] is not None or hra["las"] is not None
-    if not on:
-        for name, value in (("--dsm", hra["dsm"]), ("--dem-units", hra["dem_units"]), ("--ribbons", ribbons)):
-            if value is not None:
-                raise click.BadParameter(f"{name} needs --dem or --las", param_hint=name)
-        if len(images) > 1:
-            raise click.BadParameter("more than one image needs --dem or --las (the 3-D refinement)",
-                                     param_hint="IMAGES")
-        return False
-    if stage != "graph":
-        raise click.BadParameter("--dem/--las need --stage graph", param_hint="--stage")
-    from delineate.core.roads.refine3d import check_inputs
-
-    check_inputs(images, assume_crs=pixel_crs, **hra)
-    return True
-
-
 def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *, operating_point_name: str,
          basic: bool, second_resolution: float | None, pixel_crs: str | None, gpkg: str | None,
          report: str | None, overlay: str | None, reference: str | None, debug_dir: str | None,
          workers: int | None, tile_px: int, overwrite: bool, quiet: bool, dem: str | None, dsm: str | None,
          las: str | None, dem_units: str | None, ribbons: str | None) -> None:
-    image = images[0]
     pixel_crs = _crs_arg(pixel_crs)
-    outputs = [p for p in (output, gpkg, report, overlay, ribbons) if p]
-    if len({Path(p).resolve() for p in outputs}) < len(outputs):
+    files = RoadFiles(roads=output, gpkg=gpkg, ribbons=ribbons, overlay=overlay, report=report,
+                      debug_dir=debug_dir, overwrite=overwrite)
+    outputs = files.paths()
+    if len({p.resolve() for p in outputs}) < len(outputs):
         raise click.BadParameter("two outputs name the same file")
     for path in outputs:
         check_output(path, overwrite=overwrite)
     if debug_dir:
         check_folder(debug_dir)
-    if gpkg and stage != "graph":
+    if gpkg and stage != Output.GRAPH:
         raise click.BadParameter("--gpkg needs --stage graph", param_hint="--gpkg")
-    info = inspect_raster(image, assume_crs=pixel_crs)
+    info = inspect_raster(images[0], assume_crs=pixel_crs)
     if info.grid.crs is None:
-        raise click.BadParameter(f"{image} has no CRS; give --pixel-crs to assume one", param_hint="IMAGE")
-    refine = _check_hra(images, stage, {"dem": dem, "dsm": dsm, "las": las, "dem_units": dem_units},
-                        ribbons, pixel_crs)
-    from dataclasses import replace
-
+        raise click.BadParameter(f"{images[0]} has no CRS; give --pixel-crs to assume one",
+                                 param_hint="IMAGE")
+    _check_hra(images, stage, {"--dem": dem, "--las": las, "--dsm": dsm, "--dem-units": dem_units,
+                               "--ribbons": ribbons})
     params = operating_point(operating_point_name, resolution_m=resolution, augmented=not basic,
                              second_resolution_m=second_resolution)
     params = replace(params, ld=replace(params.ld, tile_px=tile_px))
+    job = RoadJob(tuple(images), params=params, output=Output(stage), assume_crs=pixel_crs, dem=dem, dsm=dsm,
+                  las=las, dem_units=dem_units, reference=reference, keep_debug=debug_dir is not None)
+    job.check()
     bars = StageProgress(quiet)
-    n_workers = workers or default_workers()
-    refined = None
     try:
-        if stage == "segments":
-            ld = delineate_segments(image, params=params.ld, assume_crs=pixel_crs, workers=n_workers,
-                                    keep_debug=debug_dir is not None,
-                                    progress=lambda d, t: bars("LD tiles", d, t))
-            lines, meta = [s.geometry for s in ld.segments], metadata(ld, stage="segments", source=image)
-        else:
-            result = extract_roads(image, params=params, assume_crs=pixel_crs, workers=n_workers,
-                                   keep_debug=debug_dir is not None, progress=bars)
-            ld, graph = result.ld, result.graph
-            if refine:
-                from delineate.core.roads.refine3d import refine_3d
-
-                bars("HRA", 0, 1)
-                refined = refine_3d(graph, list(images), dem=dem, dsm=dsm, las=las, dem_units=dem_units,
-                                    assume_crs=pixel_crs)
-                bars("HRA", 1, 1)
-                graph = refined.graph
-            lines, meta = graph.lines(), graph.member()
+        result = run_road_job(job, files, workers=workers or default_workers(), progress=bars)
     finally:
         bars.close()
-    if not lines:
+    if not result.lines:
         click.echo("delineate: warning: no roads found (a blank or featureless image?)", err=True)
-    scores = _evaluate(lines, ld.grid.crs, reference) if reference else None
-    if stage == "segments":
-        write_segments(output, ld, overwrite=overwrite, source=str(Path(image).resolve()))
-    else:
-        graph.write_geojson(output, overwrite=overwrite)
-        if gpkg:
-            graph.write_gpkg(gpkg, overwrite=overwrite)
-        if ribbons and refined is not None:
-            from delineate.core.roads.refine3d import write_ribbons
-
-            write_ribbons(ribbons, refined, overwrite=overwrite)
-    if overlay:
-        write_roads_overlay(overlay, image, lines, ld.grid.crs, overwrite=overwrite, assume_crs=pixel_crs,
-                            graph=None if stage == "segments" else graph)
-    if debug_dir:
-        write_debug(ld, debug_dir)
-    extra = {"hra": refined.report} if refined is not None else {}
-    if report:
-        atomic_write_json(report, {**meta, "evaluation": scores, **extra}, overwrite=overwrite)
-    summary = {"output": output, "stage": stage, "counts": meta.get("counts"), "evaluation": scores}
-    if refined is not None:
-        summary["hra"] = {"counts": refined.report["counts"], "width_m": refined.report["width_m"],
-                          "z_m": refined.report["z_m"]}
+    summary: dict[str, Any] = {"output": output, "stage": stage, "counts": result.report.get("counts"),
+                               "evaluation": result.scores()}
+    if result.refined is not None:
+        hra = result.refined.report
+        summary["hra"] = {"counts": hra["counts"], "width_m": hra["width_m"], "z_m": hra["z_m"]}
     note(json.dumps(summary), quiet=quiet)
 
 
-def _evaluate(lines: list[Any], crs: Any, reference: str) -> dict[str, Any]:
-    from delineate.core.evaluation.report import evaluate
-    from delineate.core.vector import read_lines, reproject
-
-    ref = read_lines(reference)
-    rep = evaluate(lines, reproject(ref.geometries, ref.crs, crs), tolerance_m=8.0)
-    return {"completeness": rep.completeness, "correctness": rep.correctness, "quality": rep.quality,
-            "apls": rep.apls.apls if rep.apls is not None else None, "tolerance_m": 8.0}
+def _check_hra(images: tuple[str, ...], stage: str, hra: dict[str, str | None]) -> None:
+    """Refuse inconsistent 3-D options before any work, naming the option."""
+    if hra["--dem"] is None and hra["--las"] is None:
+        for name in ("--dsm", "--dem-units", "--ribbons"):
+            if hra[name] is not None:
+                raise click.BadParameter(f"{name} needs --dem or --las", param_hint=name)
+        if len(images) > 1:
+            raise click.BadParameter("more than one image needs --dem or --las (the 3-D refinement)",
+                                     param_hint="IMAGES")
+    elif stage != Output.GRAPH:
+        raise click.BadParameter("--dem/--las need --stage graph", param_hint="--stage")

@@ -19,14 +19,15 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from importlib import import_module
 from pathlib import Path
 from typing import Any
 
 from delineate.app.errors import status_for
 from delineate.app.jobs.backends import open_store
 from delineate.app.jobs.documents import callbacks_for, job_dir, remove_job_files
-from delineate.app.jobs.processes import RUNNERS, STAGES
 from delineate.app.jobs.store import Job, JobStore
 from delineate.app.settings import Settings
 from delineate.core.errors import CancelledError, CoreError
@@ -51,7 +52,7 @@ class JobContext:
         """``progress(stage, done, total)`` as core calls it; raises CancelledError once stopped."""
         if self.stop_reason is not None:
             raise CancelledError(self.stop_reason)
-        lo, hi = STAGES.get(self.job.process, {}).get(stage, (self.percent, self.percent))
+        lo, hi = PROCESSES[self.job.process].stages.get(stage, (self.percent, self.percent))
         pct = int(lo + (hi - lo) * (done / total if total else 1.0))
         stage_pct = int(100 * done / total) if total else 100
         text = f"{stage}: {done} of {total}" if total > 1 else stage
@@ -133,6 +134,13 @@ class Heartbeat(threading.Thread):
                     os._exit(3)
 
 
+def runner(process: str) -> Callable[[dict[str, Any], JobContext], dict[str, str]]:
+    """The function that runs `process`'s jobs, as its declaration names it (``module:function``)."""
+    module, _, name = PROCESSES[process].runner.partition(":")
+    found: Callable[[dict[str, Any], JobContext], dict[str, str]] = getattr(import_module(module), name)
+    return found
+
+
 def run_claimed(
     store: JobStore,
     job: Job,
@@ -164,7 +172,7 @@ def run_claimed(
     )
     beat.start()
     try:
-        files = RUNNERS[job.process](job.inputs, ctx)
+        files = runner(job.process)(job.inputs, ctx)
         spec = PROCESSES[job.process].outputs
         results = {name: {"file": f, "mediaType": spec[name]["mediaType"]} for name, f in files.items()}
         done = replace(job, status="successful", results=results)

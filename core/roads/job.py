@@ -1,29 +1,23 @@
-"""The road job: LD → SF → SNL → a RoadGraph with confidences, at an operating point.
+"""The road extraction: LD → SF → SNL → a RoadGraph whose edges carry confidences, at an operating point.
 
-:func:`extract_roads` is what ``delineate roads`` and the service's
-``road-extraction`` process run. It chains :func:`delineate.core.roads.pipeline.
-delineate_segments` (tiled, parallel) and :func:`delineate.core.roads.linker.
-link_segments`, and grades every edge of the result:
+:func:`extract_roads` chains :func:`delineate.core.roads.pipeline.delineate_segments`
+(tiled, parallel) and :func:`delineate.core.roads.linker.link_segments`, handing
+the filter's segs to the linker as a :class:`~delineate.core.roads.segments.SegmentSet`,
+and grades every edge of the graph (:class:`GradeParams`):
 
 * **confidence** in [0, 1] from the edge's evidence: the share of its length
   that the MASK supports, the line strength and contrast consistency of the
-  road-segs it was made of, and how it was linked (a link the MASK did not
-  confirm counts less);
-* **dubious** with the reasons in ``flags`` where a person should look
-  (weak MASK support, an unconfirmed link, a long link, a dead end shorter
-  than a road spur, a width outside the usual range, low confidence).
+  road-segs it was made of, and how it was linked;
+* **dubious** with the reasons in ``flags`` where a person should look.
 
-Operating points (report Appendix 2 §5: run "at a point of the ROC curve that
-produces the highest obtainable correctness", regain completeness by
-integration) move the filter's and the linker's bounds together:
-``conservative`` asks more evidence for everything, ``complete`` less.
-
-Multi-resolution integration (Appendix 2 §5): with ``second_resolution_m``
-the image is also delineated at a second resolution (finer, for narrow
-roads; or coarser, for wide ones) at the conservative point, and the
-second run's road-segs that the first did not find and that branch off its
-network are added before linking — a superposition of conservative models
-(see :func:`_superimpose`).
+Operating points (SRI report Appendix 2 §5: run "at a point of the ROC curve
+that produces the highest obtainable correctness", regain completeness by
+integration) move the filter's and the linker's bounds together; they are one
+table, ``operating_points.toml``. With ``second_resolution_m`` the image is
+also delineated at a second resolution at the conservative point and the arms
+it adds to the network are superimposed (Appendix 2 §5; :func:`_superimpose`).
+The whole job with 3-D refinement, evaluation and files is
+:func:`delineate.core.roads.run.run_road_job`.
 """
 
 from __future__ import annotations
@@ -76,13 +70,65 @@ assert set(OPERATING_POINT_TABLE) == set(OPERATING_POINTS), "operating_points.to
 
 
 @dataclass(frozen=True)
-class RoadParams:
-    """Everything the road job needs: LD/SF, linker, and how to run.
+class GradeParams:
+    """How an edge's confidence and dubious flags are computed from its evidence.
 
-    ``gap_filling`` names the filter's reasons of rejection that leave a seg
-    fit to close a gap between two roads' segs (a subset of
-    :data:`delineate.core.roads.pipeline.GAP_FILLING`; see ``fillers`` in
-    :func:`delineate.core.roads.linker.link_segments`).
+    confidence = link factor × (base + w_support × MASK support + w_snr × min(1, SNR / snr_full)
+    + w_consistency × contrast consistency), clipped to [0, 1].
+
+    Attributes
+    ----------
+    base, w_support, w_snr, w_consistency : float
+        The terms' weights (they add up to 1).
+    snr_full : float
+        The SNR that counts fully.
+    linked_factor, unverified_factor : float
+        Factor for an edge that contains a link, and for one whose link the MASK did not confirm.
+    min_support : float
+        Below this share of its length on MASK (within one pixel) an edge is flagged.
+    width_m : (float, float)
+        Widths outside this range, metres, are flagged as unusual.
+    min_confidence : float
+        Below this confidence an edge is flagged.
+    """
+
+    base: float = 0.15
+    w_support: float = 0.5
+    w_snr: float = 0.2
+    w_consistency: float = 0.15
+    snr_full: float = 6.0
+    linked_factor: float = 0.92
+    unverified_factor: float = 0.8
+    min_support: float = 0.5
+    width_m: tuple[float, float] = (3.0, 16.0)
+    min_confidence: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not self.snr_full > 0 or self.width_m[0] > self.width_m[1]:
+            raise InvalidParameterError("need snr_full > 0 and width_m as (low, high)")
+
+
+@dataclass(frozen=True)
+class RoadParams:
+    """Everything the road extraction needs: LD and SF, the linker, and the edges' grading.
+
+    Attributes
+    ----------
+    ld : LDParams
+        LD → SF, at ``ld.resolution_m`` metres per pixel.
+    linker : LinkerParams
+        The semantic network linker.
+    operating_point : str
+        The name of the point these came from (recorded in the outputs).
+    second_resolution_m : float, optional
+        Also delineate at this resolution (metres per pixel) and superimpose.
+    gap_filling : tuple of str
+        Rejection reasons that leave a seg fit to close a gap between two roads' segs
+        (a subset of :data:`~delineate.core.roads.pipeline.GAP_FILLING`).
+    strong : StrongSegParams
+        When a road-seg's own evidence spares it the spur and small-piece rules.
+    grading : GradeParams
+        The edges' confidence and flags.
     """
 
     ld: LDParams = field(default_factory=LDParams)
@@ -91,6 +137,7 @@ class RoadParams:
     second_resolution_m: float | None = None
     gap_filling: tuple[str, ...] = tuple(sorted(GAP_FILLING))
     strong: StrongSegParams = field(default_factory=StrongSegParams)
+    grading: GradeParams = field(default_factory=GradeParams)
 
     def __post_init__(self) -> None:
         if not set(self.gap_filling) <= GAP_FILLING:
@@ -147,20 +194,15 @@ class RoadsResult:
 
 def _superimpose(fine: LDResult, coarse: LDResult, tol_m: float, *, min_length_m: float = 40.0,
                  min_snr: float = 7.0, join_m: float = 2.0) -> list[np.ndarray]:
-    """The first run's road-segs plus what the second run adds (in the first run's pixels).
+    """The first run's road-segs plus what the second run adds (paths in the first run's pixels).
 
-    A piece of a second-run seg lying outside `tol_m` of every first-run seg
-    is added when it is at least `min_length_m` long, its seg's SNR is at
-    least `min_snr`, and one of its ends lies on the edge of that cover
-    (within `join_m`): an arm the first run missed, branching off its
-    network. The paper superimposes the conservative models whole; on ten
-    rural scenes at 4 m with a second run at 2 m that gave 0.925/0.844
-    (junction recall 0.835) against 0.909/0.961 without, because the 2 m
-    run's clutter came too. With these bounds: 0.914/0.962, quality 0.880 →
-    0.886, APLS 0.635 → 0.644, junction recall 0.790 → 0.811; held-out seeds
-    0.889/0.929 → 0.901/0.929 (quality 0.839 → 0.849, APLS 0.587 → 0.605,
-    junction recall 0.720 → 0.714). With a second run at 8 m: 0.909/0.954
-    whole, 0.909/0.961 with these bounds (about as without a second run).
+    A piece of a second-run seg lying outside `tol_m` (metres) of every
+    first-run seg is added when it is at least `min_length_m` long, its seg's
+    SNR is at least `min_snr`, and one of its ends lies within `join_m` of
+    the edge of that cover: an arm the first run missed, branching off its
+    network. The paper (Appendix 2 §5) superimposes the conservative models
+    whole; we add only such arms, since whole models bring the finer run's
+    clutter too.
     """
     segs = [s.rc for s in fine.segments]
     if not coarse.segments or not fine.segments:
@@ -274,8 +316,7 @@ def _dilated(mask: PackedMask, strip: int = 1024) -> np.ndarray:
 def _mask_supports(rcs: list[np.ndarray], mask: PackedMask) -> np.ndarray:
     """Per edge, the share of its length (sampled every pixel) within one pixel of a MASK point.
 
-    All edges are sampled at once against the MASK grown once (it was a
-    window and a dilation per edge: 12 s of a 16,384² scene's 57k edges).
+    All edges are sampled at once against the MASK grown once.
     """
     if not rcs:
         return np.zeros(0)
@@ -306,22 +347,24 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
     snr = float(np.average([s.scores.snr for s in members], weights=weights)) if members else 0.0
     consistency = float(np.average([s.scores.contrast_consistency for s in members],
                                    weights=weights)) if members else 0.0
+    g = p.grading
     linked = [s for s in e.sources if s != "seg"]
     unverified = any(s.endswith("-unverified") for s in e.sources)
-    link_factor = 0.8 if unverified else (0.92 if linked else 1.0)
-    confidence = link_factor * (0.15 + 0.5 * support + 0.2 * min(1.0, snr / 6.0) + 0.15 * consistency)
+    link_factor = g.unverified_factor if unverified else (g.linked_factor if linked else 1.0)
+    confidence = link_factor * (g.base + g.w_support * support + g.w_snr * min(1.0, snr / g.snr_full)
+                                + g.w_consistency * consistency)
     length_m = e.length_px * res_m
     flags = []
-    if support < 0.5:
+    if support < g.min_support:
         flags.append("weak MASK support")
     if unverified:
         flags.append("link not confirmed in the MASK")
     if dead_end and length_m < p.linker.min_spur_m:
         flags.append("short dead end")
-    if width is not None and not 3.0 <= width <= 16.0:
+    if width is not None and not g.width_m[0] <= width <= g.width_m[1]:
         flags.append("unusual width")
     confidence = float(np.clip(confidence, 0.0, 1.0))
-    if confidence < 0.5:
+    if confidence < g.min_confidence:
         flags.append("low confidence")
     return {"width_m": round(width, 2) if width is not None else None,
             "confidence": round(confidence, 3), "dubious": bool(flags), "flags": flags,
