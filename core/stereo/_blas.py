@@ -2,9 +2,8 @@
 
 The matcher issues thousands of small matrix products (a few dozen
 descriptors against one epipolar band). OpenBLAS spreads each over all
-cores, and on a busy two-core machine the threads' hand-offs cost 7–18×
-the product itself (measured: 0.47 ms single-threaded, 3.3–8.8 ms with two
-threads, for 50 × 126 by 126 × 3150). The service's workers already run
+cores, and on a busy machine the threads' hand-offs cost several times
+the product itself. The service's workers already run
 single-threaded (:func:`delineate.core.parallel.limit_threads`); this does the same
 for a direct call, by the library's own ``openblas_set_num_threads`` found
 among the loaded shared objects (what threadpoolctl does), and is a no-op

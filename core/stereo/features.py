@@ -20,17 +20,16 @@ energy — the RMS of the six detail coefficients — is below ``homogeneity``
 times the noise level, estimated from the finest diagonal band by the
 median absolute deviation (Donoho & Johnstone).
 
-Matching compares *descriptors*, not single 7-vectors. Departure from the
-paper, measured on Middlebury: one 7-vector per pixel is not distinctive —
-in a band of 7 × 450 pixels some far pixel is always closer than the
-correct conjugate displaced by one pixel, so the uniqueness test of §4.2
-passes nothing and the best match in the band is wrong 35–50 % of the
-time. The descriptor of a pixel is therefore the 7-vectors of a 3 × 3
-lattice of pixels around it (spacing 4 px, 63 numbers), each band divided
+Matching compares *descriptors*, not single 7-vectors (a departure from the
+paper): one 7-vector per pixel is not distinctive — in a band of a few
+hundred pixels some far pixel is closer than the correct conjugate
+displaced by one pixel, so the uniqueness test of §4.2 passes nothing and
+the best match in the band is often wrong. The descriptor of a pixel is
+therefore the 7-vectors of a 3 × 3 lattice of pixels around it (spacing 4 px, 63 numbers), each band divided
 by its standard deviation over both images so that LL2 (about 4× the grey
 level) does not drown the detail bands. Optional support weights
 (Yoon & Kweon's adaptive support, from the colour difference to the centre)
-down-weight lattice samples that lie on another surface, which halves the
+down-weight lattice samples that lie on another surface, which reduces the
 mismatches at occluding contours.
 
 References

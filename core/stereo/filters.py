@@ -9,10 +9,10 @@ In order:
 3. :func:`occlusion_filter` — the chi-square test on the 16 × 16 block of
    intensity differences (§4.6): threshold it to about 50 % ones, count the
    ones in the 4 × 4 sub-blocks, reject when they are not uniform enough.
-   Two departures, measured on Middlebury: the differences are divided by
+   Two departures: the differences are divided by
    ``1 + |∇I|/g`` so that a correct match on a strong edge (whose sampling
    differences concentrate on the edge) is not rejected — the paper's
-   version rejects 67–87 % of *correct* textured matches — and differences
+   version rejects most *correct* textured matches — and differences
    below ``floor`` grey levels never count as ones, so a block that matches
    everywhere passes; Pearson's χ² is then compared with its 15-dof bound
    whatever the number of ones;
@@ -24,7 +24,7 @@ In order:
 5. :func:`consensus_filter` — not in the paper: the dense model (an
    independent, semi-global opinion on census costs) must agree within
    1 px and see no depth discontinuity or occlusion within a few pixels.
-   Nearly every gross error the first four filters leave on Middlebury is
+   Nearly every gross error the first four filters leave is
    a pixel on an occluding contour whose neighbourhood is homogeneous on the
    background side, where the edge it matches belongs to the foreground.
 

@@ -14,8 +14,8 @@ visited by increasing A (steps 1–4, 11) and a pair (p, q*) is accepted when
 "The entire two images" of steps 4–10 are searched over the *matchable
 points* — not homogeneous, on the candidate lattice — of both images, the
 "set of unique points" the paper's summary of §4.3 speaks of. This keeps the
-search at (N × points) rather than (N × pixels), about 20× less work on
-Middlebury, and a homogeneous pixel cannot be confused with a textured one
+search at (N × points) rather than (N × pixels), an order of magnitude
+less work, and a homogeneous pixel cannot be confused with a textured one
 anyway. An accepted match suppresses the candidates within
 ``min_separation`` px of it, so the N pairs spread over the image instead
 of piling up on the single most unique corner.

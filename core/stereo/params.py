@@ -40,8 +40,7 @@ class StereoParams:
         Colour scale (grey levels) of the adaptive support weights; 0 turns them off.
     candidate_step : int
         Candidates (and the points of the global searches) lie on a lattice
-        of this step; 1 uses every pixel (9× slower, no better on Middlebury:
-        step 2 gave 1,872 matches at 0.16 % gross error, step 3 1,938 at 0.10 %).
+        of this step; 1 uses every pixel (about 9× slower, and no more accurate).
     border : int
         Pixels this close to the image edge are not matched (§4.1 step 5).
     min_separation : int

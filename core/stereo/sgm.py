@@ -3,11 +3,9 @@
 The dense model of the pair (Appendix 3 §4.8) starts from a cost volume
 ``C[y, x, k]``: the Hamming distance between the census transforms of the
 left pixel and of its candidate conjugate at disparity ``dmin + k`` along
-the epipolar line, normalised to 0–1 and averaged over 3 × 3. Census costs
-beat the wavelet features for dense matching on Middlebury (measured: 3.7
-against 5.9 % bad-2.0 on Tsukuba, 5.5 against 7.4 % on Teddy, with the same
-aggregation), so the wavelet features serve the certified matches and the
-census the dense ones.
+the epipolar line, normalised to 0–1 and averaged over 3 × 3. The wavelet
+features serve the certified matches and the census the dense ones: census
+costs give fewer bad disparities under the same aggregation.
 
 The volume is aggregated along eight paths with Hirschmüller's recursion
 ``L(p, d) = C(p, d) + min(L(p−r, d), L(p−r, d±1) + P1, min_k L(p−r, k) + P2) − min_k L(p−r, k)``:
@@ -126,8 +124,7 @@ def cost_volume(census_ref: np.ndarray, census_other: np.ndarray, geom: Epipolar
     colour_ref, colour_other : (H, W) or (H, W, C) ndarray, optional
         Images for the absolute-difference term (AD-census, Mei et al. 2011):
         ``ad_weight × min(mean |ΔI| / ad_truncation, 1)`` is added, which
-        sharpens the census at depth edges (measured on Middlebury: 4.0 →
-        3.2 % bad-2.0 on Tsukuba, 4.8 → 4.0 % on Cones).
+        sharpens the census at depth edges.
     ad_weight, ad_truncation : float
         Weight and truncation (grey levels) of that term.
     """

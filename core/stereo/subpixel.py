@@ -5,7 +5,7 @@ The paper reports its matches at pixel precision. The uniqueness search
 through the descriptor distances of its neighbours is a poor interpolant:
 the wavelet detail bands change several-fold within one pixel, so the
 distance curve is neither a parabola nor a V, and the vertex locks onto
-the grid (measured on a plane at disparity 5.5: median error 0.22 px).
+the grid.
 We refine instead by Gauss–Newton on the grey-level difference over a
 window around the match (Lucas & Kanade's translation model): along the
 row for a rectified pair, in both directions for a given F. The step is

@@ -10,7 +10,7 @@ lattice):
   neighbourhood is. The paper takes the maximum distance over the
   s2-neighbourhood of q*; with wavelet detail bands the distance grows
   several-fold within one pixel, so that maximum is larger than the
-  distance to *some* far pixel for every candidate on Middlebury (nothing
+  distance to *some* far pixel for nearly every candidate (nothing
   passes). We take t2 = d* + λ·(g − d*) with g the median distance of the
   8 neighbours of q*: what the true conjugate may cost when it lies λ px
   off the pixel grid (λ = ``subpixel_tolerance``);
