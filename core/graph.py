@@ -69,7 +69,7 @@ class RoadGraph:
     crs: CRS = field(default_factory=lambda: CRS.from_epsg(3857))
     metadata: dict[str, Any] = field(default_factory=dict)
     # The largest vertex id and the vertex count it was taken at, so that adding V vertices
-    # is O(V), not O(V²) (a 16,384² scene's graph has ~10⁵): rescanned when the count differs
+    # is O(V), not O(V²) (a large scene's graph has ~10⁵ vertices): rescanned when the count differs
     # (a change made to ``graph`` directly) or the next id turns out to be taken.
     _top_vertex: tuple[int, int] | None = field(default=None, init=False, repr=False, compare=False)
 

@@ -230,8 +230,8 @@ def _node(lines: list[LineString], *, local_tries: int = 20, radius: float = 5.0
     """The lines split at every crossing.
 
     GEOS's floating-point noder can fail to converge where several lines
-    meet at grazing angles a fraction of a unit apart (it happened where the
-    linker's links met at one vertex on a 16,384² scene). GEOS says where;
+    meet at grazing angles a fraction of a unit apart (as the linker's links
+    can at one vertex). GEOS says where;
     the lines within `radius` of that place are then noded with snap-rounding
     on a `NODING_GRID` grid (which always converges, and merges overlapping
     stretches there) and the whole set is noded again. After `local_tries`

@@ -4,7 +4,7 @@ Tile tasks are small picklable descriptions (a file path and windows, never
 arrays), so the same task list can run here, on a ``ProcessPoolExecutor``
 started with ``forkserver`` (GDAL is loaded in the parent: no ``fork``), or
 on any executor with a ``map``-like ``submit`` — a Dask ``Client`` included
-(issue 5 plugs that in).
+(:mod:`delineate.app.jobs.dask` passes one).
 """
 
 from __future__ import annotations

@@ -73,8 +73,8 @@ __all__ = [
 ]
 
 #: GDAL block cache for every read and write, in MB. GDAL's default (5 % of
-#: RAM) would let the cache alone grow past the memory targets of the
-#: benchmarks on a 24 GB machine.
+#: RAM) would let the cache alone outgrow a job's memory budget on a large
+#: machine.
 GDAL_CACHE_MB = 256
 
 #: Largest upsampling factor :func:`read_raster` accepts (8 m DEM → 1 m is fine,

@@ -386,7 +386,7 @@ def write_geojson(
 
     def chunks() -> Iterator[bytes]:
         # the same bytes as dumping the whole document at once, one feature in memory at a
-        # time (a 16,384² scene's 87 MB graph took 600 MB more to write as one document)
+        # time (one document of a large graph would take several times its size in memory)
         yield dumps(doc)[:-1] + b',"features":['  # doc holds "type", so a comma follows
         for i, (g, f) in enumerate(zip(geoms, feats, strict=True)):
             feature = {"type": "Feature", "properties": jsonable(dict(f.properties)),

@@ -26,7 +26,7 @@ from typing import Any
 # worker's event loop, one task after another): otherwise a road job's thread importing
 # rasterio (through core.roads.job) can race the event loop unpickling another job's LD tile
 # (core.roads.pipeline imports rasterio too), and one of them sees rasterio half-initialised
-# ("cannot import name guard_transform"; seen in CI with two jobs on two workers).
+# ("cannot import name guard_transform").
 import delineate.core.roads.job  # noqa: F401
 from delineate.app.jobs.backends import open_store
 from delineate.app.jobs.store import JobStore

@@ -281,8 +281,8 @@ def _simplified(lines: np.ndarray) -> np.ndarray:
     """`lines` without the vertices within :data:`SIMPLIFY_M` of a straight run.
 
     Douglas–Peucker also drops the turning point of a line that doubles back
-    on itself along a straight run (0 → 1 → 0 → 1 became 0 → 1, a third of
-    its length); a line whose length the simplification changes by more
+    on itself along a straight run (0 → 1 → 0 → 1 would become 0 → 1, a third
+    of its length); a line whose length the simplification changes by more
     than :data:`SIMPLIFY_M` is kept as it was.
     """
     if not len(lines):
