@@ -3,8 +3,8 @@
 The worker writes them beside the outputs (:mod:`delineate.app.jobs.products`): the
 orthophoto and the MASK warped to EPSG:3857 as PNG with their lon/lat
 bounds, the road-segs, reference and TP/FP/FN pieces as GeoJSON, and the
-graph as a GeoPackage. Jobs of other processes, and road jobs finished
-before products existed, have none (an empty list).
+graph as a GeoPackage. Jobs of other processes, and road jobs whose folder
+holds no products, have none (an empty list).
 """
 
 from __future__ import annotations
