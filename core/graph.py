@@ -6,7 +6,7 @@ projected CRS in metres or feet), so parallel edges between two vertices
 and loops (a road that leaves and comes back to one intersection) are
 allowed — a real network has both (report Appendix 2 §1).
 
-Files follow the contract of ``DESIGN.md``:
+Files follow the contract of ``docs/architecture.md``:
 
 * GeoJSON (RFC 7946, WGS 84 lon/lat; z in metres when there is a DEM): one
   LineString feature per edge (``kind: "road"``, ``edge_id``, ``from``,

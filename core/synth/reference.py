@@ -6,7 +6,7 @@ every crossing (X-junctions), at every T where a road starts on another one,
 and at the dead ends; each edge carries the attributes of the road it is a
 piece of (width as drawn, surface, class) and how much of it is hidden under
 canopy or drawn with low contrast. The format is the project's road-graph
-GeoJSON (DESIGN.md, "Road graph GeoJSON").
+GeoJSON (docs/architecture.md, the road graph GeoJSON).
 """
 
 from __future__ import annotations
