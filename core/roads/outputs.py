@@ -57,7 +57,7 @@ def seg_features(segs: tuple[RoadSeg, ...], resolution_m: float, *, kind: str = 
                       for k, v in dataclasses.asdict(s.scores).items()})
         props["length_px"] = round(s.scores.length_px, 3)
         if not s.accepted:
-            props["reasons"] = list(s.reasons)
+            props["reasons"] = [str(r) for r in s.reasons]  # the Rejection values
         out.append(Feature(s.geometry, props))
     return out
 

@@ -51,33 +51,20 @@ from delineate.core.raster import (
 from delineate.core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
 from delineate.core.roads.mst import MSTParams, spanning_forest
 from delineate.core.roads.paths import PathParams, parse_paths
-from delineate.core.roads.semantic_filter import SegScores, SemanticFilterParams, semantic_filter
+from delineate.core.roads.semantic_filter import (
+    GAP_FILLING,
+    RESCUABLE,
+    Rejection,
+    SegScores,
+    SemanticFilterParams,
+    fills_gaps,
+    semantic_filter,
+)
 
 __all__ = [
-    "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments", "ld_grid",
-    "measure_normalization",
+    "GAP_FILLING", "RESCUABLE", "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments",
+    "ld_grid", "measure_normalization",
 ]
-
-#: Reasons of rejection that do not rule a seg out as a road's continuation (the linker may
-#: extend a road along such a seg; it never starts one from it).
-RESCUABLE = frozenset({"rough", "edge", "not smooth", "no consistent direction", "inconsistent contrast",
-                       "short"})
-
-#: Reasons that leave a seg fit to close a gap between two roads' segs and nothing else (the
-#: linker extends a dead end along it only when its far end touches another seg): a road
-#: beside a field as bright as itself measures too wide and one-sided; by the junction, a
-#: side road's profile takes in the road it meets.
-GAP_FILLING = frozenset({"too wide", "one-sided and rough", "one-sided and wide"})
-
-def fills_gaps(reasons: Sequence[str], filling: frozenset[str] | set[str] = GAP_FILLING) -> bool:
-    """Whether a seg rejected for `reasons` may close a gap and nothing else.
-
-    Some reason is in `filling` (a subset of :data:`GAP_FILLING`), the rest
-    are :data:`RESCUABLE`.
-    """
-    why = set(reasons)
-    return bool(why & filling) and why <= RESCUABLE | filling
-
 
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
 RESOLUTION_RANGE_M = (2.0, 8.0)
@@ -147,7 +134,7 @@ class RoadSeg:
     rc: np.ndarray
     scores: SegScores
     accepted: bool = True
-    reasons: tuple[str, ...] = ()
+    reasons: tuple[Rejection, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,7 +245,7 @@ class _TileTask:
 class _TileResult:
     core: tuple[int, int, int, int]
     accepted: list[tuple[np.ndarray, SegScores]]
-    rejected: list[tuple[np.ndarray, SegScores, tuple[str, ...]]]
+    rejected: list[tuple[np.ndarray, SegScores, tuple[Rejection, ...]]]
     rpaths: list[np.ndarray]
     mask_core: np.ndarray
     counts: dict[str, int]

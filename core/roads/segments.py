@@ -165,13 +165,14 @@ def segment_set(ld: LDResult, *, strong: StrongSegParams, gap_filling: frozenset
         More road paths, in LD pixels, that the filter did not measure (a second
         resolution's arms): unknown look, weight 0, not strong.
     """
-    from delineate.core.roads.pipeline import RESCUABLE, fills_gaps
+    from delineate.core.roads.semantic_filter import RESCUABLE, Rejection, fills_gaps
 
     segs, res = ld.segments, ld.params.resolution_m
     sf = ld.params.sf
     sc = [s.scores for s in segs]
+    filling = frozenset(Rejection(r) for r in gap_filling)
     rescuable = [s.rc for s in ld.rejected if set(s.reasons) <= RESCUABLE]
-    fillers = [s.rc for s in ld.rejected if fills_gaps(s.reasons, set(gap_filling))]
+    fillers = [s.rc for s in ld.rejected if fills_gaps(s.reasons, filling)]
     return SegmentSet.of(
         [*(s.rc for s in segs), *extra],
         strong=[is_strong(s, strong, sf, res) for s in segs],

@@ -97,8 +97,10 @@ References
 
 from __future__ import annotations
 
+import enum
 import itertools
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -111,12 +113,67 @@ from delineate.core.roads.line_mask import LineMask
 from delineate.core.roads.paths import RPath
 from delineate.core.roads.ragged import Polylines, grouped_mean, grouped_median
 
-__all__ = ["PIECEWISE", "Seg", "SegScores", "SemanticFilterParams", "semantic_filter",
-           "split_at_salient_points"]
+__all__ = ["GAP_FILLING", "PIECEWISE", "RESCUABLE", "Rejection", "Seg", "SegScores", "SemanticFilterParams",
+           "fills_gaps", "semantic_filter", "split_at_salient_points"]
 
-#: Reasons of rejection that one stretch of a long seg can bring about alone; a long seg rejected
-#: only for these is judged again in pieces (``SemanticFilterParams.piece_px``).
-PIECEWISE = frozenset({"edge", "rough", "inconsistent contrast", "one-sided and rough"})
+
+class Rejection(enum.StrEnum):
+    """Why the filter rejected a seg; the value is the text written to every output."""
+
+    #: shorter than the least length, and not cut by the image border
+    SHORT = "short"
+    #: wider than a road (a river, a field margin)
+    TOO_WIDE = "too wide"
+    #: narrower than a road
+    TOO_NARROW = "too narrow"
+    #: stands out from one near side only, or its far sides differ too much: a step edge
+    EDGE = "edge"
+    #: the centre does not stand out from both sides with the seg's polarity along enough of it
+    INCONSISTENT_CONTRAST = "inconsistent contrast"
+    #: parallel lines of the same polarity on both sides: furrows, crop rows, roof ridges
+    REPEATED_STRUCTURE = "repeated structure"
+    #: a light line with water on one side only (a bank), or a dark line that is water
+    WATER = "water"
+    #: not clearly two-sided and rougher than a one-sided seg may be (a hedge along a field)
+    ONE_SIDED_AND_ROUGH = "one-sided and rough"
+    #: dark, not clearly two-sided and wide (the dark band along a forest edge, a shadow)
+    ONE_SIDED_AND_WIDE = "one-sided and wide"
+    #: brightness varies too much along it for its contrast (tree crowns, roofs, shadows)
+    ROUGH = "rough"
+    #: too few chain-code steps in one direction
+    NO_CONSISTENT_DIRECTION = "no consistent direction"
+    #: too far from the best-fitting circular arc or line
+    NOT_SMOOTH = "not smooth"
+    #: dark, long and mottled at crown scale on the finer image: a row of trees
+    TEXTURED = "textured"
+
+
+#: Reasons that one stretch of a long seg can bring about alone; a long seg rejected only for
+#: these is judged again in pieces (``SemanticFilterParams.pieces``).
+PIECEWISE = frozenset({Rejection.EDGE, Rejection.ROUGH, Rejection.INCONSISTENT_CONTRAST,
+                       Rejection.ONE_SIDED_AND_ROUGH})
+
+#: Reasons that do not rule a seg out as a road's continuation (the linker may extend a road
+#: along such a seg; it never starts one from it).
+RESCUABLE = frozenset({Rejection.ROUGH, Rejection.EDGE, Rejection.NOT_SMOOTH,
+                       Rejection.NO_CONSISTENT_DIRECTION, Rejection.INCONSISTENT_CONTRAST,
+                       Rejection.SHORT})
+
+#: Reasons that leave a seg fit to close a gap between two roads' segs and nothing else (the
+#: linker extends a dead end along it only when its far end touches another seg): a road
+#: beside a field as bright as itself measures too wide and one-sided; by the junction, a
+#: side road's profile takes in the road it meets.
+GAP_FILLING = frozenset({Rejection.TOO_WIDE, Rejection.ONE_SIDED_AND_ROUGH, Rejection.ONE_SIDED_AND_WIDE})
+
+
+def fills_gaps(reasons: Iterable[Rejection], filling: frozenset[Rejection] = GAP_FILLING) -> bool:
+    """Whether a seg rejected for `reasons` may close a gap and nothing else.
+
+    Some reason is in `filling` (a subset of :data:`GAP_FILLING`), the rest
+    are :data:`RESCUABLE`.
+    """
+    why = set(reasons)
+    return bool(why & filling) and why <= RESCUABLE | filling
 
 
 @dataclass(frozen=True)
@@ -407,14 +464,14 @@ class Seg:
         Sub-pixel (row, col) along the seg.
     scores : SegScores
     accepted : bool
-    reasons : tuple of str
+    reasons : tuple of Rejection
         Why it was rejected (empty when accepted).
     """
 
     rc: np.ndarray
     scores: SegScores
     accepted: bool
-    reasons: tuple[str, ...] = field(default=())
+    reasons: tuple[Rejection, ...] = field(default=())
 
 
 def _salient_cuts(lines: Polylines, turn_deg: float, window_px: float) -> np.ndarray:
@@ -864,36 +921,37 @@ def _cut_by_border(segs: Polylines, box: tuple[float, float, float, float] | Non
     return out
 
 
-_CORRIDOR_WAIVES = ("too narrow", "edge", "inconsistent contrast", "repeated structure",
-                    "one-sided and rough", "rough")
+#: The far-background tests a forest corridor (``SemanticFilterParams.corridor``) is spared.
+_CORRIDOR_WAIVES = frozenset({Rejection.TOO_NARROW, Rejection.EDGE, Rejection.INCONSISTENT_CONTRAST,
+                              Rejection.REPEATED_STRUCTURE, Rejection.ONE_SIDED_AND_ROUGH, Rejection.ROUGH})
 
 
 def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
-              resolution_m: float, texture_floor: float = 0.0) -> list[tuple[str, ...]]:
+              resolution_m: float, texture_floor: float = 0.0) -> list[tuple[Rejection, ...]]:
     short_ok = b.length >= p.sure_length_px
     slack = np.where(b.width_m / resolution_m < p.narrow_px, p.narrow_roughness_factor, 1.0)
     tests = [
-        ("short", (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
-        ("too wide", b.width_m > p.max_width_m),
-        ("too narrow", b.width_m < p.min_width_m),
-        ("edge", ((b.asymmetry > p.max_asymmetry) & ~(b.sidedness >= p.asymmetry_waived_sidedness))
+        (Rejection.SHORT, (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
+        (Rejection.TOO_WIDE, b.width_m > p.max_width_m),
+        (Rejection.TOO_NARROW, b.width_m < p.min_width_m),
+        (Rejection.EDGE, ((b.asymmetry > p.max_asymmetry) & ~(b.sidedness >= p.asymmetry_waived_sidedness))
          | ~(b.sidedness >= p.min_sidedness)),
-        ("inconsistent contrast", (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
-        ("repeated structure", b.repetition > p.max_repetition),
+        (Rejection.INCONSISTENT_CONTRAST, (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
+        (Rejection.REPEATED_STRUCTURE, b.repetition > p.max_repetition),
         # a light line with water on one side only (a bank; both sides: a bridge), or water itself
-        ("water", ((b.polarity > 0) & (b.water[:, 0] < p.max_water_level)
+        (Rejection.WATER, ((b.polarity > 0) & (b.water[:, 0] < p.max_water_level)
                    & (b.water[:, 1] >= p.water_side_ratio * b.water[:, 0])
                    & (b.water[:, 1] >= p.max_water_level))
          | ((b.polarity < 0) & (b.water[:, 2] < p.max_water_level))),
-        ("one-sided and rough",
+        (Rejection.ONE_SIDED_AND_ROUGH,
          (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided * slack)),
-        ("one-sided and wide",
+        (Rejection.ONE_SIDED_AND_WIDE,
          (b.polarity < 0) & (b.sidedness < p.clear_sidedness) & (b.width_m >= p.max_width_one_sided_dark_m)),
-        ("rough", b.roughness > slack * np.where(
+        (Rejection.ROUGH, b.roughness > slack * np.where(
             b.polarity > 0, np.where(short_ok, p.max_roughness_light_long, p.max_roughness_light),
             np.where(short_ok, p.max_roughness_long, p.max_roughness))),
-        ("no consistent direction", ~short_ok & (b.direction < p.min_direction_consistency)),
-        ("not smooth", ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
+        (Rejection.NO_CONSISTENT_DIRECTION, ~short_ok & (b.direction < p.min_direction_consistency)),
+        (Rejection.NOT_SMOOTH, ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
     ]
     failed = np.stack([t for _, t in tests], axis=1)
     names = [n for n, _ in tests]
@@ -902,18 +960,18 @@ def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
     track = ((b.polarity < 0) & (b.width_m / resolution_m < p.narrow_dark_px)
              & (b.snr >= p.narrow_dark_min_snr) & (b.roughness <= p.narrow_dark_max_roughness)
              & (b.texture <= max(p.max_texture, texture_floor)))
-    failed[track, names.index("rough")] = False
+    failed[track, names.index(Rejection.ROUGH)] = False
     # a row of tree crowns: dark, long and mottled at crown scale well above the noise; a
     # textured seg is not a candidate the linker may extend a road along (a canopy patch over
     # a road is shorter than texture_min_length_m)
     textured = ((b.polarity < 0) & (b.texture > max(p.max_texture, texture_floor))
                 & (b.length * resolution_m >= p.texture_min_length_m))
     failed = np.column_stack([failed, textured])
-    names.append("textured")
+    names.append(Rejection.TEXTURED)
     # a dark road between lit verges in a forest: darker than its verges, not than the forest
     corridor = ((b.polarity < 0) & (b.corridor[:, 1] >= p.corridor_min_ridges)
                 & (b.corridor[:, 2] >= p.corridor_min_far_texture) & (b.water[:, 1] < p.corridor_max_side))
-    waived = np.isin(names, _CORRIDOR_WAIVES)
+    waived = np.array([n in _CORRIDOR_WAIVES for n in names])
     failed[corridor[:, None] & waived[None, :]] = False
     return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
 

@@ -135,7 +135,7 @@ def test_conservative_more_correct_than_complete(scenes):
 def test_ld_hands_on_only_the_gap_fillers_the_linker_can_reach(scenes):
     from dataclasses import replace
 
-    from delineate.core.roads.pipeline import fills_gaps
+    from delineate.core.roads.semantic_filter import fills_gaps
 
     image = scenes["rural"] / "image.tif"
     p = operating_point("balanced")
@@ -210,7 +210,7 @@ def test_gap_filling_reasons_per_operating_point_and_checked():
 
     from delineate.core.errors import InvalidParameterError
     from delineate.core.roads.job import RoadParams
-    from delineate.core.roads.pipeline import GAP_FILLING
+    from delineate.core.roads.semantic_filter import GAP_FILLING
 
     assert set(operating_point("balanced").gap_filling) == GAP_FILLING
     assert set(operating_point("conservative").gap_filling) == GAP_FILLING

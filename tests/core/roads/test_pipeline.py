@@ -9,6 +9,7 @@ from scenes import UTM, write_drawn
 from delineate.core.errors import CRSError, EmptyInputError, InvalidInputError, InvalidParameterError
 from delineate.core.raster import Grid, write_raster
 from delineate.core.roads.pipeline import LDParams, delineate_segments
+from delineate.core.roads.semantic_filter import Rejection
 
 
 def _union(result):
@@ -131,7 +132,7 @@ def test_tree_rows_of_a_rural_scene_rejected_as_textured_roads_kept(tmp_path):
     assert not fine_texture_applies(image, off)
     assert not fine_texture_applies(image, replace(on, resolution_m=2.0))  # no image twice as fine
     res = delineate_segments(image, params=on, keep_debug=True)
-    rows = [s.geometry for s in res.rejected if s.reasons == ("textured",)]
+    rows = [s.geometry for s in res.rejected if s.reasons == (Rejection.TEXTURED,)]
     ref = read_lines(tmp_path / "s" / "reference.geojson")
     near = shapely.union_all(reproject(ref.geometries, ref.crs, res.grid.crs)).buffer(8.0)
     total = sum(g.length for g in rows)

@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import functools
+import json
 
 import numpy as np
 import pytest
@@ -10,7 +11,12 @@ from delineate.core.roads.line_mask import line_mask
 from delineate.core.roads.mst import spanning_forest
 from delineate.core.roads.paths import RPath, parse_paths
 from delineate.core.roads.semantic_filter import (
+    GAP_FILLING,
+    PIECEWISE,
+    RESCUABLE,
+    Rejection,
     SemanticFilterParams,
+    fills_gaps,
     semantic_filter,
     split_at_salient_points,
 )
@@ -27,6 +33,18 @@ def _run(img, **kw):
 def _background(shape, seed=0, noise=0.015):
     rng = np.random.default_rng(seed)
     return np.full(shape, 0.45, np.float32) + rng.normal(0, noise, shape).astype(np.float32)
+
+
+def test_rejections_write_their_text_and_the_sets_hold_members():
+    assert [str(r) for r in Rejection] == [
+        "short", "too wide", "too narrow", "edge", "inconsistent contrast", "repeated structure", "water",
+        "one-sided and rough", "one-sided and wide", "rough", "no consistent direction", "not smooth",
+        "textured"]
+    assert json.dumps([Rejection.ONE_SIDED_AND_ROUGH]) == '["one-sided and rough"]'
+    assert all(isinstance(r, Rejection) for r in PIECEWISE | RESCUABLE | GAP_FILLING)
+    assert "too wide" in GAP_FILLING and Rejection("too wide") is Rejection.TOO_WIDE
+    assert fills_gaps((Rejection.TOO_WIDE, Rejection.ROUGH))
+    assert not fills_gaps((Rejection.TOO_WIDE, Rejection.WATER)) and not fills_gaps((Rejection.ROUGH,))
 
 
 def test_split_at_a_corner_only():
@@ -52,7 +70,7 @@ def test_road_accepted_river_rejected_as_too_wide():
     assert sum(s.scores.length_px for s in accepted) > 250
     river = [s for s in segs if abs(np.median(s.rc[:, 0]) - 110) < 3]
     assert all(not s.accepted for s in river)
-    assert any("too wide" in s.reasons for s in river)
+    assert any(Rejection.TOO_WIDE in s.reasons for s in river)
     road = accepted[0].scores
     assert road.polarity == 1 and road.width_m == pytest.approx(10, abs=4)
 
@@ -71,10 +89,10 @@ def test_river_bank_rejected_as_water_and_road_in_forest_kept():
     img += 0.25 * (np.abs(yy - 118) < 1.25)  # ... its light bank
     segs, _ = _run(img)
     bank, road = _near(segs, 118), _near(segs, 40)
-    assert bank and all(not s.accepted and "water" in s.reasons for s in bank)
+    assert bank and all(not s.accepted and Rejection.WATER in s.reasons for s in bank)
     assert bank[0].scores.water_side < 0.06
     assert bank[0].scores.water_other_side > 2.5 * bank[0].scores.water_side
-    assert road and any(s.accepted for s in road) and all("water" not in s.reasons for s in road)
+    assert road and any(s.accepted for s in road) and all(Rejection.WATER not in s.reasons for s in road)
     # the test is what rejects the bank: without it the bank is a road
     segs, _ = _run(img, max_water_level=0.0)
     assert any(s.accepted for s in _near(segs, 118))
@@ -92,9 +110,9 @@ def test_bank_beside_a_dark_forest_is_water_a_road_by_a_shadow_is_not(dark, land
     assert line and line[0].scores.water_side < 0.06
     ratio = line[0].scores.water_other_side / line[0].scores.water_side
     assert (ratio > 2.2) is bank
-    assert all(("water" in s.reasons) is bank for s in line)
+    assert all((Rejection.WATER in s.reasons) is bank for s in line)
     # the earlier bound of 2.5 kept both
-    assert all("water" not in s.reasons for s in _near(_run(img, water_side_ratio=2.5)[0], 118))
+    assert all(Rejection.WATER not in s.reasons for s in _near(_run(img, water_side_ratio=2.5)[0], 118))
 
 
 def test_light_road_between_dark_fields_is_not_a_bank():
@@ -107,7 +125,7 @@ def test_light_road_between_dark_fields_is_not_a_bank():
     segs, _ = _run(img)
     road = _near(segs, 80)
     assert road and road[0].scores.water_side < 0.06
-    assert all("water" not in s.reasons for s in road) and any(s.accepted for s in road)
+    assert all(Rejection.WATER not in s.reasons for s in road) and any(s.accepted for s in road)
 
 
 def test_water_line_rejected_but_asphalt_and_a_bridge_kept():
@@ -120,11 +138,11 @@ def test_water_line_rejected_but_asphalt_and_a_bridge_kept():
     img[140:230] += 0.5 * (np.abs(xx - 150) < 1.25)  # ... and a bridge over it
     segs, _ = _run(img)
     water = _near(segs, 40)
-    assert water and all(not s.accepted and "water" in s.reasons for s in water)
+    assert water and all(not s.accepted and Rejection.WATER in s.reasons for s in water)
     assert water[0].scores.water_centre < 0.08
     assert any(s.accepted for s in _near(segs, 90))
     bridge = [s for s in segs if abs(np.median(s.rc[:, 1]) - 150) < 2 and np.median(s.rc[:, 0]) > 150]
-    assert bridge and all("water" not in s.reasons for s in bridge)
+    assert bridge and all(Rejection.WATER not in s.reasons for s in bridge)
     assert sum(s.scores.length_px for s in bridge if s.accepted) > 50
 
 
@@ -150,7 +168,7 @@ def test_dark_wide_one_sided_band_rejected_when_asked():
     img -= 0.25 * (np.abs(yy - 150) < 2.0)  # a dark 16 m road with a field on both sides
     segs, _ = _run(img, max_width_one_sided_dark_m=14.0)
     band, road = _near(segs, 50), _near(segs, 150)
-    assert band and all("one-sided and wide" in s.reasons for s in band)
+    assert band and all(Rejection.ONE_SIDED_AND_WIDE in s.reasons for s in band)
     assert band[0].scores.sidedness < 0.85 and band[0].scores.width_m >= 14
     assert road and any(s.accepted for s in road)
     segs, _ = _run(img)  # the bound is off by default: the band passes the other tests
@@ -166,7 +184,7 @@ def test_furrows_rejected_as_repeated_structure():
     accepted_length = sum(s.scores.length_px for s in segs if s.accepted)
     total = sum(s.scores.length_px for s in segs)
     assert accepted_length < 0.1 * total
-    assert any("repeated structure" in s.reasons for s in segs)
+    assert any(Rejection.REPEATED_STRUCTURE in s.reasons for s in segs)
 
 
 def test_step_edge_rejected():
@@ -204,7 +222,7 @@ def test_a_frontage_road_beside_a_brighter_road_is_not_an_edge_when_clearly_two_
     frontage = _near(segs, 50)
     assert frontage and all(s.scores.asymmetry > 3.0 and s.scores.sidedness > 0.9 for s in frontage)
     assert (sum(s.scores.length_px for s in frontage if s.accepted) > 250) == accepted
-    assert all(s.reasons == ("edge",) for s in frontage if not s.accepted)
+    assert all(s.reasons == (Rejection.EDGE,) for s in frontage if not s.accepted)
 
 
 def test_a_step_edge_stays_an_edge_with_the_asymmetry_waived():
@@ -235,7 +253,7 @@ def test_rough_line_along_a_field_boundary_rejected_when_asked():
     strict, _ = _run(img, max_roughness_one_sided=0.08)
     hedge = on(strict, 59.5)
     assert hedge and not any(s.accepted for s in hedge)
-    assert all("one-sided and rough" in s.reasons for s in hedge)
+    assert all(Rejection.ONE_SIDED_AND_ROUGH in s.reasons for s in hedge)
     assert sum(s.scores.length_px for s in on(strict, 120) if s.accepted) > 250
 
 
@@ -249,7 +267,7 @@ def test_narrow_noisy_road_kept_by_the_narrow_slack():
         return [s for s in segs if abs(np.median(s.rc[:, 0]) - 60.3) < 1.5 and s.scores.length_px > 20]
     strict, _ = _run(img, narrow_roughness_factor=1.0)
     assert road(strict) and not any(s.accepted for s in road(strict))
-    assert all("rough" in s.reasons for s in road(strict))
+    assert all(Rejection.ROUGH in s.reasons for s in road(strict))
     kept, _ = _run(img)
     assert sum(s.scores.length_px for s in road(kept) if s.accepted) > 250
     assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px for s in road(kept))
@@ -335,7 +353,7 @@ def test_dark_crown_row_rejected_as_textured_on_the_finer_image():
     img, fine = _crown_scene()
     segs = _run_fine(img, fine, max_texture=0.03)
     row = _line(segs, 40)
-    assert row and all(s.reasons == ("textured",) for s in row)
+    assert row and all(s.reasons == (Rejection.TEXTURED,) for s in row)
     assert all(s.scores.texture > 0.03 for s in row)
     for r in (100, 140):  # the smooth dark road, and light crowns (light lines are not vegetation)
         assert _line(segs, r) and all(s.accepted for s in _line(segs, r))
@@ -354,7 +372,7 @@ def test_pixel_noise_alone_does_not_make_a_road_textured():
         + np.random.default_rng(5).normal(0, 0.12, (320, 600)).astype(np.float32)
     road = _line(_run_fine(img, noisy, max_texture=0.03), 100)
     assert road and all(s.scores.texture > 0.03 for s in road)  # the noise alone reaches the bound...
-    assert all(s.reasons == ("textured",) for s in road)
+    assert all(s.reasons == (Rejection.TEXTURED,) for s in road)
     kept = _line(_run_fine(img, noisy, fine_noise=0.12, max_texture=0.03), 100)
     assert kept and all(s.accepted for s in kept)  # ...but not twice what the noise level predicts
 
@@ -373,7 +391,7 @@ def test_narrow_dark_track_across_stripes_is_not_rough_a_crown_row_or_a_wide_lin
     img, fine = _striped_track()
     plain = _run_fine(img, fine, max_texture=0.025)
     track = _line(plain, 40)
-    assert track and all(s.reasons == ("rough",) for s in track)
+    assert track and all(s.reasons == (Rejection.ROUGH,) for s in track)
     assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px and s.scores.snr > 3.0
                and s.scores.texture < 0.025 for s in track)
     assert _line(plain, 100) and all(s.accepted for s in _line(plain, 100))
@@ -381,19 +399,20 @@ def test_narrow_dark_track_across_stripes_is_not_rough_a_crown_row_or_a_wide_lin
     assert kept and all(s.accepted for s in kept) and sum(s.scores.length_px for s in kept) > 250
     # not when its line response is weaker than the bound, nor beyond the roughness bound
     for kw in ({"narrow_dark_min_snr": 20.0}, {"narrow_dark_min_snr": 3.0, "narrow_dark_max_roughness": 0.2}):
-        assert all("rough" in s.reasons for s in _line(_run_fine(img, fine, max_texture=0.025, **kw), 40))
+        segs = _line(_run_fine(img, fine, max_texture=0.025, **kw), 40)
+        assert all(Rejection.ROUGH in s.reasons for s in segs)
     # not without the finer image (no texture measured) ...
-    assert all("rough" in s.reasons for s in _line(_run_fine(img, None, max_texture=0.025,
+    assert all(Rejection.ROUGH in s.reasons for s in _line(_run_fine(img, None, max_texture=0.025,
                                                              narrow_dark_min_snr=3.0), 40))
     # ... nor when that image shows crowns along it, nor for a 12 m line
     row = _line(_run_fine(img, fine + _crowns(40), max_texture=0.025, narrow_dark_min_snr=3.0), 40)
-    assert row and all("rough" in s.reasons and "textured" in s.reasons for s in row)
+    assert row and all(Rejection.ROUGH in s.reasons and Rejection.TEXTURED in s.reasons for s in row)
     two, two_fine = _striped_track(half_px=1.0)  # 2 px: measured 8 m, a little wider than narrow_px
     row = _line(_run_fine(two, two_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
     assert row and all(s.accepted and s.scores.width_m == pytest.approx(8.0) for s in row)
     wide, wide_fine = _striped_track(half_px=1.6)
     row = _line(_run_fine(wide, wide_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
-    assert row and all(s.reasons == ("rough",) and s.scores.width_m >= 8.0 for s in row)
+    assert row and all(s.reasons == (Rejection.ROUGH,) and s.scores.width_m >= 8.0 for s in row)
     with pytest.raises(InvalidParameterError):
         SemanticFilterParams(narrow_dark_min_snr=-1.0)
 
@@ -474,7 +493,7 @@ def test_a_dark_road_between_lit_verges_in_a_forest_is_a_corridor():
     # no darker than the forest, it fails the far-background tests without the rule
     plain = _road_at(_run_fine(img, fine, max_texture=0.03))
     assert plain and not any(s.accepted for s in plain)
-    assert all("inconsistent contrast" in s.reasons for s in plain)
+    assert all(Rejection.INCONSISTENT_CONTRAST in s.reasons for s in plain)
 
 
 @pytest.mark.parametrize(("mottled", "surround"), [(False, 0.15), (True, 0.45)])
@@ -498,7 +517,7 @@ def test_a_long_road_one_sided_along_a_forest_is_judged_again_in_pieces(piece_px
     segs = semantic_filter([RPath(np.zeros(420, np.int64), rc)], img, line_mask(img), resolution_m=4.0,
                            params=SemanticFilterParams(piece_px=piece_px))
     accepted = [s for s in segs if s.accepted]
-    assert all(set(s.reasons) == {"edge"} for s in segs if not s.accepted)
+    assert all(set(s.reasons) == {Rejection.EDGE} for s in segs if not s.accepted)
     if accepted_from is None:
         assert len(segs) == 1 and not accepted
     else:
