@@ -419,7 +419,7 @@ def _read_fine(task: _TileTask, win: Window) -> tuple[np.ndarray, float]:
 
 def fine_texture_applies(path: str | Path, params: LDParams, *, assume_crs: Any = None) -> bool:
     """Whether the SF texture test runs: it is on and the image is at least twice as fine as LD."""
-    if not np.isfinite(params.sf.max_texture):
+    if not np.isfinite(params.sf.texture.max):
         return False
     native = ground_resolution(inspect_raster(path, assume_crs=assume_crs).grid)
     return native is not None and native <= 0.5 * params.resolution_m * 1.01

@@ -52,7 +52,7 @@ class StrongSegParams:
         Least length in LD pixels.
     max_roughness : float
         Most roughness (relative spread of the contrast along the seg); a dark seg narrower
-        than the filter's ``narrow_px`` may be rougher by its ``narrow_roughness_factor``.
+        than the filter's ``roughness.narrow_px`` may be rougher by its ``roughness.narrow_factor``.
     max_width_m : float
         A seg measured this wide (metres) or wider is not strong (river banks, field margins).
     """
@@ -71,8 +71,8 @@ class StrongSegParams:
 def is_strong(seg: RoadSeg, p: StrongSegParams, sf: SemanticFilterParams, resolution_m: float) -> bool:
     """Whether `seg` (measured at `resolution_m` metres per pixel) is a clear, consistent, smooth line."""
     sc = seg.scores
-    narrow_dark = sc.polarity < 0 and sc.width_m / resolution_m < sf.narrow_px
-    bound = p.max_roughness * (sf.narrow_roughness_factor if narrow_dark else 1.0)
+    narrow_dark = sc.polarity < 0 and sc.width_m / resolution_m < sf.roughness.narrow_px
+    bound = p.max_roughness * (sf.roughness.narrow_factor if narrow_dark else 1.0)
     return (sc.snr >= p.min_snr and sc.contrast_consistency >= p.min_contrast_consistency
             and sc.length_px >= p.min_length_px and not sc.roughness > bound and sc.width_m < p.max_width_m)
 
@@ -98,7 +98,7 @@ class SegmentSet:
     width_m : (N,) ndarray of float
         Width the filter measured, metres; NaN unknown.
     one_sided : (N,) ndarray of bool
-        The filter found it not clearly two-sided (sidedness under ``clear_sidedness``).
+        The filter found it not clearly two-sided (sidedness under ``one_sided.clear_sidedness``).
     """
 
     rc: tuple[np.ndarray, ...]
@@ -178,5 +178,5 @@ def segment_set(ld: LDResult, *, strong: StrongSegParams, gap_filling: frozenset
         strong=[is_strong(s, strong, sf, res) for s in segs],
         weight=[c.snr * min(1.0, c.contrast_consistency) * c.length_px for c in sc],
         polarity=[c.polarity for c in sc], width_m=[c.width_m for c in sc],
-        one_sided=[c.sidedness < sf.clear_sidedness for c in sc],
+        one_sided=[c.sidedness < sf.one_sided.clear_sidedness for c in sc],
         candidates=rescuable, fillers=fillers)

@@ -1,92 +1,48 @@
-"""SF: split RPATHS at salient points and keep the segs that could be roads.
+"""SF: split RPATHS at salient points and keep the segs that could be roads (SRI report, Appendix 1 §4.3).
 
-The semantic filter (report Appendix 1 §4.3) "first partitions the path at
-its salient points" and then evaluates each *seg* "on an accept or reject
-basis" by four attributes: length/coherence, directional consistency (a
-histogram of the chain-code directions), smoothness (deviation from a
-best-fitting circular arc) and randomness (a weak measure of repeated
-structure). On their example 146 RPATHS with 9,517 pixels gave 65 segs with
-4,427 pixels.
+The filter "first partitions the path at its salient points" and then judges
+each *seg* "on an accept or reject basis". Its bounds are
+:class:`~delineate.core.roads.semantic_filter_params.SemanticFilterParams`,
+one group per test (pixels of the LD grid unless ``_m``; brightness in the LD
+stretch, 0–1).
 
-We compute those four, as the paper defines them, and add what the paper
-left to later stages but a road extractor at 2–8 m needs at once, measured on
-the image across the seg:
+The report's four attributes, as it defines them:
 
-* **width** — the full width at half contrast of the cross profile; a river
-  (20–40 m) is a wide line, not a road (``max_width_m``);
-* **sidedness** — a line stands out from *both* of its near sides (2.5–4 px
-  out); the second-derivative answer beside a step edge (field boundary,
-  river bank, forest edge) stands out from one side only and lies between
-  the two. The score is the contrast to the weaker side over the mean
-  contrast (1 for a symmetric line, ≤ 0 for a step; ``min_sidedness``). It
-  replaced the far-background asymmetry test (``max_asymmetry``, kept as a
-  loose guard) because a road beside a field edge or a forest has very
-  different far backgrounds but still two near sides. Measured on the segs
-  (4 m, 8 m tolerance) against the old test at 1.0: six rural scenes
-  0.794/0.903 → 0.815/0.884 (completeness/correctness), three Massachusetts
-  tiles 0.20/0.44, 0.20/0.71, 0.24/0.65 → 0.21/0.39, 0.39/0.81, 0.37/0.75;
-* **contrast consistency** — the share of the seg where the centre really
-  stands out from both sides with the detected polarity;
-* **repetition** — the paper's repeated structure, made concrete: the share
-  of the seg that has parallel MASK lines of the same polarity on *both*
-  sides within a few pixels, which is what field furrows and roof ridges
-  look like and a road (even beside another road) does not;
-* **water** — the SNL section of the report expects "non-road structures
-  (e.g., a river)" to get through the earlier filters, and they did: the
-  light strip of a river bank between the water and a dark forest is a
-  light line with two near sides, and the water of a 20 m river measures
-  under the width bound. Our addition: water is the darkest thing in a
-  scene (the LD pipeline stretches the image between its 0.5 and 99.5
-  percentiles, and open water lies at the bottom of that range), so we
-  measure the brightness of a band beside the seg on each side
-  (``water_band_m`` from the centre line) and of its centre. A light seg
-  whose darker side is water (under ``max_water_level``) while the other
-  side is land (``water_side_ratio`` times brighter; water on both sides
-  is a bridge deck), and a dark seg whose centre is water, are rejected.
-  On ten rural scenes at 4 m, ten of the eleven light bank segs the filter
-  kept had their water side at 0.03–0.06 and the other side 2.7–4.1 times
-  brighter, and the two river lines a centre of 0.01; of the 184 light
-  road-segs, the 1st percentile of the darker side was 0.107; one (47 m, at
-  0.04) is lost to the test, and no dark road-seg's centre was under 0.06.
-  The ratio keeps the light roads of dark scenes (the grid's dark blocks at
-  0.05–0.08, a mountain road in shade at 0.05 beside 0.10). Graph at 4 m,
-  balanced, 8 m tolerance:
-  rural 0.862/0.901 → 0.860/0.931 (river false positives 2.77 → 0.18 km),
-  held-out seeds 11–20 0.851/0.900 → 0.850/0.915, complete 0.891/0.704 →
-  0.890/0.754; grid and mountain scenes unchanged; Massachusetts at 2 m
-  complete (8 m) quality 0.163/0.406/0.150 → 0.174/0.406/0.151.
-* **texture** — our addition, where the image is at least twice as fine as
-  the LD grid: a hedgerow is a dark line as wide as a main road and, at
-  4 m, as smooth; at 2 m its crowns show. The brightness along the centre
-  line is read on the tile at twice the LD resolution, band-passed at
-  crown scale (σ 1.5–6 m) and its robust spread compared with a bound (in
-  the LD stretch) and with twice what the fine image's own pixel noise
-  would give (:func:`noise_texture`). Only dark segs of 100 m or more are
-  judged, so a canopy patch over a road (shorter) stays a candidate the
-  linker may extend a road along; a textured seg does not (held-out seeds:
-  0.889/0.927 → 0.889/0.929 against judging only segs that pass every other
-  test, the ten rural scenes unchanged);
-* **verges** — our addition, with the same finer image: along a road through
-  a forest the lit strip of grass between the dark asphalt and the trees is
-  a clean light line, the road itself hardly a line at all (it is as dark as
-  the forest's shadow). An accepted light seg in dark surroundings, not
-  clearly two-sided, with a dark dip 4–10 m out on one side that is smooth
-  at twice the resolution while the other side is mottled, is moved onto
-  that dip (``shift_px``). On ten rural scenes at 4 m such lines lay 8–9 m
-  from the road centre, just outside an 8 m tolerance; after the move
-  0.3–1.6 m.
+* **length** (``length``) and **coherence**;
+* **directional consistency** (``shape``): a histogram of the chain-code directions;
+* **smoothness** (``shape``): the RMS deviation from a best-fitting circular arc;
+* **randomness** (``repetition``): repeated structure, made concrete as the
+  share of the seg with parallel MASK lines of its polarity on *both* sides
+  (furrows, crop rows, roof ridges).
 
-A long seg is judged as a whole, and one stretch can sink it: a road that
-runs along a forest for part of its length stands out from one side only
-there, and 708 m of main road were rejected as an edge. A seg of at least
-``piece_min_px`` rejected only for reasons of that kind (:data:`PIECEWISE`:
-edge, roughness, inconsistent contrast) is judged again in pieces of at
-most ``piece_px``, and the pieces that pass are road-segs (ours: the paper
-judges a seg once).
+Ours, measured on the image across the seg, which a road extractor at 2–8 m
+needs at once where the report leaves it to later stages:
 
-Salient points are local maxima of the turning angle measured over
-``split_window_px`` of arc on each side (a robust stand-in for the
-Fischler–Wolf 1994 partitioning the paper cites).
+* **width** (``width``): the full width at half contrast of the cross profile;
+* **sidedness** (``edge``, ``one_sided``): a line stands out from both near
+  sides, a step edge (field boundary, bank, forest edge) from one only; the
+  score is the contrast to the weaker side over the mean contrast (1 for a
+  symmetric line, ≤ 0 for a step);
+* **contrast consistency** (``contrast``): the share of the seg whose centre
+  stands out from both sides with the seg's polarity;
+* **roughness** (``roughness``, ``track``): the spread of the brightness along
+  the centre line against its contrast (tree crowns, roofs, shadows);
+* **water** (``water``): the report expects "non-road structures (e.g., a
+  river)" to pass the earlier filters. Open water is the darkest thing in the
+  stretched scene, so a light seg with water on one side only (a bank) and a
+  dark seg whose centre is water are rejected;
+* **texture** (``texture``), where the image is at least twice as fine as the
+  LD grid: a long dark seg mottled at crown scale is a row of trees;
+* **verges** (``verge``, ``corridor``): along a road through a forest the lit
+  verge is the clean line and the asphalt hardly one; such a seg is moved onto
+  the smooth dark dip beside it.
+
+A long seg rejected only for a reason one stretch can cause alone
+(:data:`PIECEWISE`) is judged again in pieces (``pieces``; the report judges a
+seg once). Salient points are local maxima of the turning angle over
+``split.window_px`` of arc on each side, a robust stand-in for the
+Fischler–Wolf partitioning the report cites. Every rejection reason is a
+:class:`Rejection`.
 
 References
 ----------
@@ -112,6 +68,7 @@ from delineate.core.linework import arc_lengths
 from delineate.core.roads.line_mask import LineMask
 from delineate.core.roads.paths import RPath
 from delineate.core.roads.ragged import Polylines, grouped_mean, grouped_median
+from delineate.core.roads.semantic_filter_params import SemanticFilterParams
 
 __all__ = ["GAP_FILLING", "PIECEWISE", "RESCUABLE", "Rejection", "Seg", "SegScores", "SemanticFilterParams",
            "fills_gaps", "semantic_filter", "split_at_salient_points"]
@@ -174,257 +131,6 @@ def fills_gaps(reasons: Iterable[Rejection], filling: frozenset[Rejection] = GAP
     """
     why = set(reasons)
     return bool(why & filling) and why <= RESCUABLE | filling
-
-
-@dataclass(frozen=True)
-class SemanticFilterParams:
-    """Accept/reject bounds of the semantic filter (lengths in LD pixels unless ``_m``).
-
-    Attributes
-    ----------
-    split_turn_deg : float
-        A point where the path turns more than this over ``split_window_px``
-        on each side is salient and the path is split there.
-    split_window_px : float
-        Arc length on each side over which turning is measured.
-    min_length_px : float
-        Shorter segs are rejected as clutter (the paper's "very short").
-    sure_length_px : float
-        Longer segs skip the direction and smoothness tests (the paper's
-        "very long segments are typically accepted"); width, edge and
-        repetition tests still apply.
-    min_direction_consistency : float
-        Least share of chain-code steps in the best three adjacent of eight
-        direction bins.
-    max_arc_rms_px : float
-        Largest RMS deviation from the best-fitting circular arc (or line).
-    min_width_m, max_width_m : float
-        Width range of a road, in metres.
-    max_asymmetry : float
-        Largest |left − right background| / |centre − background| (a loose
-        guard; `min_sidedness` is the edge test).
-    corridor_min_ridges, corridor_min_far_texture, corridor_max_side : float
-        A forest road between lit verges: a dark seg whose verge ridges
-        (the brightest point 1–3 px out on each side) stand at least
-        `corridor_min_ridges` above the far sides (4–6 px out), which read
-        at twice the resolution are mottled (texture at least
-        `corridor_min_far_texture` on both) and dark (the brighter side band
-        under `corridor_max_side`), is a road although no darker than the
-        forest: the far-background tests ('too narrow', 'edge',
-        'inconsistent contrast', 'rough', 'one-sided and rough', 'repeated
-        structure') are waived. ``inf`` ridges (the default) turns it off;
-        the operating points set 0.1. Without the finer image it does not
-        apply. On ten rural scenes the main roads through forests were
-        lost whole (their verge lines are one-sided, their centre has no
-        contrast to the forest); the strip between two parallel light roads
-        has ridges too, but smooth far sides (texture 0.013–0.018 against
-        0.025–0.049 for forest roads).
-    asymmetry_waived_sidedness : float
-        A seg at least this two-sided (sidedness) is not held to
-        `max_asymmetry`: a frontage road 25 m beside a brighter main road
-        has that road in one far band (asymmetry 5–6), yet stands out from
-        both its near sides (sidedness 0.96–0.97). ``inf`` (the default)
-        never waives it; the operating points set 0.9.
-    min_sidedness : float
-        Least contrast to the weaker near side over the mean near contrast.
-    clear_sidedness, max_roughness_one_sided : float
-        A seg less two-sided than `clear_sidedness` must also be smoother
-        than `max_roughness_one_sided`: a tree row or hedge along a field
-        boundary is both (off by default; the conservative point sets it).
-    max_width_one_sided_dark_m : float
-        A dark seg less two-sided than `clear_sidedness` must also be
-        narrower than this (off by default; the balanced and conservative
-        points set 14 m): the dark band along a forest edge or a shadow is
-        wide and one-sided, a dark road stands out from both of its sides.
-        Of the accepted segs on ten rural scenes at 4 m, the dark ones under
-        a sidedness of 0.85 and 14 m or wider were 1.12 km off the roads and
-        0.09 km on them. Graph at ``balanced``: 0.872/0.928 → 0.875/0.939
-        (APLS 0.493 → 0.512), held-out seeds 0.874/0.905 → 0.874/0.908;
-        Massachusetts at 4 m quality 0.088/0.177/0.124 → 0.088/0.211/0.118.
-        Light lines are left alone: the same test on them took 0.62 km of
-        road for 0.84 km of the rest, and on Massachusetts the version for
-        both polarities halved the quality of tile 10228660 at 4 m.
-    min_contrast_consistency : float
-        Least share of cross profiles where the centre stands out from both
-        sides with the seg's polarity.
-    max_repetition : float
-        Largest share of the seg with parallel lines on both sides (furrows,
-        rows of crops). 0.35 rather than 0.5: rural road-segs at 4 m gained
-        0.4–0.9 points of correctness at no cost in completeness.
-    max_roughness : float
-        Largest band-passed brightness variation along the seg over its
-        contrast (a row of tree crowns is rough, a road surface is not).
-    max_roughness_long : float
-        The same bound for segs longer than `sure_length_px`.
-    max_roughness_light, max_roughness_light_long : float
-        The bounds for light lines. Dark lines are held stricter: the
-        line-like structures that are rough — tree rows, hedgerows, chains of
-        shadows — are dark, while a light road's surface carries cars,
-        markings and patches that a dark asphalt band at 4 m seldom shows.
-    roughness_band_m : (float, float)
-        The band (Gaussian σ, metres) of that variation.
-    narrow_px, narrow_roughness_factor : float
-        A seg narrower than `narrow_px` (LD pixels) may be this much rougher
-        (both roughness tests): its profile averages fewer pixels across,
-        so the sensor noise alone makes it look rougher. On six rural
-        scenes at 4 m this kept 0.807 → 0.827 of the reference in the segs
-        for 0.927 → 0.923 correctness; the Massachusetts tiles were unchanged.
-    narrow_dark_min_snr, narrow_dark_max_roughness, narrow_dark_px : float
-        A dark seg narrower than `narrow_dark_px` whose line response is strong
-        (mean SNR at least `narrow_dark_min_snr`), whose centre line is
-        smooth on the finer image (texture within the `max_texture` bound)
-        and whose roughness is at most `narrow_dark_max_roughness` is not
-        rejected as ``"rough"``: a 3–6 m track across a striped or patchy
-        field is one LD pixel wide, and the field's stripes and patches
-        crossing it make its contrast vary along it, while a tree row that
-        rough is mottled at crown scale and fails the texture bound. Ours,
-        not the paper's. Off (inf) unless the operating point sets it, and
-        only where the texture is measured (an image at least twice as fine
-        as LD). Among the segs rejected as rough only on 50 rural scenes at
-        4 m, the narrow, dark, smooth ones at SNR 3 or more lay 5.5 km on
-        roads and 0.19 km off them; under SNR 3 they lay 0.16 km on and
-        5.4 km off. `narrow_dark_px` 2.25 (a measured width up to 8 m at
-        4 m), a little wider than `narrow_px`: the rough-only segs of that
-        kind measured 8 m wide lay 2.4 km on roads and 0.4 km off, at 10 m
-        1.7 km on and 0.8 km off, at 12 m 0.1 km on and 3.0 km off. See
-        :func:`delineate.core.roads.job.operating_point` for what the graph gained.
-    profile_half_px : float
-        Half-length of the cross profiles.
-    max_water_level : float
-        Brightness (on the 0–1 stretch of the LD pipeline) under which a
-        band beside the seg, or a dark seg's centre, is water. 0 turns the
-        water test off.
-    water_side_ratio : float
-        A light seg beside water is a bank only when its other side is at
-        least this many times brighter than the water side. 2.2 rather
-        than 2.5: the light strip between a river and a forest has the dark
-        forest on its land side, 2.3–2.4 times the water (two banks of 290
-        and 180 m kept at 2.5, on seeds 12 and 35), while a mountain road
-        beside a shadowed slope measured 2.1 (lost at 2.0). At 4 m
-        ``balanced``, seeds 11–20 0.910/0.937 → 0.910/0.939 (quality 0.859
-        → 0.861, APLS 0.655 → 0.657), 50 scenes correctness 0.9393 →
-        0.9435 (quality 0.8661 → 0.8695, APLS 0.6520 → 0.6547, junctions
-        unchanged);
-        ``complete`` on the ten bench scenes quality 0.752 → 0.756; the
-        ten bench scenes at ``balanced`` and ``conservative``, the grids,
-        the mountain scenes and the Massachusetts tiles unchanged.
-    water_band_m : (float, float)
-        The band beside the seg, in metres from its centre line (at least
-        2 px from it at coarse resolutions).
-    max_texture, texture_noise_ratio : float
-        A dark seg at least ``texture_min_length_m`` long is a row of tree
-        crowns (``"textured"``) when the brightness along its centre line,
-        read on the image at twice the LD resolution and band-passed at crown
-        scale (``texture_band_m``), varies by more than `max_texture` of the
-        LD stretch *and* by more than `texture_noise_ratio` times what the
-        fine image's own pixel noise gives in the same measurement (so that
-        sensor noise alone never makes a seg textured); such a seg is not a
-        candidate the linker may extend a road along. Off (inf) unless the
-        operating point sets it, and only where the image is at least twice
-        as fine as the LD grid. See :func:`delineate.core.roads.job.operating_point` for the measurements.
-    verge_shift : bool
-        Move a lit verge onto the road beside it (``SegScores.shift_px``;
-        needs the finer image and a finite `max_texture`, see
-        :func:`_verge_shifts`): along a road through a forest the strip of
-        grass between the dark asphalt and the trees is lit on the sun's
-        side and is a cleaner light line than the road is a dark one.
-    verge_max_side, verge_max_sidedness, verge_dip_m, verge_smooth, verge_forest : float
-        Its bounds: the brighter side band of a candidate (dark
-        surroundings), its sidedness (not clearly two-sided), how far out
-        the road's dark centre may lie (metres), the texture under which
-        that side is a road surface and the texture over which the other
-        side is a forest (the operating points set it with `max_texture`;
-        see :func:`delineate.core.roads.job.operating_point`).
-    piece_px, piece_min_px : float
-        A seg of at least ``piece_min_px`` rejected only for
-        :data:`PIECEWISE` reasons is judged again in pieces of at most
-        ``piece_px`` (equal pieces); 0 turns this off. On 50 rural scenes
-        (seeds 1–50) at 4 m ``balanced``: 0.905/0.934 → 0.908/0.933,
-        quality 0.853 → 0.855, APLS 0.610 → 0.613, junctions 433 → 437 of
-        589 (seeds 1–20 unchanged; seed 27, where 708 m of main road along
-        a forest had been an edge, 0.879/0.959 → 0.927/0.970);
-        ``conservative`` quality 0.783 → 0.789, ``complete`` 0.738 → 0.740;
-        the ten bench scenes at 3 m correctness 0.859 → 0.856; mountain
-        quality 0.480 → 0.481, APLS 0.186 → 0.181; grid unchanged;
-        Massachusetts at 4 m, tile 10528795, quality 0.218 → 0.237, APLS
-        0.058 → 0.070 (correctness 0.734 → 0.689), the other tiles and 2 m
-        ``complete`` unchanged. It takes 1.05 times the LD → SF time of a
-        4096² rural scene (medians of three paired runs).
-    """
-
-    split_turn_deg: float = 40.0
-    split_window_px: float = 4.0
-    min_length_px: float = 10.0
-    sure_length_px: float = 60.0
-    min_direction_consistency: float = 0.75
-    max_arc_rms_px: float = 0.9
-    min_width_m: float = 2.0
-    max_width_m: float = 18.0
-    max_asymmetry: float = 3.0
-    asymmetry_waived_sidedness: float = math.inf
-    corridor_min_ridges: float = math.inf
-    corridor_min_far_texture: float = 0.025
-    corridor_max_side: float = 0.35
-    min_sidedness: float = 0.5
-    clear_sidedness: float = 0.85
-    max_roughness_one_sided: float = float("inf")
-    max_width_one_sided_dark_m: float = float("inf")
-    min_contrast_consistency: float = 0.5
-    max_repetition: float = 0.35
-    max_roughness: float = 0.05
-    max_roughness_long: float = 0.08
-    max_roughness_light: float = 0.12
-    max_roughness_light_long: float = 0.18
-    roughness_band_m: tuple[float, float] = (1.0, 8.0)
-    narrow_px: float = 1.75
-    narrow_roughness_factor: float = 1.6
-    narrow_dark_min_snr: float = float("inf")
-    narrow_dark_max_roughness: float = 0.35
-    narrow_dark_px: float = 2.25
-    profile_half_px: float = 8.0
-    max_water_level: float = 0.06
-    water_side_ratio: float = 2.2
-    water_band_m: tuple[float, float] = (6.0, 24.0)
-    max_texture: float = float("inf")
-    texture_noise_ratio: float = 2.0
-    texture_band_m: tuple[float, float] = (1.5, 6.0)
-    texture_min_length_m: float = 100.0
-    verge_shift: bool = True
-    verge_max_side: float = 0.25
-    verge_max_sidedness: float = 0.9
-    verge_dip_m: tuple[float, float] = (4.0, 10.0)
-    verge_smooth: float = 0.02
-    verge_forest: float = 0.03
-    piece_px: float = 100.0
-    piece_min_px: float = 120.0
-
-    def __post_init__(self) -> None:
-        if self.min_length_px <= 0 or self.sure_length_px < self.min_length_px:
-            raise InvalidParameterError("need 0 < min_length_px <= sure_length_px")
-        if not (0 <= self.piece_px < math.inf and 0 <= self.piece_min_px < math.inf):
-            raise InvalidParameterError(
-                f"need piece_px and piece_min_px >= 0 and finite, got {self.piece_px}, {self.piece_min_px}")
-        if not 0 < self.min_width_m < self.max_width_m:
-            raise InvalidParameterError("need 0 < min_width_m < max_width_m")
-        for name in ("min_direction_consistency", "min_contrast_consistency", "max_repetition"):
-            if not 0 <= getattr(self, name) <= 1:
-                raise InvalidParameterError(f"{name} must be in [0, 1]")
-        if not 0 <= self.water_band_m[0] < self.water_band_m[1]:
-            raise InvalidParameterError("need 0 <= water_band_m[0] < water_band_m[1]")
-        if self.max_water_level < 0 or self.water_side_ratio < 1:
-            raise InvalidParameterError("need max_water_level >= 0 and water_side_ratio >= 1")
-        if not (0 < self.verge_dip_m[0] < self.verge_dip_m[1] and self.verge_smooth >= 0
-                and self.verge_forest >= 0):
-            raise InvalidParameterError("need 0 < verge_dip_m[0] < verge_dip_m[1], verge_smooth >= 0 and "
-                                        "verge_forest >= 0")
-        if not (self.narrow_dark_min_snr >= 0 and self.narrow_dark_max_roughness >= 0
-                and self.narrow_dark_px >= 0):
-            raise InvalidParameterError(
-                "need narrow_dark_min_snr, narrow_dark_max_roughness and narrow_dark_px >= 0")
-        if not (self.max_texture > 0 and self.texture_noise_ratio >= 0 and self.texture_min_length_m >= 0
-                and 0 < self.texture_band_m[0] < self.texture_band_m[1]):
-            raise InvalidParameterError("need max_texture > 0, texture_noise_ratio >= 0, texture_min_length_m"
-                                        " >= 0 and 0 < texture_band_m[0] < texture_band_m[1]")
 
 
 @dataclass(frozen=True)
@@ -766,26 +472,25 @@ def _verge_shifts(rcs: list[np.ndarray], image: np.ndarray, fine: np.ndarray | N
     """Per seg: how far (px, along its normals) a lit verge line lies from the dark road beside it.
 
     A candidate is an accepted light seg in dark surroundings (its brighter
-    side band under ``verge_max_side``) that is not clearly two-sided (under
-    ``verge_max_sidedness``). On each side, the darkest point of its mean
-    cross profile ``verge_dip_m`` out must lie at least 0.05 below the line,
+    side band under ``verge.max_side``) that is not clearly two-sided (under
+    ``verge.max_sidedness``). On each side, the darkest point of its mean
+    cross profile ``verge.dip_m`` out must lie at least 0.05 below the line,
     and beyond it (up to 3 px farther) the profile must rise again (a dark
-    band, not a step into a dark area: without this, on Massachusetts tile
-    10228660 at 4 m quality fell 0.122 → 0.097) but not to the line's
-    brightness less 0.3 of that drop (a wide light road with two bright
-    edges has its other edge as bright). The road is the side whose dip, read at twice the
-    resolution, is smooth (texture under ``verge_smooth``) while the other
-    side's is mottled (over ``verge_forest``: the forest); the seg moves onto
+    band, not a step into a dark area) but not to the line's brightness
+    less 0.3 of that drop (a wide light road with two bright edges has its
+    other edge as bright). The road is the side whose dip, read at twice the
+    resolution, is smooth (texture under ``verge.smooth``) while the other
+    side's is mottled (over ``verge.forest``: the forest); the seg moves onto
     that dip. Without the finer image nothing moves.
     """
     out = np.zeros(len(rcs))
-    if fine is None or not np.isfinite(p.max_texture):
+    if fine is None or not np.isfinite(p.texture.max):
         return out
-    cand = np.flatnonzero(accepted & (b.polarity > 0) & (b.water[:, 1] < p.verge_max_side)
-                          & (b.sidedness < p.verge_max_sidedness))
+    cand = np.flatnonzero(accepted & (b.polarity > 0) & (b.water[:, 1] < p.verge.max_side)
+                          & (b.sidedness < p.verge.max_sidedness))
     if not len(cand):
         return out
-    lo, hi = (m / resolution_m for m in p.verge_dip_m)
+    lo, hi = (m / resolution_m for m in p.verge.dip_m)
     sub = Polylines.from_list([rcs[i] for i in cand])
     pts, normal, sid = sub.sample(1.0)
     offsets, vals = _profiles(image, pts, normal, np.ceil(hi + 3.0))
@@ -807,9 +512,9 @@ def _verge_shifts(rcs: list[np.ndarray], image: np.ndarray, fine: np.ndarray | N
         dips[:, m] = offsets[j_dip]
         ok[:, m] = (drop >= 0.05) & (far >= dip) & (far <= centre - 0.3 * drop)
     # the road is the smooth side (at twice the resolution), the forest the mottled one
-    tex = np.stack([_texture(sub, fine, resolution_m, p.texture_band_m, dips[:, m]) for m in (0, 1)], axis=1)
+    tex = np.stack([_texture(sub, fine, resolution_m, p.texture.band_m, dips[:, m]) for m in (0, 1)], axis=1)
     for m in (0, 1):
-        move = ok[:, m] & (tex[:, m] < p.verge_smooth) & (tex[:, 1 - m] > p.verge_forest)
+        move = ok[:, m] & (tex[:, m] < p.verge.smooth) & (tex[:, 1 - m] > p.verge.forest)
         out[cand[move]] = dips[move, m]
     return out
 
@@ -834,7 +539,7 @@ def _water(image: np.ndarray, pts: np.ndarray, normal: np.ndarray, sid: np.ndarr
 def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: float,
              p: SemanticFilterParams, fine: np.ndarray | None = None) -> _Batch:
     k = len(segs)
-    texture = _texture(segs, fine, resolution_m, p.texture_band_m) if fine is not None else np.full(k, np.nan)
+    texture = _texture(segs, fine, resolution_m, p.texture.band_m) if fine is not None else np.full(k, np.nan)
     h, w = lm.mask.shape
     lid = segs.line_of_point
     ri = np.clip(np.round(segs.points[:, 0]).astype(int), 0, h - 1)
@@ -842,15 +547,15 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
     polarity = np.where(np.bincount(lid, weights=lm.polarity[ri, ci], minlength=k) >= 0, 1, -1)
     snr = grouped_mean(lm.snr[ri, ci].astype(float), lid, k)
     pts, normal, sid = segs.sample(2.0)
-    half = max(p.profile_half_px, p.max_width_m / resolution_m / 2 + 3)
+    half = max(p.profile_half_px, p.width.max_m / resolution_m / 2 + 3)
     offsets, values = _profiles(image, pts, normal, half)
     xs = _cross_section(offsets, values, polarity[sid].astype(float))
     corridor = _corridor(offsets, values, sid, k)
-    corridor[:, 2] = _far_texture(segs, fine, resolution_m, p.texture_band_m,
-                                  (polarity < 0) & (corridor[:, 1] >= p.corridor_min_ridges))
+    corridor[:, 2] = _far_texture(segs, fine, resolution_m, p.texture.band_m,
+                                  (polarity < 0) & (corridor[:, 1] >= p.corridor.min_ridges))
     contrast = grouped_median(xs["contrast"], sid, k)
     stands_out = (xs["contrast"] > np.maximum(1e-6, 0.25 * np.abs(contrast[sid]))) \
-        & (xs["asym"] <= 2 * p.max_asymmetry)
+        & (xs["asym"] <= 2 * p.edge.max_asymmetry)
     spread = grouped_median(np.abs(xs["contrast"] - contrast[sid]), sid, k) * 1.4826
     width_m = grouped_median(xs["width"], sid, k) * resolution_m
     return _Batch(
@@ -862,12 +567,12 @@ def _measure(segs: Polylines, image: np.ndarray, lm: LineMask, resolution_m: flo
         contrast=contrast,
         consistency=grouped_mean(stands_out.astype(float), sid, k),
         uniformity=spread / np.maximum(np.abs(contrast), 1e-6),
-        roughness=_roughness(segs, image, width_m / resolution_m, contrast, resolution_m, p.roughness_band_m),
+        roughness=_roughness(segs, image, width_m / resolution_m, contrast, resolution_m, p.roughness.band_m),
         sidedness=grouped_median(xs["sided"], sid, k),
         repetition=grouped_mean(_repetition(lm, pts, normal, polarity[sid]).astype(float), sid, k),
         polarity=polarity,
         snr=snr,
-        water=_water(image, pts, normal, sid, k, resolution_m, p.water_band_m),
+        water=_water(image, pts, normal, sid, k, resolution_m, p.water.band_m),
         texture=texture,
         corridor=corridor,
     )
@@ -928,49 +633,51 @@ _CORRIDOR_WAIVES = frozenset({Rejection.TOO_NARROW, Rejection.EDGE, Rejection.IN
 
 def _verdicts(b: _Batch, p: SemanticFilterParams, cut: np.ndarray,
               resolution_m: float, texture_floor: float = 0.0) -> list[tuple[Rejection, ...]]:
-    short_ok = b.length >= p.sure_length_px
-    slack = np.where(b.width_m / resolution_m < p.narrow_px, p.narrow_roughness_factor, 1.0)
+    short_ok = b.length >= p.length.sure_px
+    slack = np.where(b.width_m / resolution_m < p.roughness.narrow_px, p.roughness.narrow_factor, 1.0)
     tests = [
-        (Rejection.SHORT, (b.length < p.min_length_px) & ~(cut & (b.length >= 3))),
-        (Rejection.TOO_WIDE, b.width_m > p.max_width_m),
-        (Rejection.TOO_NARROW, b.width_m < p.min_width_m),
-        (Rejection.EDGE, ((b.asymmetry > p.max_asymmetry) & ~(b.sidedness >= p.asymmetry_waived_sidedness))
-         | ~(b.sidedness >= p.min_sidedness)),
-        (Rejection.INCONSISTENT_CONTRAST, (b.contrast <= 0) | (b.consistency < p.min_contrast_consistency)),
-        (Rejection.REPEATED_STRUCTURE, b.repetition > p.max_repetition),
+        (Rejection.SHORT, (b.length < p.length.min_px) & ~(cut & (b.length >= 3))),
+        (Rejection.TOO_WIDE, b.width_m > p.width.max_m),
+        (Rejection.TOO_NARROW, b.width_m < p.width.min_m),
+        (Rejection.EDGE, ((b.asymmetry > p.edge.max_asymmetry)
+                          & ~(b.sidedness >= p.edge.asymmetry_waived_sidedness))
+         | ~(b.sidedness >= p.edge.min_sidedness)),
+        (Rejection.INCONSISTENT_CONTRAST, (b.contrast <= 0) | (b.consistency < p.contrast.min_consistency)),
+        (Rejection.REPEATED_STRUCTURE, b.repetition > p.repetition.max),
         # a light line with water on one side only (a bank; both sides: a bridge), or water itself
-        (Rejection.WATER, ((b.polarity > 0) & (b.water[:, 0] < p.max_water_level)
-                   & (b.water[:, 1] >= p.water_side_ratio * b.water[:, 0])
-                   & (b.water[:, 1] >= p.max_water_level))
-         | ((b.polarity < 0) & (b.water[:, 2] < p.max_water_level))),
+        (Rejection.WATER, ((b.polarity > 0) & (b.water[:, 0] < p.water.max_level)
+                   & (b.water[:, 1] >= p.water.side_ratio * b.water[:, 0])
+                   & (b.water[:, 1] >= p.water.max_level))
+         | ((b.polarity < 0) & (b.water[:, 2] < p.water.max_level))),
         (Rejection.ONE_SIDED_AND_ROUGH,
-         (b.sidedness < p.clear_sidedness) & (b.roughness > p.max_roughness_one_sided * slack)),
+         (b.sidedness < p.one_sided.clear_sidedness) & (b.roughness > p.one_sided.max_roughness * slack)),
         (Rejection.ONE_SIDED_AND_WIDE,
-         (b.polarity < 0) & (b.sidedness < p.clear_sidedness) & (b.width_m >= p.max_width_one_sided_dark_m)),
+         (b.polarity < 0) & (b.sidedness < p.one_sided.clear_sidedness)
+         & (b.width_m >= p.one_sided.max_width_dark_m)),
         (Rejection.ROUGH, b.roughness > slack * np.where(
-            b.polarity > 0, np.where(short_ok, p.max_roughness_light_long, p.max_roughness_light),
-            np.where(short_ok, p.max_roughness_long, p.max_roughness))),
-        (Rejection.NO_CONSISTENT_DIRECTION, ~short_ok & (b.direction < p.min_direction_consistency)),
-        (Rejection.NOT_SMOOTH, ~short_ok & (b.arc_rms > p.max_arc_rms_px)),
+            b.polarity > 0, np.where(short_ok, p.roughness.max_light_long, p.roughness.max_light),
+            np.where(short_ok, p.roughness.max_long, p.roughness.max))),
+        (Rejection.NO_CONSISTENT_DIRECTION, ~short_ok & (b.direction < p.shape.min_direction_consistency)),
+        (Rejection.NOT_SMOOTH, ~short_ok & (b.arc_rms > p.shape.max_arc_rms_px)),
     ]
     failed = np.stack([t for _, t in tests], axis=1)
     names = [n for n, _ in tests]
     # a one-pixel track across a striped field: strong, smooth at crown scale, rough only in contrast
     # (NaN texture, where it is not measured, never waives)
-    track = ((b.polarity < 0) & (b.width_m / resolution_m < p.narrow_dark_px)
-             & (b.snr >= p.narrow_dark_min_snr) & (b.roughness <= p.narrow_dark_max_roughness)
-             & (b.texture <= max(p.max_texture, texture_floor)))
+    track = ((b.polarity < 0) & (b.width_m / resolution_m < p.track.max_width_px)
+             & (b.snr >= p.track.min_snr) & (b.roughness <= p.track.max_roughness)
+             & (b.texture <= max(p.texture.max, texture_floor)))
     failed[track, names.index(Rejection.ROUGH)] = False
     # a row of tree crowns: dark, long and mottled at crown scale well above the noise; a
     # textured seg is not a candidate the linker may extend a road along (a canopy patch over
     # a road is shorter than texture_min_length_m)
-    textured = ((b.polarity < 0) & (b.texture > max(p.max_texture, texture_floor))
-                & (b.length * resolution_m >= p.texture_min_length_m))
+    textured = ((b.polarity < 0) & (b.texture > max(p.texture.max, texture_floor))
+                & (b.length * resolution_m >= p.texture.min_length_m))
     failed = np.column_stack([failed, textured])
     names.append(Rejection.TEXTURED)
     # a dark road between lit verges in a forest: darker than its verges, not than the forest
-    corridor = ((b.polarity < 0) & (b.corridor[:, 1] >= p.corridor_min_ridges)
-                & (b.corridor[:, 2] >= p.corridor_min_far_texture) & (b.water[:, 1] < p.corridor_max_side))
+    corridor = ((b.polarity < 0) & (b.corridor[:, 1] >= p.corridor.min_ridges)
+                & (b.corridor[:, 2] >= p.corridor.min_far_texture) & (b.water[:, 1] < p.corridor.max_side))
     waived = np.array([n in _CORRIDOR_WAIVES for n in names])
     failed[corridor[:, None] & waived[None, :]] = False
     return [tuple(names[j] for j in np.flatnonzero(row)) for row in failed]
@@ -1002,7 +709,7 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
         test does not apply.
     fine_noise : float
         The pixel noise (σ) of `fine`: a seg is only textured above
-        ``texture_noise_ratio`` × what that noise alone would score.
+        ``texture.noise_ratio`` × what that noise alone would score.
 
     Returns
     -------
@@ -1031,19 +738,19 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
     if not usable:
         return []
     lines = Polylines.from_list(usable)
-    segs = lines.split(_salient_cuts(lines, p.split_turn_deg, p.split_window_px))
+    segs = lines.split(_salient_cuts(lines, p.split.turn_deg, p.split.window_px))
     segs = Polylines.from_list([a for a in segs.to_list() if len(a) >= 2])
     if not len(segs):
         return []
     image = np.asarray(image, dtype=np.float32)
     fine = None if fine is None else np.asarray(fine, dtype=np.float32)
     b = _measure(segs, image, lm, resolution_m, p, fine)
-    floor = p.texture_noise_ratio * fine_noise * noise_texture(resolution_m, p.texture_band_m) \
+    floor = p.texture.noise_ratio * fine_noise * noise_texture(resolution_m, p.texture.band_m) \
         if fine is not None and fine_noise > 0 else 0.0
     reasons = _verdicts(b, p, _cut_by_border(segs, image_box), resolution_m, floor)
     rcs = segs.to_list()
     shifts = _verge_shifts(rcs, image, fine, b, np.array([not r for r in reasons]), resolution_m, p) \
-        if p.verge_shift else np.zeros(len(rcs))
+        if p.verge.shift else np.zeros(len(rcs))
     out = []
     for i, rc in enumerate(rcs):
         if shifts[i]:
@@ -1063,15 +770,15 @@ def semantic_filter(paths: list[RPath], image: np.ndarray, lm: LineMask, *, reso
             corridor=float(b.corridor[i, 0]), corridor_ridges=float(b.corridor[i, 1]),
             corridor_far_texture=float(b.corridor[i, 2]))
         out.append(Seg(rc=rc.copy(), scores=scores, accepted=not reasons[i], reasons=reasons[i]))
-    if p.piece_px > 0:
-        again = [i for i, q in enumerate(out) if not q.accepted and q.scores.length_px >= p.piece_min_px
+    if p.pieces.max_px > 0:
+        again = [i for i, q in enumerate(out) if not q.accepted and q.scores.length_px >= p.pieces.min_seg_px
                  and set(q.reasons) <= PIECEWISE]
         if again:
             pieces = [RPath(np.zeros(len(piece), np.int64), piece)
-                      for i in again for piece in _pieces(out[i].rc, p.piece_px)]
+                      for i in again for piece in _pieces(out[i].rc, p.pieces.max_px)]
             redone = semantic_filter(pieces, image, lm, resolution_m=resolution_m,
-                                     params=replace(p, piece_px=0.0), image_box=image_box, fine=fine,
-                                     fine_noise=fine_noise)
+                                     params=replace(p, pieces=replace(p.pieces, max_px=0.0)),
+                                     image_box=image_box, fine=fine, fine_noise=fine_noise)
             gone = set(again)
             out = [q for i, q in enumerate(out) if i not in gone] + redone
     return out

@@ -245,6 +245,6 @@ def test_report_at_an_operating_point_with_unbounded_parameters(tmp_path, scene,
     report = json.loads(rep.read_text())  # strict JSON: no Infinity / NaN tokens
     member = json.loads(out.read_text())["delineate"]
     sf = report["parameters"]["ld"]["sf"] if stage == "graph" else report["parameters"]["sf"]
-    assert sf["narrow_dark_min_snr"] is None  # infinite: off at `complete`
+    assert sf["track"]["min_snr"] is None  # infinite: off at `complete`
     assert report["parameters"] == member["parameters"]
     assert "Infinity" not in rep.read_text() and "NaN" not in rep.read_text()

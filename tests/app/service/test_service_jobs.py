@@ -84,7 +84,7 @@ def test_road_job_at_complete_reports_its_unbounded_parameters_as_null(server, s
         results = c.get(f"/jobs/{status['jobID']}/results").json()
     report, member = results["report"], results["roads"]["delineate"]
     assert report["operating_point"] == "complete"
-    assert report["parameters"]["ld"]["sf"]["narrow_dark_min_snr"] is None
+    assert report["parameters"]["ld"]["sf"]["track"]["min_snr"] is None
     assert report["parameters"] == member["parameters"]
 
 

@@ -127,7 +127,7 @@ def test_tree_rows_of_a_rural_scene_rejected_as_textured_roads_kept(tmp_path):
     generate_scene(tmp_path / "s", seed=3, kind="rural", size=1024, resolution=2.0)
     image = tmp_path / "s" / "image.tif"
     on = operating_point("balanced", resolution_m=4.0).ld
-    off = replace(on, sf=replace(on.sf, max_texture=float("inf")))
+    off = replace(on, sf=replace(on.sf, texture=replace(on.sf.texture, max=float("inf"))))
     assert fine_texture_applies(image, on)
     assert not fine_texture_applies(image, off)
     assert not fine_texture_applies(image, replace(on, resolution_m=2.0))  # no image twice as fine
@@ -158,7 +158,8 @@ def test_lit_verges_of_a_rural_scene_move_onto_their_roads(tmp_path):
     on = operating_point("balanced", resolution_m=4.0).ld
     result = delineate_segments(image, params=on)
     moved = result.segments
-    kept = delineate_segments(image, params=replace(on, sf=replace(on.sf, verge_shift=False))).segments
+    still = replace(on, sf=replace(on.sf, verge=replace(on.sf.verge, shift=False)))
+    kept = delineate_segments(image, params=still).segments
     assert len(moved) == len(kept)
     ref = read_lines(tmp_path / "s" / "reference.geojson")
     road = shapely.union_all(reproject(ref.geometries, ref.crs, result.grid.crs))

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.params import with_overrides
 from delineate.core.roads.line_mask import line_mask
 from delineate.core.roads.mst import spanning_forest
 from delineate.core.roads.paths import RPath, parse_paths
@@ -22,12 +23,17 @@ from delineate.core.roads.semantic_filter import (
 )
 
 
+def _params(**groups):
+    """SemanticFilterParams with overrides by group: ``_params(water={"max_level": 0.0})``."""
+    return with_overrides(SemanticFilterParams(), groups)
+
+
 def _run(img, **kw):
     lm = line_mask(img)
     f = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity)
     rc = f.points + lm.offset[:, f.points[:, 0], f.points[:, 1]].T
     paths = parse_paths(f, rc=rc, intensity=img[f.points[:, 0], f.points[:, 1]])
-    return semantic_filter(paths, img, lm, resolution_m=4.0, params=SemanticFilterParams(**kw)), lm
+    return semantic_filter(paths, img, lm, resolution_m=4.0, params=_params(**kw)), lm
 
 
 def _background(shape, seed=0, noise=0.015):
@@ -94,7 +100,7 @@ def test_river_bank_rejected_as_water_and_road_in_forest_kept():
     assert bank[0].scores.water_other_side > 2.5 * bank[0].scores.water_side
     assert road and any(s.accepted for s in road) and all(Rejection.WATER not in s.reasons for s in road)
     # the test is what rejects the bank: without it the bank is a road
-    segs, _ = _run(img, max_water_level=0.0)
+    segs, _ = _run(img, water={"max_level": 0.0})
     assert any(s.accepted for s in _near(segs, 118))
 
 
@@ -112,7 +118,7 @@ def test_bank_beside_a_dark_forest_is_water_a_road_by_a_shadow_is_not(dark, land
     assert (ratio > 2.2) is bank
     assert all((Rejection.WATER in s.reasons) is bank for s in line)
     # the earlier bound of 2.5 kept both
-    assert all(Rejection.WATER not in s.reasons for s in _near(_run(img, water_side_ratio=2.5)[0], 118))
+    assert all(Rejection.WATER not in s.reasons for s in _near(_run(img, water={"side_ratio": 2.5})[0], 118))
 
 
 def test_light_road_between_dark_fields_is_not_a_bank():
@@ -147,16 +153,16 @@ def test_water_line_rejected_but_asphalt_and_a_bridge_kept():
 
 
 def test_bad_verge_bounds_refused():
-    for bad in ({"verge_dip_m": (10.0, 4.0)}, {"verge_smooth": -0.01}, {"verge_forest": -0.01}):
+    for bad in ({"dip_m": (10.0, 4.0)}, {"smooth": -0.01}, {"forest": -0.01}):
         with pytest.raises(InvalidParameterError, match="verge"):
-            SemanticFilterParams(**bad)
+            _params(verge=bad)
 
 
 def test_bad_water_band_refused():
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(water_band_m=(10.0, 5.0))
+        _params(water={"band_m": (10.0, 5.0)})
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(water_side_ratio=0.5)
+        _params(water={"side_ratio": 0.5})
 
 
 def test_dark_wide_one_sided_band_rejected_when_asked():
@@ -166,7 +172,7 @@ def test_dark_wide_one_sided_band_rejected_when_asked():
     img[np.broadcast_to((yy >= 48) & (yy < 52), img.shape)] = 0.2  # the dark band (4 px)
     img[np.broadcast_to(yy >= 52, img.shape)] -= 0.1  # the darker side beyond it
     img -= 0.25 * (np.abs(yy - 150) < 2.0)  # a dark 16 m road with a field on both sides
-    segs, _ = _run(img, max_width_one_sided_dark_m=14.0)
+    segs, _ = _run(img, one_sided={"max_width_dark_m": 14.0})
     band, road = _near(segs, 50), _near(segs, 150)
     assert band and all(Rejection.ONE_SIDED_AND_WIDE in s.reasons for s in band)
     assert band[0].scores.sidedness < 0.85 and band[0].scores.width_m >= 14
@@ -206,7 +212,7 @@ def test_road_along_a_field_edge_kept():
     road = [s for s in segs if abs(np.median(s.rc[:, 0]) - 40) < 1.5]
     assert sum(s.scores.length_px for s in road if s.accepted) > 250
     assert all(s.scores.sidedness > 0.5 for s in road if s.accepted)
-    old, _ = _run(img, max_asymmetry=1.0, min_sidedness=-np.inf)
+    old, _ = _run(img, edge={"max_asymmetry": 1.0, "min_sidedness": -np.inf})
     assert sum(s.scores.length_px for s in old if s.accepted and abs(np.median(s.rc[:, 0]) - 40) < 1.5) < 100
 
 
@@ -218,7 +224,7 @@ def test_a_frontage_road_beside_a_brighter_road_is_not_an_edge_when_clearly_two_
     yy = np.arange(140)[:, None]
     img += 0.25 * (np.abs(yy - 50) < 1.25)  # the frontage road, 10 m
     img += 0.35 * (np.abs(yy - 57) < 1.5)  # the main road, 12 m
-    segs, _ = _run(img, asymmetry_waived_sidedness=waived)
+    segs, _ = _run(img, edge={"asymmetry_waived_sidedness": waived})
     frontage = _near(segs, 50)
     assert frontage and all(s.scores.asymmetry > 3.0 and s.scores.sidedness > 0.9 for s in frontage)
     assert (sum(s.scores.length_px for s in frontage if s.accepted) > 250) == accepted
@@ -228,7 +234,7 @@ def test_a_frontage_road_beside_a_brighter_road_is_not_an_edge_when_clearly_two_
 def test_a_step_edge_stays_an_edge_with_the_asymmetry_waived():
     img = _background((120, 200))
     img[60:] += 0.3
-    segs, _ = _run(img, asymmetry_waived_sidedness=0.9)
+    segs, _ = _run(img, edge={"asymmetry_waived_sidedness": 0.9})
     assert not any(s.accepted and abs(np.median(s.rc[:, 0]) - 60) < 4 for s in segs)
 
 
@@ -250,7 +256,7 @@ def test_rough_line_along_a_field_boundary_rejected_when_asked():
         return [s for s in segs if abs(np.median(s.rc[:, 0]) - row) < 3 and s.scores.length_px > 20]
     loose, _ = _run(img)
     assert any(s.accepted for s in on(loose, 59.5))
-    strict, _ = _run(img, max_roughness_one_sided=0.08)
+    strict, _ = _run(img, one_sided={"max_roughness": 0.08})
     hedge = on(strict, 59.5)
     assert hedge and not any(s.accepted for s in hedge)
     assert all(Rejection.ONE_SIDED_AND_ROUGH in s.reasons for s in hedge)
@@ -265,12 +271,12 @@ def test_narrow_noisy_road_kept_by_the_narrow_slack():
 
     def road(segs):
         return [s for s in segs if abs(np.median(s.rc[:, 0]) - 60.3) < 1.5 and s.scores.length_px > 20]
-    strict, _ = _run(img, narrow_roughness_factor=1.0)
+    strict, _ = _run(img, roughness={"narrow_factor": 1.0})
     assert road(strict) and not any(s.accepted for s in road(strict))
     assert all(Rejection.ROUGH in s.reasons for s in road(strict))
     kept, _ = _run(img)
     assert sum(s.scores.length_px for s in road(kept) if s.accepted) > 250
-    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px for s in road(kept))
+    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().roughness.narrow_px for s in road(kept))
 
 
 def test_short_and_rough_segs_rejected():
@@ -292,7 +298,7 @@ def test_empty_and_bad_inputs():
     with pytest.raises(InvalidParameterError):
         semantic_filter([], img, lm, resolution_m=0)
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(min_width_m=20, max_width_m=10)
+        _params(width={"min_m": 20, "max_m": 10})
 
 
 def test_inputs_not_modified():
@@ -311,7 +317,7 @@ def _run_fine(img, fine, fine_noise=0.0, **kw):
     f = spanning_forest(lm.mask, tangent=lm.tangent, polarity=lm.polarity)
     rc = f.points + lm.offset[:, f.points[:, 0], f.points[:, 1]].T
     paths = parse_paths(f, rc=rc, intensity=img[f.points[:, 0], f.points[:, 1]])
-    return semantic_filter(paths, img, lm, resolution_m=4.0, params=SemanticFilterParams(**kw),
+    return semantic_filter(paths, img, lm, resolution_m=4.0, params=_params(**kw),
                            fine=fine, fine_noise=fine_noise)
 
 
@@ -351,18 +357,18 @@ def _line(segs, row):
 
 def test_dark_crown_row_rejected_as_textured_on_the_finer_image():
     img, fine = _crown_scene()
-    segs = _run_fine(img, fine, max_texture=0.03)
+    segs = _run_fine(img, fine, texture={"max": 0.03})
     row = _line(segs, 40)
     assert row and all(s.reasons == (Rejection.TEXTURED,) for s in row)
     assert all(s.scores.texture > 0.03 for s in row)
     for r in (100, 140):  # the smooth dark road, and light crowns (light lines are not vegetation)
         assert _line(segs, r) and all(s.accepted for s in _line(segs, r))
     # without the finer image, or with the test off, all three lines are kept
-    for segs in (_run_fine(img, None, max_texture=0.03), _run_fine(img, fine)):
+    for segs in (_run_fine(img, None, texture={"max": 0.03}), _run_fine(img, fine)):
         assert all(s.accepted for r in (40, 100, 140) for s in _line(segs, r))
-    assert all(np.isnan(s.scores.texture) for s in _run_fine(img, None, max_texture=0.03))
-    # a row shorter than texture_min_length_m is not judged (a canopy patch over a road)
-    short = _run_fine(img, fine, max_texture=0.03, texture_min_length_m=1300)
+    assert all(np.isnan(s.scores.texture) for s in _run_fine(img, None, texture={"max": 0.03}))
+    # a row shorter than texture.min_length_m is not judged (a canopy patch over a road)
+    short = _run_fine(img, fine, texture={"max": 0.03, "min_length_m": 1300})
     assert all(s.accepted for s in _line(short, 40))
 
 
@@ -370,10 +376,10 @@ def test_pixel_noise_alone_does_not_make_a_road_textured():
     img, _ = _crown_scene()
     noisy = np.kron(img, np.ones((2, 2), np.float32)) \
         + np.random.default_rng(5).normal(0, 0.12, (320, 600)).astype(np.float32)
-    road = _line(_run_fine(img, noisy, max_texture=0.03), 100)
+    road = _line(_run_fine(img, noisy, texture={"max": 0.03}), 100)
     assert road and all(s.scores.texture > 0.03 for s in road)  # the noise alone reaches the bound...
     assert all(s.reasons == (Rejection.TEXTURED,) for s in road)
-    kept = _line(_run_fine(img, noisy, fine_noise=0.12, max_texture=0.03), 100)
+    kept = _line(_run_fine(img, noisy, fine_noise=0.12, texture={"max": 0.03}), 100)
     assert kept and all(s.accepted for s in kept)  # ...but not twice what the noise level predicts
 
 
@@ -389,32 +395,32 @@ def _striped_track(half_px=0.6):
 
 def test_narrow_dark_track_across_stripes_is_not_rough_a_crown_row_or_a_wide_line_is():
     img, fine = _striped_track()
-    plain = _run_fine(img, fine, max_texture=0.025)
+    plain = _run_fine(img, fine, texture={"max": 0.025})
     track = _line(plain, 40)
     assert track and all(s.reasons == (Rejection.ROUGH,) for s in track)
-    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().narrow_px and s.scores.snr > 3.0
+    assert all(s.scores.width_m / 4.0 < SemanticFilterParams().roughness.narrow_px and s.scores.snr > 3.0
                and s.scores.texture < 0.025 for s in track)
     assert _line(plain, 100) and all(s.accepted for s in _line(plain, 100))
-    kept = _line(_run_fine(img, fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    kept = _line(_run_fine(img, fine, texture={"max": 0.025}, track={"min_snr": 3.0}), 40)
     assert kept and all(s.accepted for s in kept) and sum(s.scores.length_px for s in kept) > 250
     # not when its line response is weaker than the bound, nor beyond the roughness bound
-    for kw in ({"narrow_dark_min_snr": 20.0}, {"narrow_dark_min_snr": 3.0, "narrow_dark_max_roughness": 0.2}):
-        segs = _line(_run_fine(img, fine, max_texture=0.025, **kw), 40)
+    for track in ({"min_snr": 20.0}, {"min_snr": 3.0, "max_roughness": 0.2}):
+        segs = _line(_run_fine(img, fine, texture={"max": 0.025}, track=track), 40)
         assert all(Rejection.ROUGH in s.reasons for s in segs)
     # not without the finer image (no texture measured) ...
-    assert all(Rejection.ROUGH in s.reasons for s in _line(_run_fine(img, None, max_texture=0.025,
-                                                             narrow_dark_min_snr=3.0), 40))
+    assert all(Rejection.ROUGH in s.reasons for s in _line(_run_fine(img, None, texture={"max": 0.025},
+                                                             track={"min_snr": 3.0}), 40))
     # ... nor when that image shows crowns along it, nor for a 12 m line
-    row = _line(_run_fine(img, fine + _crowns(40), max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    row = _line(_run_fine(img, fine + _crowns(40), texture={"max": 0.025}, track={"min_snr": 3.0}), 40)
     assert row and all(Rejection.ROUGH in s.reasons and Rejection.TEXTURED in s.reasons for s in row)
-    two, two_fine = _striped_track(half_px=1.0)  # 2 px: measured 8 m, a little wider than narrow_px
-    row = _line(_run_fine(two, two_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    two, two_fine = _striped_track(half_px=1.0)  # 2 px: measured 8 m, a little wider than roughness.narrow_px
+    row = _line(_run_fine(two, two_fine, texture={"max": 0.025}, track={"min_snr": 3.0}), 40)
     assert row and all(s.accepted and s.scores.width_m == pytest.approx(8.0) for s in row)
     wide, wide_fine = _striped_track(half_px=1.6)
-    row = _line(_run_fine(wide, wide_fine, max_texture=0.025, narrow_dark_min_snr=3.0), 40)
+    row = _line(_run_fine(wide, wide_fine, texture={"max": 0.025}, track={"min_snr": 3.0}), 40)
     assert row and all(s.reasons == (Rejection.ROUGH,) and s.scores.width_m >= 8.0 for s in row)
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(narrow_dark_min_snr=-1.0)
+        _params(track={"min_snr": -1.0})
 
 
 def test_fine_image_must_be_twice_the_image():
@@ -425,9 +431,9 @@ def test_fine_image_must_be_twice_the_image():
                         resolution_m=4.0,
                         fine=np.zeros((60, 100), np.float32))
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(max_texture=0)
+        _params(texture={"max": 0})
     with pytest.raises(InvalidParameterError):
-        SemanticFilterParams(texture_band_m=(6.0, 1.5))
+        _params(texture={"band_m": (6.0, 1.5)})
 
 
 #: Mean cross profile (LD px → stretch) of a lit verge between a forest (negative side) and a
@@ -452,15 +458,15 @@ def _verge_scene(mottled_forest=True, mottled_road=False):
 
 def test_a_lit_verge_moves_onto_the_smooth_dark_road_beside_it():
     img, fine = _verge_scene()
-    verge = [s for s in _run_fine(img, fine, max_texture=0.03)
+    verge = [s for s in _run_fine(img, fine, texture={"max": 0.03})
              if s.accepted and s.scores.polarity > 0 and s.scores.length_px > 250]
     assert verge and all(1.5 <= s.scores.shift_px <= 2.5 for s in verge)
     assert all(abs(np.median(s.rc[:, 0]) - 62) < 0.6 for s in verge)  # on the road's dark centre
     # not when both sides are mottled (a light line between two stands), without the finer image,
     # without the texture test, or when asked not to
-    for segs in (_run_fine(*_verge_scene(mottled_road=True), max_texture=0.03),
-                 _run_fine(img, None, max_texture=0.03), _run_fine(img, fine),
-                 _run_fine(img, fine, max_texture=0.03, verge_shift=False)):
+    for segs in (_run_fine(*_verge_scene(mottled_road=True), texture={"max": 0.03}),
+                 _run_fine(img, None, texture={"max": 0.03}), _run_fine(img, fine),
+                 _run_fine(img, fine, texture={"max": 0.03}, verge={"shift": False})):
         light = [s for s in segs if s.accepted and s.scores.polarity > 0 and s.scores.length_px > 250]
         assert light and all(s.scores.shift_px == 0 and abs(np.median(s.rc[:, 0]) - 60) < 0.6 for s in light)
 
@@ -487,11 +493,11 @@ def _road_at(segs, row=80):
 
 def test_a_dark_road_between_lit_verges_in_a_forest_is_a_corridor():
     img, fine = _corridor_scene()
-    road = _road_at(_run_fine(img, fine, max_texture=0.03, corridor_min_ridges=0.1))
+    road = _road_at(_run_fine(img, fine, texture={"max": 0.03}, corridor={"min_ridges": 0.1}))
     assert road and all(s.accepted for s in road)
     assert all(s.scores.corridor_ridges > 0.2 and s.scores.corridor_far_texture > 0.025 for s in road)
     # no darker than the forest, it fails the far-background tests without the rule
-    plain = _road_at(_run_fine(img, fine, max_texture=0.03))
+    plain = _road_at(_run_fine(img, fine, texture={"max": 0.03}))
     assert plain and not any(s.accepted for s in plain)
     assert all(Rejection.INCONSISTENT_CONTRAST in s.reasons for s in plain)
 
@@ -500,7 +506,7 @@ def test_a_dark_road_between_lit_verges_in_a_forest_is_a_corridor():
 def test_no_corridor_without_a_mottled_dark_forest_beyond_the_verges(mottled, surround):
     # smooth far sides (the strip between two light roads) or bright ones (a suburb's lawns)
     img, fine = _corridor_scene(mottled=mottled, surround=surround)
-    road = _road_at(_run_fine(img, fine, max_texture=0.03, corridor_min_ridges=0.1))
+    road = _road_at(_run_fine(img, fine, texture={"max": 0.03}, corridor={"min_ridges": 0.1}))
     assert road and not any(s.accepted for s in road)
 
 
@@ -515,7 +521,7 @@ def test_a_long_road_one_sided_along_a_forest_is_judged_again_in_pieces(piece_px
     img -= 0.25 * (np.abs(yy - 60) < 1.25)
     rc = np.column_stack([np.full(420, 60.0), np.arange(420.0)])
     segs = semantic_filter([RPath(np.zeros(420, np.int64), rc)], img, line_mask(img), resolution_m=4.0,
-                           params=SemanticFilterParams(piece_px=piece_px))
+                           params=_params(pieces={"max_px": piece_px}))
     accepted = [s for s in segs if s.accepted]
     assert all(set(s.reasons) == {Rejection.EDGE} for s in segs if not s.accepted)
     if accepted_from is None:
@@ -528,5 +534,5 @@ def test_a_long_road_one_sided_along_a_forest_is_judged_again_in_pieces(piece_px
 
 
 def test_piece_bounds_are_checked():
-    with pytest.raises(InvalidParameterError, match="piece_px"):
-        SemanticFilterParams(piece_px=-1.0)
+    with pytest.raises(InvalidParameterError, match="pieces"):
+        _params(pieces={"max_px": -1.0})
