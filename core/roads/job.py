@@ -57,7 +57,7 @@ from delineate.core.roads.pipeline import (
     delineate_segments,
 )
 from delineate.core.roads.ragged import Polylines
-from delineate.core.roads.segments import SegRole, StrongSegParams, segment_set
+from delineate.core.roads.segments import StrongSegParams, segment_set
 
 __all__ = ["OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult", "extract_roads",
            "operating_point"]
@@ -222,7 +222,8 @@ def extract_roads(
         return lambda done, total: progress(stage, done, total) if progress else None
 
     # LD hands on only the gap-filling segs this linker could take
-    ld_params = replace(p.ld, filler_touch_m=p.linker.touch_m, filler_end_px=p.linker.end_search_px)
+    ld_params = replace(p.ld, filler_touch_m=p.linker.touch.distance_m,
+                        filler_end_px=p.linker.continuation.search_px)
     ld = delineate_segments(image, params=ld_params, assume_crs=assume_crs, workers=workers,
                             executor=executor, keep_debug=keep_debug, progress=tile_progress("LD tiles"))
     seg_rcs = [s.rc for s in ld.segments]
@@ -236,15 +237,7 @@ def extract_roads(
     if progress:
         progress("linking", 0, 1)
     segs = segment_set(ld, strong=p.strong, gap_filling=set(p.gap_filling), extra=seg_rcs[len(ld.segments):])
-    roads = segs.where(SegRole.ROAD)
-    assert segs.weight is not None
-    looks = [(int(segs.polarity[i]), float(segs.width_m[i])) if segs.polarity[i] else None for i in roads]
-    linked = link_segments([segs.rc[i] for i in roads], ld.mask, ld.grid.shape, params=p.linker,
-                           strong=list(segs.strong[roads]),
-                           candidates=[segs.rc[i] for i in segs.where(SegRole.CANDIDATE)],
-                           looks=looks, weights=list(segs.weight[roads]),
-                           one_sided=list(segs.one_sided[roads][:len(ld.segments)]),
-                           fillers=[segs.rc[i] for i in segs.where(SegRole.FILLER)])
+    linked = link_segments(segs, ld.mask, ld.grid.shape, params=p.linker)
     if progress:
         progress("linking", 1, 1)
     t2 = time.perf_counter()
@@ -316,7 +309,7 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
         flags.append("weak MASK support")
     if unverified:
         flags.append("link not confirmed in the MASK")
-    if dead_end and length_m < p.linker.min_spur_m:
+    if dead_end and length_m < p.linker.pruning.min_spur_m:
         flags.append("short dead end")
     if width is not None and not 3.0 <= width <= 16.0:
         flags.append("unusual width")

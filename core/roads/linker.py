@@ -53,9 +53,9 @@ from scipy import ndimage
 from scipy.spatial import cKDTree
 from shapely import LineString
 
-from delineate.core.errors import InvalidParameterError
 from delineate.core.linework import acute_angle_deg, arc_lengths, chord_at, chords_at
 from delineate.core.roads.costpath import least_cost_path, mask_cost
+from delineate.core.roads.linker_params import LinkerParams
 from delineate.core.roads.network import (
     LinkerResult,
     PixelEdge,
@@ -71,384 +71,10 @@ from delineate.core.roads.network import (
     split_at_arc,
     zip_shared_arms,
 )
+from delineate.core.roads.segments import SegmentSet, SegRole
 
 __all__ = ["Link", "LinkerParams", "LinkerResult", "PixelEdge", "Seg2", "link_segments",
            "parallel_duplicates", "trim_hooked_ends", "trim_parallel_tails", "wiggle_deg"]
-
-
-@dataclass(frozen=True)
-class LinkerParams:
-    """Bounds of the linker (pixels of the LD grid unless ``_m``).
-
-    Attributes
-    ----------
-    resolution_m : float
-        Metres per pixel (to convert the metric bounds).
-    vertex_px : float
-        Largest vertex diameter (5 px / 25 m, Appendix 2 §2).
-    min_seg_px : float
-        A seg shorter than this may not have both ends in one vertex.
-    touch_m : float
-        An end this close to another seg touches it (5–10 m, §3.1).
-    end_search_px : float
-        Radius of the area search for another end (the paper's 10–30 px
-        diameter search; radius 10 px = diameter 20 px).
-    tangent_search_px : float
-        Length of the straight extrapolation looking for a T-intersection
-        (35 px = 140 m at 4 m: an arm that fades before the junction).
-    oblique_t_deg, oblique_t_pull : float
-        An arm meeting the other road at less than ``oblique_t_deg`` has its
-        junction moved this share of the way from the tangent's hit back to
-        the foot of the perpendicular from the arm's end (see
-        :func:`_tangent_links`).
-    tangent_ambiguity : float
-        The tangent's first hit is not obvious when another seg is hit
-        within this many times its distance plus ``vertex_px`` (see
-        :func:`_tangent_links`).
-    tangent_evidence_px, tangent_min_evidence : float
-        A T link longer than `tangent_evidence_px` needs MASK along it: at
-        least `tangent_min_evidence` of its points with a MASK point within
-        one pixel (see :func:`_tangent_links`). 0 evidence: off.
-    focused_search_px, focused_halfwidth_px : float
-        The augmented search strip along a dead end's tangent (30–60 px).
-    focused_corridor_px : float
-        The MASK path confirming a focused link may stray this far from the
-        straight line (the vertex lies on the tangent, so the road runs
-        straight; a path that wanders farther follows some other line).
-    focused_straight_wiggle_deg : float
-        A focused link whose confirming MASK path (simplified to 0.75 px)
-        winds more than this (``wiggle_deg``, degrees per 100 m) is drawn as the straight line
-        between the two ends, not along the path (see :func:`_focused_links`).
-    max_join_turn_deg : float
-        Good continuation: largest turn between a seg end's direction and
-        the link, and between the two joined ends.
-    evidence_density : float
-        A MASK path is acceptably dense when this share of it lies within
-        one pixel of MASK points.
-    min_spur_m : float
-        Dead-end edges shorter than this are not roads (the definition of
-        a road: a spur of 300 m or more).
-    min_component_m : float
-        Connected pieces with less road than this that do not reach the
-        image border are not roads (an isolated road-like object is not a road).
-    border_px : float
-        Ends this close to the image border continue outside it.
-    rounds : int
-        Linker repetitions (the paper: 2–3).
-    augmented : bool
-        Use the focused search (the augmented SNL).
-    evidence_free : bool
-        Allow links without MASK evidence between two dead ends that
-        continue each other well (off at the conservative operating point).
-    strong_spur_m, strong_component_m : float
-        A spur, or an isolated piece, made of *strong* road-segs (see
-        :func:`link_segments`) at least this long is kept (and flagged)
-        instead of deleted: a driveway seen only in part, a road cut off by
-        canopy. ``inf`` keeps the paper's rules strict.
-    strong_spur_max_wiggle_deg : float
-        A spur made of strong segs only in part (strong segs, weak segs and
-        links) counts its strong segs' length, when it winds no more than
-        this (:func:`wiggle_deg`, degrees per 100 m): a driveway seen in
-        part bends smoothly; a field edge beside strong pieces zigzags. (It
-        counted nothing: a 48 m weak piece at the road cost a driveway's
-        135 m strong seg.) Of the spurs this spares on twenty rural scenes
-        at 4 m, the two on driveways wound 39–41°/100 m, the two off road
-        (a field edge, a forest edge) 104–137°/100 m. Rural graph at
-        ``balanced`` 0.909/0.961 → 0.912/0.962 (quality 0.880 → 0.884,
-        APLS 0.635 → 0.638, junction recall 0.790 → 0.806); held-out seeds
-        11–20 unchanged; ``conservative`` junction recall 0.692 → 0.698;
-        ``complete`` 0.908/0.786 → 0.910/0.787; mountain completeness
-        0.508 → 0.512; grid and Massachusetts unchanged. Without the bound:
-        0.915/0.960, held-out correctness 0.929 → 0.928. 90° since (was
-        70°, the middle of the gap): still below the off-road spurs, and
-        over 50 rural scenes it spares one more spur, a 106 m arm of a
-        junction (seed 39). Rural bench at 4 m ``balanced`` 0.916/0.962 →
-        0.919/0.962 (quality 0.886 → 0.888, APLS 0.642 as before, junction
-        recall 0.827 as before); held-out unchanged; 50 rural scenes 443 →
-        444 of 589 junctions, quality 0.855 → 0.856; ``complete`` 0.915/0.802
-        → 0.916/0.802; mountain quality 0.485 → 0.487 (correctness 0.856 →
-        0.854); grid and Massachusetts unchanged.
-    strong_tail_m, strong_tail_seg_m : float
-        A spur made of strong segs only, at least ``strong_tail_m`` long,
-        that is part of a strong seg at least ``strong_tail_seg_m`` long is
-        kept (``inf`` turns it off): the last stretch of a long road beyond
-        its last junction, where the road fades, is the road itself, not a
-        branch off it (rural seed 3 at 4 m: a main road's 52 m beyond the
-        junction of a 1.4 km seg went, and the junction with it). Rural
-        bench scenes at 4 m ``balanced`` 0.920/0.962 → 0.921/0.962,
-        junctions 101 → 102 of 121 (recall 0.826 → 0.835); held-out seeds
-        unchanged; 50 rural scenes 447 → 449 of 589 (quality 0.857, APLS
-        0.630 as before); ``conservative`` 371 → 382 of 589 on 50 scenes
-        (0.814/0.961 → 0.817/0.961, APLS 0.496 → 0.497), 0.726 → 0.748 on
-        the ten; mountain 0.531 → 0.531 (quality 0.487 → 0.487); grid and
-        Massachusetts unchanged. 20 m and 200 m gave the same junctions
-        with correctness 0.9336 against 0.9340 on 50 scenes.
-    tangent_graze_px, tangent_graze_run_px : float
-        A dead end's tangent that runs within ``tangent_graze_px`` of a seg
-        for ``tangent_graze_run_px`` or more before its first hit makes no
-        T (0 px turns this off): an arm that curves into a road ends
-        heading along it, and its ray, running beside the road without
-        crossing it, met the end of a second arm leaving the road 128 m on
-        (held-out seed 12), joining the two arms with a link along the road
-        instead of meeting it. Refused, the arms' ends are left to the
-        other searches. Held-out seeds 11–20 at 4 m ``balanced``:
-        0.895/0.928 → 0.896/0.929, APLS 0.588 → 0.603, junction recall
-        0.720 → 0.738; ``conservative`` held-out APLS 0.480 → 0.494,
-        junction recall 0.607 → 0.625; the ten rural bench scenes, grid,
-        mountain, Massachusetts and ``complete`` unchanged (±0.0002).
-        Joining the arm to the road beside it at the foot of its end
-        instead gave junction recall 0.729.
-    bridge_search_m : float
-        Longest gap the bridge search of the augmented linker closes between
-        two dead ends that continue each other (see :func:`_bridge_links`);
-        0 turns it off. Only with ``evidence_free``.
-    bridge_max_turn_deg, bridge_min_radius_m, bridge_max_width_ratio : float
-        Its bounds: turn of each end towards the other, tightest radius of the
-        smooth curve joining them, and ratio of the two roads' widths.
-    duplicate_m, duplicate_cover : float
-        A seg that runs beside a stronger one, between 1 px and
-        ``duplicate_m`` from it and parallel, over at least ``duplicate_cover``
-        of its length, is that road seen twice and is not linked (see
-        :func:`parallel_duplicates`); 0 m turns it off.
-    duplicate_one_sided_m : float
-        The same bound for a seg the filter found not clearly two-sided (a
-        forest edge or a field boundary beside a wide road lies farther out
-        than a verge; a second road, which stands out from both its sides,
-        keeps the 14 m bound).
-    parallel_merge_px : float
-        Two edges between the same two vertices within this Hausdorff
-        distance of each other are one road traced twice, and one goes (see
-        :func:`~delineate.core.roads.network.merge_parallel_edges`); 0 turns it off.
-        Merged before the spur and component rules, which then see one
-        road, not a braid. On the ten rural bench scenes at 4 m
-        ``balanced`` the graphs held 292 junctions for 121 true ones
-        (precision 0.33), half of them braid vertices; merged, 139
-        (precision 0.69), recall 0.798 → 0.790, 0.914/0.963 → 0.915/0.962;
-        held-out seeds 11–20: 309 → 139 junctions, recall 0.759 → 0.718,
-        0.904/0.931 → 0.899/0.929 (doubled arms had escaped the spur rule,
-        and braid vertices near true junctions had matched them);
-        ``complete`` 0.913/0.790 → 0.914/0.803 (728 → 267 junctions).
-    junction_fit_near_px, junction_fit_far_px : float
-        Each junction moves to where straight lines fitted to its arms
-        between these arc lengths from it meet, by at most
-        ``junction_fit_near_px`` (see
-        :func:`~delineate.core.roads.network.refine_junctions`); a far bound of 0
-        turns it off. In pixels, because what displaces a vertex (an arm's
-        trace curving into its road, or running along the verge for its
-        last pixels) is a matter of the detector's scale in pixels. On the
-        ten rural bench scenes at 4 m ``balanced`` junction recall 0.790 →
-        0.813 (96 → 99 of 121), APLS 0.637 → 0.641, 0.915/0.962 as before;
-        held-out seeds 11–20 0.718 → 0.743 (76 → 79 of 108), APLS 0.608 →
-        0.613; ``conservative`` 0.682 → 0.705, ``complete`` 0.747 → 0.759;
-        grid 0.996 as before (APLS 0.981 → 0.983); mountain 0.238 → 0.258.
-        The same bounds in metres (12–40 m) cost APLS on the Massachusetts
-        tiles at 2 m (0.070 → 0.059 on 10528795); in pixels their quality
-        and APLS stay within ±0.005 and junction recall rises (0.125 →
-        0.188, 0.222 → 0.250).
-    tail_trim_px, tail_trim_min_px, tail_trim_margin_px : float
-        A seg's end that runs within ``tail_trim_px`` of another seg and
-        parallel to it for ``tail_trim_min_px`` or more, where the other
-        runs on ``tail_trim_margin_px`` past it, is cut back to where it
-        departs (see :func:`trim_parallel_tails`); 0 turns it off. A side
-        road's trace that turned at the junction and ran on beside the main
-        road put the junction tens of metres up the road (rural seed 14:
-        92 m) or left a spur beside it. Rural bench scenes at 4 m
-        ``balanced`` 0.919/0.962 → 0.919/0.961, APLS 0.642 → 0.646,
-        junctions 101 of 121 as before (one gained, and seed 10 lost one
-        that a trace beside its main road had made by luck: the true side
-        road is not in the graph); held-out seeds 11–20 0.899/0.929 →
-        0.901/0.929, junction recall 0.743 → 0.768 (79 → 82 of 108), APLS
-        0.614 → 0.617; 50 rural scenes 444 → 447 of 589, quality 0.856,
-        APLS 0.614 → 0.615; ``complete`` junction recall 0.773 → 0.781,
-        APLS 0.485 → 0.489; ``conservative`` APLS 0.486 → 0.472 on the
-        ten, 0.495 → 0.492 on 50 scenes (junctions 370 → 371); grid, mountain unchanged; Massachusetts
-        at 2 m ``complete`` quality and APLS within ±0.001. Cutting back
-        also segs that run beside a road all along (cut to nothing) gave 50
-        scenes APLS 0.622 but Massachusetts 10528795 APLS 0.066 → 0.040,
-        and is not done.
-    zip_within_px, zip_min_run_px, zip_max_run_px : float
-        Two arms of a junction that stay within ``zip_within_px`` of each
-        other for ``zip_min_run_px`` to ``zip_max_run_px`` of arc from it
-        are one stretch of road traced twice (a side road's trace that ran
-        along its road's verge before it ended): the junction moves to
-        where they part (see :func:`~delineate.core.roads.network.zip_shared_arms`),
-        before the refinement; ``zip_within_px`` 0 turns it off. Longer
-        runs are left alone (a seg that follows a road for 40 m and more
-        is a road beside it or the road itself, and its junction a matter
-        for the spur and duplicate rules); 2 px instead of 4 moved true
-        junctions of frontage roads, which meet their road at a shallow
-        angle, up the road. Rural bench scenes at 4 m ``balanced``:
-        junction recall 0.813 → 0.820 (99 → 100 of 121), 0.915/0.962,
-        APLS 0.641 as before; held-out seeds 11–20 unchanged (79 of 108);
-        50 rural scenes 437 → 441 of 589 junctions, quality 0.855, APLS
-        0.613 as before; ``conservative`` 0.705 → 0.712, ``complete``
-        0.759 → 0.767; grid and mountain unchanged; Massachusetts at 2 m
-        ``complete`` quality −0.001 to 0, APLS 0.055 → 0.059 on 10078735
-        (the doubled stretch kept once is a little less correct length).
-    hook_px, hook_base_px, hook_turn_deg, hook_free_px : float
-        A seg's free end (no other seg within ``hook_free_px``) whose last
-        ``hook_px`` turn 30–120° (``hook_turn_deg`` up) from the
-        ``hook_base_px`` before them is cut back by ``hook_px`` (see
-        :func:`trim_hooked_ends`); ``hook_px`` 0 turns it off (as at
-        ``complete``). A trace ending where the road fades turns onto the
-        boundary there, and its end then looks off the road. Rural bench
-        scenes at 4 m ``balanced`` 0.921/0.962 → 0.923/0.963, quality 0.890
-        → 0.892, APLS 0.665 → 0.688, junctions 102 of 121 as before;
-        held-out seeds 11–20 0.901/0.931 → 0.904/0.935, quality 0.847 →
-        0.852, APLS 0.624 → 0.645, junctions 82 → 85 of 108 (0.768 →
-        0.799); 50 rural scenes 0.910/0.934 → 0.912/0.936, quality 0.857 →
-        0.860, APLS 0.630 → 0.641, junctions 449 → 454 of 589;
-        ``conservative`` on 50 scenes 0.817/0.961 → 0.817/0.962, APLS 0.497
-        → 0.500, junctions 382 → 385 (on the ten 0.837/0.969 → 0.827/0.971,
-        APLS 0.487 → 0.490); 3 m 0.898/0.857 → 0.901/0.859, APLS 0.534 →
-        0.556; mountain junctions 0.258 → 0.283; grid unchanged;
-        Massachusetts at 4 m tile 10528795 0.298/0.699 → 0.305/0.688
-        (quality 0.249 → 0.253), the others within 0.003. Every end, free or not,
-        cost rural junctions (102 → 99 with 4 px: arms that curve into their
-        road); hooks of 3–8 px, bases of 8–16 px and turns from 25° gave
-        rural junctions 100–102 and held-out 82–85. ``complete`` does
-        without it: at 2 m on Massachusetts quality 0.180 → 0.176 on
-        10228660 and APLS 0.059 → 0.052 on 10078735.
-    hook_depart_px : float
-        A hook turning at most 45° off a straight road is cut back to where
-        it leaves the road's line by more than this (``depart_px`` of
-        :func:`trim_hooked_ends`; 0: by ``hook_px`` only). Rural bench
-        scenes at 4 m ``balanced`` 0.926/0.964 → 0.926/0.965 (quality 0.896
-        → 0.897), junctions 103 → 104 of 121 (0.843 → 0.856: rural seed 10's
-        driveway, 36 m off before); held-out seeds quality 0.859 → 0.859,
-        junctions 86 as before; 50 rural scenes quality 0.866 → 0.866,
-        junctions 457 → 458; ``conservative`` on the ten quality 0.812 →
-        0.815, on the 50 0.798 → 0.799 (387 → 388); 3 m quality 0.786 →
-        0.787, APLS 0.557 → 0.569; grid unchanged; mountain quality 0.485 →
-        0.485 (0.480 without the 45° and straight-road bounds: hairpin bends
-        cut back to their start); Massachusetts at 4 m within 0.001.
-    hairpin_deg : float
-        Two ends of input segs within ``vertex_px`` of each other, pointing
-        the same way to within this angle, with no third end or seg near,
-        make no vertex (see :func:`~delineate.core.roads.network.hairpin_pairs`): a
-        road does not turn back on itself in a vertex, and what meets so is
-        a road's end and a trace along some boundary beside it. The stronger
-        seg's end (by ``weights``, else length) is then a dead end and
-        searched from; the weaker one joins nothing and is searched from
-        never, and its seg goes with the spur rule. 0 turns it off (as at
-        ``complete``). On rural seed 10 at 4 m a side road's end and a field
-        edge's, 1 px apart, had made a hairpin that kept the side road from
-        its T. Rural bench scenes at 4 m ``balanced`` 0.919/0.961 →
-        0.920/0.962, quality 0.888 → 0.889, APLS 0.646 → 0.665, junctions
-        101 of 121 as before (seed 10 gained one; seed 3 lost one whose
-        52 m arm had been kept from the spur rule only by the loop through
-        a shadow's trace beside it); held-out seeds 11–20 0.901/0.929 →
-        0.901/0.931, APLS 0.617 → 0.624, junctions 82 of 108 as before; 50
-        rural scenes quality 0.856 → 0.857, APLS 0.615 → 0.630, junctions
-        447 as before; ``conservative`` APLS 0.472 → 0.485 on the ten,
-        0.492 → 0.496 on 50; 3 m APLS 0.524 → 0.534, junction recall 0.735
-        → 0.747; grid and mountain unchanged; Massachusetts at 4 m tile
-        10528795 0.283/0.689 → 0.298/0.699. ``complete`` keeps the paper's
-        clustering: in suburban clutter the freed ends linked more pieces
-        (Massachusetts at 2 m, completeness 0.690 → 0.710 on 10528795) but
-        APLS fell there 0.065 → 0.040 and on 10078735 0.059 → 0.035 (at 20°
-        too).
-    """
-
-    resolution_m: float = 4.0
-    vertex_px: float = 5.0
-    min_seg_px: float = 5.0
-    touch_m: float = 8.0
-    end_search_px: float = 10.0
-    tangent_search_px: float = 35.0
-    oblique_t_deg: float = 60.0
-    oblique_t_pull: float = 0.6
-    tangent_ambiguity: float = 1.0
-    tangent_evidence_px: float = 15.0
-    tangent_min_evidence: float = 0.0
-    focused_search_px: float = 45.0
-    focused_halfwidth_px: float = 3.0
-    focused_corridor_px: float = 8.0
-    focused_straight_wiggle_deg: float = 45.0
-    max_join_turn_deg: float = 35.0
-    evidence_density: float = 0.6
-    min_spur_m: float = 300.0
-    min_component_m: float = 300.0
-    border_px: float = 12.0
-    rounds: int = 3
-    augmented: bool = True
-    evidence_free: bool = True
-    strong_spur_m: float = 60.0
-    strong_component_m: float = 120.0
-    strong_spur_max_wiggle_deg: float = 90.0
-    strong_tail_m: float = 32.0
-    strong_tail_seg_m: float = 400.0
-    tangent_graze_px: float = 1.0
-    tangent_graze_run_px: float = 4.0
-    bridge_search_m: float = 400.0
-    bridge_max_turn_deg: float = 20.0
-    bridge_min_radius_m: float = 200.0
-    bridge_max_width_ratio: float = 1.5
-    duplicate_m: float = 14.0
-    duplicate_cover: float = 0.6
-    duplicate_one_sided_m: float = 20.0
-    parallel_merge_px: float = 1.5
-    junction_fit_near_px: float = 3.0
-    junction_fit_far_px: float = 10.0
-    tail_trim_px: float = 3.0
-    tail_trim_min_px: float = 6.0
-    tail_trim_margin_px: float = 3.0
-    zip_within_px: float = 1.0
-    zip_min_run_px: float = 4.0
-    zip_max_run_px: float = 10.0
-    hairpin_deg: float = 45.0
-    hook_px: float = 4.0
-    hook_base_px: float = 12.0
-    hook_turn_deg: float = 30.0
-    hook_free_px: float = 4.0
-    hook_depart_px: float = 0.5
-
-    def __post_init__(self) -> None:
-        if self.resolution_m <= 0:
-            raise InvalidParameterError(f"resolution_m must be > 0, got {self.resolution_m}")
-        if not 0 < self.evidence_density <= 1:
-            raise InvalidParameterError(f"evidence_density must be in (0, 1], got {self.evidence_density}")
-        if self.rounds < 1:
-            raise InvalidParameterError(f"rounds must be >= 1, got {self.rounds}")
-        for name in ("vertex_px", "end_search_px", "tangent_search_px", "focused_search_px"):
-            if getattr(self, name) <= 0:
-                raise InvalidParameterError(f"{name} must be > 0")
-        if self.duplicate_m < 0 or not 0 < self.duplicate_cover <= 1:
-            raise InvalidParameterError(f"need duplicate_m >= 0 and duplicate_cover in (0, 1], got "
-                                        f"{self.duplicate_m}, {self.duplicate_cover}")
-        if self.bridge_search_m < 0 or self.bridge_min_radius_m < 0 or self.bridge_max_width_ratio < 1:
-            raise InvalidParameterError("need bridge_search_m >= 0, bridge_min_radius_m >= 0 and "
-                                        "bridge_max_width_ratio >= 1")
-        if not 0 <= self.oblique_t_deg <= 90 or not 0 <= self.oblique_t_pull <= 1:
-            raise InvalidParameterError(
-                f"need oblique_t_deg in [0, 90] and oblique_t_pull in [0, 1], got {self.oblique_t_deg}, "
-                f"{self.oblique_t_pull}")
-        if not self.tangent_ambiguity >= 0:
-            raise InvalidParameterError(f"tangent_ambiguity must be >= 0, got {self.tangent_ambiguity}")
-        if not self.focused_straight_wiggle_deg >= 0:
-            raise InvalidParameterError(
-                f"focused_straight_wiggle_deg must be >= 0, got {self.focused_straight_wiggle_deg}")
-        if not (self.tangent_evidence_px >= 0 and 0 <= self.tangent_min_evidence <= 1):
-            raise InvalidParameterError(
-                f"need tangent_evidence_px >= 0 and tangent_min_evidence in [0, 1], got "
-                f"{self.tangent_evidence_px}, {self.tangent_min_evidence}")
-        if not (0 <= self.zip_within_px < float("inf") and 0 <= self.zip_min_run_px <= self.zip_max_run_px):
-            raise InvalidParameterError(
-                f"need zip_within_px >= 0 (finite) and 0 <= zip_min_run_px <= zip_max_run_px, got "
-                f"{self.zip_within_px}, {self.zip_min_run_px}, {self.zip_max_run_px}")
-        if not 0 <= self.parallel_merge_px < float("inf"):
-            raise InvalidParameterError(
-                f"parallel_merge_px must be >= 0 and finite, got {self.parallel_merge_px}")
-        if self.junction_fit_far_px != 0 and not (
-                0 < self.junction_fit_near_px < self.junction_fit_far_px < float("inf")):
-            raise InvalidParameterError(
-                "need 0 < junction_fit_near_px < junction_fit_far_px (finite), or junction_fit_far_px 0 "
-                f"(off); got {self.junction_fit_near_px}, {self.junction_fit_far_px}")
-
-    @property
-    def touch_px(self) -> float:
-        """`touch_m` in pixels."""
-        return self.touch_m / self.resolution_m
 
 
 @dataclass(frozen=True)
@@ -521,13 +147,14 @@ def _hairpins(rcs: Sequence[np.ndarray], live: Sequence[int], strength: Sequence
     the weaker one's (the trace along some boundary) joins nothing: left
     free, it was the end of a spur, which the spur rule then judged.
     """
-    if p.hairpin_deg <= 0 or len(live) < 2:
+    if p.hairpin.max_angle_deg <= 0 or len(live) < 2:
         return _Hairpins(frozenset(), {})
     pos = np.array([rcs[i][k] for i in live for k in (0, -1)], float)
     dirs = end_directions([rcs[i] for i in live])
     owner = np.repeat(np.arange(len(live)), 2)
-    pairs = hairpin_pairs(pos, dirs, owner, within_px=p.vertex_px, max_angle_deg=p.hairpin_deg,
-                          lines=[LineString(rcs[i]) for i in live], clear_px=p.touch_px)
+    pairs = hairpin_pairs(pos, dirs, owner, within_px=p.vertices.diameter_px,
+                          max_angle_deg=p.hairpin.max_angle_deg, lines=[LineString(rcs[i]) for i in live],
+                          clear_px=p.touch_px)
     loose, partner = set(), {}
     for a, b in pairs:
         ea, eb = (int(live[a // 2]), int(a % 2)), (int(live[b // 2]), int(b % 2))
@@ -543,8 +170,8 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
     dirs = end_directions([s.rc for s in segs])
     seg = np.repeat(np.arange(len(segs)), 2)
     h, w = shape
-    at_border = ((pos[:, 0] < p.border_px) | (pos[:, 1] < p.border_px)
-                 | (pos[:, 0] > h - 1 - p.border_px) | (pos[:, 1] > w - 1 - p.border_px))
+    at_border = ((pos[:, 0] < p.pruning.border_px) | (pos[:, 1] < p.pruning.border_px)
+                 | (pos[:, 0] > h - 1 - p.pruning.border_px) | (pos[:, 1] > w - 1 - p.pruning.border_px))
     # an end is dead when no other end is within the vertex tolerance (the clustering joins
     # those) and no other seg's interior within the touch distance (the touch search joins
     # those); an end between the two is dead, so the T and focused searches look from it
@@ -568,7 +195,7 @@ def _ends(segs: Sequence[Seg2], shape: tuple[int, int], p: LinkerParams,
         near_e, near_l = near_e[~drop], near_l[~drop]
     others = np.zeros(len(pos), int)
     np.add.at(others, near_e[near_l != seg[near_e]], 1)
-    pairs = cKDTree(pos).query_pairs(p.vertex_px / 2, output_type="ndarray")
+    pairs = cKDTree(pos).query_pairs(p.vertices.diameter_px / 2, output_type="ndarray")
     pairs = pairs[(seg[pairs[:, 0]] != seg[pairs[:, 1]]) & ~hidden[pairs[:, 0]] & ~hidden[pairs[:, 1]]]
     np.add.at(others, pairs.ravel(), 1)
     # an end near the border may continue outside: it is still searched from (the deletion
@@ -639,7 +266,7 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
             continue  # two segs about as near: not obvious
         line = lines[j]
         at = line.project(pts[e])
-        if min(at, line.length - at) <= p.vertex_px / 2:
+        if min(at, line.length - at) <= p.vertices.diameter_px / 2:
             continue  # that is near the other seg's end: the vertex clustering joins them
         hit = np.asarray(line.interpolate(at).coords[0])
         if d < 0.5:
@@ -653,15 +280,16 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
     """Area search for another end: join on MASK evidence, or unverified between two dead ends."""
     out = []
     kd = cKDTree(ends.pos)
-    pairs = kd.query_pairs(p.end_search_px, output_type="ndarray")
+    pairs = kd.query_pairs(p.continuation.search_px, output_type="ndarray")
     best: dict[int, list[tuple[float, int]]] = {}
     for a, b in pairs:
         if ends.seg[a] == ends.seg[b] or a in taken or b in taken or ends.hidden[a] or ends.hidden[b]:
             continue
-        faced = _facing_within(ends, a, b, p.vertex_px, p.max_join_turn_deg)  # nearer: the clustering's
+        # nearer than a vertex: the clustering's
+        faced = _facing_within(ends, a, b, p.vertices.diameter_px, p.continuation.max_turn_deg)
         if faced is None:
             continue
-        score = faced[0] * (1 + faced[1] / p.max_join_turn_deg)
+        score = faced[0] * (1 + faced[1] / p.continuation.max_turn_deg)
         best.setdefault(int(a), []).append((score, int(b)))
         best.setdefault(int(b), []).append((score, int(a)))
     for a, options in sorted(best.items()):
@@ -675,9 +303,9 @@ def _continuation_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: Link
         if partner_options and partner_options[0][1] != a:
             continue  # not mutual
         density, rc = _evidence(mask, ends.pos[a], ends.pos[b])
-        if rc is not None and density >= p.evidence_density:
+        if rc is not None and density >= p.evidence.density:
             out.append(Link(_simplify(rc), "continuation", density, (a, b)))
-        elif p.evidence_free and ends.dead[a] and ends.dead[b]:
+        elif p.evidence.free and ends.dead[a] and ends.dead[b]:
             straight = np.vstack([ends.pos[a], ends.pos[b]])
             out.append(Link(straight, "continuation-unverified", density, (a, b)))
         else:
@@ -769,25 +397,25 @@ def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: l
     """
     out = []
     dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
-    all_hits = _ray_hits_all(ends.pos[dead], ends.dirs[dead], p.tangent_search_px, tree, lines,
+    all_hits = _ray_hits_all(ends.pos[dead], ends.dirs[dead], p.tangent.search_px, tree, lines,
                              ends.seg[dead])
     for e, hits in zip(dead, all_hits, strict=True):
         if not hits:
             continue
         first, j0, pt = hits[0]
-        if p.tangent_graze_px > 0 and _grazes(ends.pos[e], ends.dirs[e], first, tree, lines,
+        if p.tangent.graze_px > 0 and _grazes(ends.pos[e], ends.dirs[e], first, tree, lines,
                                               (int(ends.seg[e]), j0), p):
             continue  # the arm runs into the road beside it, not into the one the ray hits
         # the paper asks for exactly one hit; a second seg beyond the first (a T near another
         # road, or the image corner) leaves the first as obvious as a single hit: the arm
         # cannot reach the second without meeting the first. Two segs hit at about the same
         # place (within vertex_px) are not obvious
-        if any(j != j0 and d < p.tangent_ambiguity * first + p.vertex_px for d, j, _ in hits[1:]):
+        if any(j != j0 and d < p.tangent.ambiguity * first + p.vertices.diameter_px for d, j, _ in hits[1:]):
             continue  # more than one about as near: not obvious
         pt = _oblique_junction(lines[j0], ends.pos[e], ends.dirs[e], pt, p)
-        if (mask is not None and p.tangent_min_evidence > 0
-                and float(np.hypot(*(pt - ends.pos[e]))) > p.tangent_evidence_px
-                and _line_support(mask, ends.pos[e], pt) < p.tangent_min_evidence):
+        if (mask is not None and p.tangent.min_evidence > 0
+                and float(np.hypot(*(pt - ends.pos[e]))) > p.tangent.evidence_px
+                and _line_support(mask, ends.pos[e], pt) < p.tangent.min_evidence):
             continue  # a long T across bare ground: the arm's road ends, or turns away; the end stays free
         out.append(Link(np.vstack([ends.pos[e], pt]), "t-junction", math.nan, (int(e),)))
         taken.add(int(e))
@@ -810,11 +438,11 @@ def _grazes(origin: np.ndarray, direction: np.ndarray, first: float, tree: shape
         return False
     probe = LineString([origin + 0.5 * direction, origin + (first - 0.5) * direction])
     pts = shapely.points(origin + np.arange(0.5, first - 0.5 + 1e-9, 0.5)[:, None] * direction)
-    for j in tree.query(probe, predicate="dwithin", distance=p.tangent_graze_px):
+    for j in tree.query(probe, predicate="dwithin", distance=p.tangent.graze_px):
         if int(j) in skip:
             continue
-        beside = shapely.distance(pts, lines[int(j)]) <= p.tangent_graze_px
-        if beside[-1] and beside.sum() * 0.5 >= p.tangent_graze_run_px:
+        beside = shapely.distance(pts, lines[int(j)]) <= p.tangent.graze_px
+        if beside[-1] and beside.sum() * 0.5 >= p.tangent.graze_run_px:
             return True  # still beside it where the ray hits: the hit lies on that road's line
     return False
 
@@ -823,10 +451,10 @@ def _oblique_junction(line: LineString, origin: np.ndarray, direction: np.ndarra
                       p: LinkerParams) -> np.ndarray:
     """The T's junction on `line`: the tangent's `hit`, pulled back towards the foot when oblique."""
     at = line.project(shapely.Point(hit))
-    if acute_angle_deg(chord_at(line, at), direction) >= p.oblique_t_deg:
+    if acute_angle_deg(chord_at(line, at), direction) >= p.tangent.oblique_deg:
         return hit  # (a line of no length has no direction: 90°)
-    moved = at + p.oblique_t_pull * (line.project(shapely.Point(origin)) - at)
-    if min(moved, line.length - moved) <= p.vertex_px / 2:
+    moved = at + p.tangent.oblique_pull * (line.project(shapely.Point(origin)) - at)
+    if min(moved, line.length - moved) <= p.vertices.diameter_px / 2:
         return hit  # that is near the other seg's end: leave it to the vertex clustering
     return np.asarray(line.interpolate(moved).coords[0])
 
@@ -871,7 +499,7 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
         if int(e) in taken:
             continue
         origin, d = ends.pos[e], ends.dirs[e]
-        near = kd.query_ball_point(origin + 0.5 * p.focused_search_px * d, 0.5 * p.focused_search_px + 1)
+        near = kd.query_ball_point(origin + 0.5 * p.focused.search_px * d, 0.5 * p.focused.search_px + 1)
         best = None
         for f in near:
             if ends.seg[f] == ends.seg[e]:
@@ -879,20 +507,21 @@ def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerPar
             rel = ends.pos[f] - origin
             along = float(rel @ d)
             across = abs(float(rel[0] * d[1] - rel[1] * d[0]))
-            if not (p.vertex_px < along <= p.focused_search_px and across <= p.focused_halfwidth_px):
+            if not (p.vertices.diameter_px < along <= p.focused.search_px
+                    and across <= p.focused.halfwidth_px):
                 continue
             if best is None or along < best[0]:
                 best = (along, int(f))
         if best is None:
             continue
         f = best[1]
-        density, rc = _evidence(mask, origin, ends.pos[f], corridor_px=p.focused_corridor_px)
-        if rc is not None and density >= p.evidence_density:
+        density, rc = _evidence(mask, origin, ends.pos[f], corridor_px=p.focused.corridor_px)
+        if rc is not None and density >= p.evidence.density:
             rc = _simplify(rc)
-            if wiggle_deg(rc, p.resolution_m) > p.focused_straight_wiggle_deg:
+            if wiggle_deg(rc, p.resolution_m) > p.focused.straight_wiggle_deg:
                 rc = np.vstack([origin, ends.pos[f]])  # the path zigzags over clutter: the road is the chord
             out.append(Link(rc, "focused", density, (int(e), f)))
-        elif p.evidence_free and ends.dead[f] and _facing(ends, int(e), f, p.max_join_turn_deg):
+        elif p.evidence.free and ends.dead[f] and _facing(ends, int(e), f, p.continuation.max_turn_deg):
             # after the first round, lack of negative evidence is enough between two dead ends
             # that continue each other (Appendix 2 §2, step 3)
             out.append(Link(np.vstack([origin, ends.pos[f]]), "focused-unverified", density, (int(e), f)))
@@ -990,9 +619,9 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
     and the two roads' looks are the evidence. The rule's effect on the
     graph is in :func:`delineate.core.roads.job.operating_point`.
     """
-    if not p.evidence_free or p.bridge_search_m <= 0:
+    if not p.evidence.free or p.bridge.search_m <= 0:
         return []
-    reach = p.bridge_search_m / p.resolution_m
+    reach = p.bridge.search_m / p.resolution_m
     cand = np.flatnonzero(ends.dead & ~ends.at_border)
     cand = cand[[int(e) not in taken for e in cand]] if len(cand) else cand
     if len(cand) < 2:
@@ -1004,13 +633,14 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         sa, sb = int(ends.seg[a]), int(ends.seg[b])
         if sa == sb:
             continue
-        faced = _facing_within(ends, a, b, p.end_search_px, p.bridge_max_turn_deg)  # nearer: area search
+        # nearer: the area search's
+        faced = _facing_within(ends, a, b, p.continuation.search_px, p.bridge.max_turn_deg)
         if faced is None:
             continue
-        if not _alike(attrs, segs[sa].index, segs[sb].index, p.bridge_max_width_ratio):
+        if not _alike(attrs, segs[sa].index, segs[sb].index, p.bridge.max_width_ratio):
             continue
         rc = _hermite(ends.pos[a], ends.pos[b], ends.dirs[a], ends.dirs[b])
-        if _min_radius(rc) * p.resolution_m < p.bridge_min_radius_m:
+        if _min_radius(rc) * p.resolution_m < p.bridge.min_radius_m:
             continue
         keep = p.touch_px + 1.0
         arc = arc_lengths(rc)
@@ -1018,7 +648,7 @@ def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shap
         if len(inner) >= 2 and any(int(k) not in (sa, sb) for k in tree.query(
                 LineString(inner), predicate="dwithin", distance=1.0)):
             continue
-        score = faced[0] * (1 + faced[1] / p.bridge_max_turn_deg)
+        score = faced[0] * (1 + faced[1] / p.bridge.max_turn_deg)
         options.setdefault(a, []).append((score, b, rc))
         options.setdefault(b, []).append((score, a, rc))
     for opts in options.values():
@@ -1347,12 +977,12 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
         touching = {}
         for q, k in zip(pts.tolist(), near.tolist(), strict=True):
             touching.setdefault(q, set()).add(k)
-    cos_max = math.cos(math.radians(p.max_join_turn_deg))
+    cos_max = math.cos(math.radians(p.continuation.max_turn_deg))
     kd = cKDTree(cand_ends)
     used = np.zeros(len(live), bool)
     out = []
     dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
-    balls = kd.query_ball_point(ends.pos[dead], p.end_search_px) if len(dead) else []
+    balls = kd.query_ball_point(ends.pos[dead], p.continuation.search_px) if len(dead) else []
     for e, ball in zip(dead, balls, strict=True):
         if not ball:
             continue
@@ -1406,50 +1036,26 @@ def _round(segs: list[Seg2], mask: object, shape: tuple[int, int], p: LinkerPara
     return links
 
 
-def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int, int], *,
-                  params: LinkerParams | None = None,
-                  strong: Sequence[bool] | None = None,
-                  candidates: Sequence[np.ndarray] = (),
-                  looks: Sequence[tuple[int, float] | None] = (),
-                  weights: Sequence[float] | None = None,
-                  one_sided: Sequence[bool] | None = None,
-                  fillers: Sequence[np.ndarray] = ()) -> LinkerResult:
+def link_segments(segs: SegmentSet, mask: object, shape: tuple[int, int], *,
+                  params: LinkerParams | None = None) -> LinkerResult:
     """Link road-segs into a road graph (the SNL, Appendix 2 §2–3).
 
     Parameters
     ----------
-    seg_rcs : sequence of (n, 2) ndarray
-        The road-segs in pixel (row, col) of the LD grid.
+    segs : SegmentSet
+        The filter's segs in pixel (row, col) of the LD grid, by role: the
+        graph is built of the ``ROAD`` segs; a dead end may be extended along a
+        ``CANDIDATE`` that continues it, and along a ``FILLER`` only when the
+        filler's far end touches another seg. ``strong`` segs are spared by the
+        pruning down to ``pruning.strong_*``; with ``weight`` a seg duplicating
+        a stronger one is left out; ``polarity`` and ``width_m`` are what the
+        bridge search compares (polarity 0: no objection).
     mask : PackedMask
         The MASK on the same grid (``window(r0, r1, c0, c1)`` gives a bool
         window), searched for evidence of links.
     shape : (int, int)
         The LD grid's (height, width), for the border rules.
     params : LinkerParams, optional
-    strong : sequence of bool, optional
-        Per seg: whether its own evidence is strong (clear, consistent, long);
-        strong pieces are spared by the spur and small-component rules down to
-        ``strong_spur_m`` / ``strong_component_m``.
-    candidates : sequence of (n, 2) ndarray
-        Segs the semantic filter rejected but that may continue a road
-        (e.g. a stretch under canopy): a dead end is extended along one that
-        continues it well; none starts a road of its own.
-    looks : sequence of (int, float) or None, optional
-        Per seg: its polarity (+1 bright, −1 dark) and width in metres as the
-        filter measured them; the bridge search joins only segs that look
-        alike (``None`` or missing: no objection).
-    weights : sequence of float, optional
-        Per seg: the strength of its evidence. With it, segs that duplicate
-        a stronger one (``duplicate_m``) are left out.
-    one_sided : sequence of bool, optional
-        Per seg: whether the filter found it not clearly two-sided; such a
-        seg may duplicate a stronger one up to ``duplicate_one_sided_m``.
-    fillers : sequence of (n, 2) ndarray
-        Segs the filter rejected for reasons that make them unfit to extend
-        a road on their own but not to close a gap (``GAP_FILLING`` in
-        :mod:`delineate.core.roads.pipeline`: too wide, one-sided): a dead end is
-        extended along one that continues it well only when the seg's far
-        end touches another seg, so it never leaves a new dead end.
 
     Returns
     -------
@@ -1461,58 +1067,64 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
     References
     ----------
     SRI report, Appendix 2 §2 (link-pairs, vertex table), §3 (link criteria),
-    §3.1 (the four searches), Definitions (300 m spurs, isolated objects).
+    §3.1 (the four searches), §6 (300 m spurs, isolated objects).
     """
     p = params or LinkerParams()
+    roads = segs.where(SegRole.ROAD)
+    seg_rcs = [np.asarray(segs.rc[i], float) for i in roads]
+    weights = None if segs.weight is None else segs.weight[roads]
+    strong = segs.strong[roads]
+    looks = [(int(segs.polarity[i]), float(segs.width_m[i])) if segs.polarity[i] else None for i in roads]
+    candidates = [segs.rc[i] for i in segs.where(SegRole.CANDIDATE)]
+    fillers = [segs.rc[i] for i in segs.where(SegRole.FILLER)]
     duplicates: set[int] = set()
-    if weights is not None and p.duplicate_m > 0:
-        reach = None if one_sided is None else [
-            p.duplicate_one_sided_m / p.resolution_m if k < len(one_sided) and one_sided[k] else 0.0
-            for k in range(len(seg_rcs))]
-        duplicates = parallel_duplicates(seg_rcs, weights, within_px=p.duplicate_m / p.resolution_m,
-                                         cover=p.duplicate_cover, reach_px=reach)
+    if weights is not None and p.duplicates.within_m > 0:
+        reach = [p.duplicates.one_sided_m / p.resolution_m if segs.one_sided[i] else 0.0 for i in roads]
+        duplicates = parallel_duplicates(seg_rcs, weights, within_px=p.duplicates.within_m / p.resolution_m,
+                                         cover=p.duplicates.cover, reach_px=reach)
     rcs = [np.asarray(rc, float) for rc in seg_rcs]
     tails_cut = 0
     hooks_cut = 0
-    if p.hook_px > 0:
-        rcs, hooks_cut = trim_hooked_ends(rcs, hook_px=p.hook_px, base_px=p.hook_base_px,
-                                          min_turn_deg=p.hook_turn_deg, free_px=p.hook_free_px,
-                                          depart_px=p.hook_depart_px)
-    if p.tail_trim_px > 0:
+    if p.hook.length_px > 0:
+        rcs, hooks_cut = trim_hooked_ends(rcs, hook_px=p.hook.length_px, base_px=p.hook.base_px,
+                                          min_turn_deg=p.hook.min_turn_deg, free_px=p.hook.free_px,
+                                          depart_px=p.hook.depart_px)
+    if p.tail_trim.within_px > 0:
         live = [i for i in range(len(rcs)) if len(rcs[i]) >= 2 and i not in duplicates]
         trimmed, tails_cut = trim_parallel_tails(
-            [rcs[i] for i in live], within_px=p.tail_trim_px, min_tail_px=p.tail_trim_min_px,
-            margin_px=p.tail_trim_margin_px, weights=None if weights is None else [weights[i] for i in live])
+            [rcs[i] for i in live], within_px=p.tail_trim.within_px, min_tail_px=p.tail_trim.min_px,
+            margin_px=p.tail_trim.margin_px, weights=None if weights is None else [weights[i] for i in live])
         for i, rc in zip(live, trimmed, strict=True):
             rcs[i] = rc
-    segs = [Seg2(rc, "seg", i, 1.0) for i, rc in enumerate(rcs) if len(rc) >= 2 and i not in duplicates]
+    segs2 = [Seg2(rc, "seg", i, 1.0) for i, rc in enumerate(rcs) if len(rc) >= 2 and i not in duplicates]
     strength = [weights[i] if weights is not None else _length(rc) for i, rc in enumerate(rcs)]
-    hairpins = _hairpins(rcs, [s.index for s in segs], strength, p)
-    counts: dict[str, int] = {"input_segs": len(segs) + len(duplicates),
+    hairpins = _hairpins(rcs, [s.index for s in segs2], strength, p)
+    counts: dict[str, int] = {"input_segs": len(segs2) + len(duplicates),
                               "duplicates_dropped": len(duplicates), "hooks_trimmed": hooks_cut,
                               "tails_trimmed": tails_cut}
-    min_comp_px = p.min_component_m / p.resolution_m
+    min_comp_px = p.pruning.min_component_m / p.resolution_m
     rounds = 0
     pool: list[np.ndarray | None] = [np.asarray(c, float) for c in candidates if len(c) >= 2]
     filler_pool: list[np.ndarray | None] = [np.asarray(c, float) for c in fillers if len(c) >= 2]
     made: list[tuple[str, np.ndarray]] = []
     for r in range(p.rounds):
         rounds += 1
-        segs = cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px, loose=hairpins.loose)
-        links = _round(segs, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks,
+        segs2 = cluster_ends(segs2, vertex_px=p.vertices.diameter_px, min_seg_px=p.vertices.min_seg_px,
+                             loose=hairpins.loose)
+        links = _round(segs2, mask, shape, p, focused=p.augmented and r > 0, pool=pool, attrs=looks,
                        hairpins=hairpins, filler_pool=filler_pool)
         for link in links:
             counts[f"links_{link.kind}"] = counts.get(f"links_{link.kind}", 0) + 1
             made.append((link.kind, link.rc))
-        segs += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]
+        segs2 += [Seg2(link.rc, link.kind, -1, link.evidence) for link in links]
         if r > 0 and not links:
             break
-    net = build_network(cluster_ends(segs, vertex_px=p.vertex_px, min_seg_px=p.min_seg_px,
-                                     loose=hairpins.loose))
+    net = build_network(cluster_ends(segs2, vertex_px=p.vertices.diameter_px,
+                                     min_seg_px=p.vertices.min_seg_px, loose=hairpins.loose))
     counts["parallel_edges_merged"] = 0
-    if p.parallel_merge_px > 0:
-        net, counts["parallel_edges_merged"] = merge_parallel_edges(net, within_px=p.parallel_merge_px)
-    is_strong = set() if strong is None else {i for i, s in enumerate(strong) if s}
+    if p.parallel_merge.within_px > 0:
+        net, counts["parallel_edges_merged"] = merge_parallel_edges(net, within_px=p.parallel_merge.within_px)
+    is_strong = {i for i, s in enumerate(strong) if s}
 
     seg_len = {i: _length(rcs[i]) for i in is_strong if i < len(rcs)}
 
@@ -1521,33 +1133,34 @@ def link_segments(seg_rcs: Sequence[np.ndarray], mask: object, shape: tuple[int,
             return 0.0
         if set(e.seg_indices) <= is_strong:
             return e.length_px
-        if wiggle_deg(e.rc, p.resolution_m) > p.strong_spur_max_wiggle_deg:
+        if wiggle_deg(e.rc, p.resolution_m) > p.pruning.strong_max_wiggle_deg:
             return 0.0  # strong in part, and winding: a field edge or a hedgerow's shadow line
         return min(e.length_px, sum(seg_len.get(i, 0.0) for i in set(e.seg_indices) & is_strong))
 
     def keep_spur(e: PixelEdge) -> bool:
-        if strong_len(e) * p.resolution_m >= p.strong_spur_m:
+        if strong_len(e) * p.resolution_m >= p.pruning.strong_spur_m:
             return True
         # the end of a long strong seg beyond its last junction: the road itself, fading
         return (bool(e.seg_indices) and set(e.seg_indices) <= is_strong
-                and e.length_px * p.resolution_m >= p.strong_tail_m
-                and max(seg_len.get(i, 0.0) for i in e.seg_indices) * p.resolution_m >= p.strong_tail_seg_m)
-    net, spurs = prune_spurs(net, shape=shape, min_length_px=p.min_spur_m / p.resolution_m,
-                             border_px=p.border_px, keep=keep_spur)
+                and e.length_px * p.resolution_m >= p.pruning.strong_tail_m
+                and max(seg_len.get(i, 0.0) for i in e.seg_indices) * p.resolution_m
+                >= p.pruning.strong_tail_seg_m)
+    net, spurs = prune_spurs(net, shape=shape, min_length_px=p.pruning.min_spur_m / p.resolution_m,
+                             border_px=p.pruning.border_px, keep=keep_spur)
     net, dropped = drop_small_components(
-        net, shape=shape, min_length_px=min_comp_px, border_px=p.border_px,
-        keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.strong_component_m)
+        net, shape=shape, min_length_px=min_comp_px, border_px=p.pruning.border_px,
+        keep=lambda es: sum(strong_len(e) for e in es) * p.resolution_m >= p.pruning.strong_component_m)
     counts["spurs_deleted"] = spurs
     counts["components_deleted"] = counts.get("components_deleted", 0) + dropped
     counts["arms_unzipped"] = 0
-    if p.zip_within_px > 0:
+    if p.zip.within_px > 0:
         net, counts["arms_unzipped"] = zip_shared_arms(
-            net, within_px=p.zip_within_px, min_run_px=p.zip_min_run_px, max_run_px=p.zip_max_run_px)
+            net, within_px=p.zip.within_px, min_run_px=p.zip.min_run_px, max_run_px=p.zip.max_run_px)
     counts["junctions_refined"] = 0
-    if p.junction_fit_far_px > 0:
-        net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit_near_px,
-                                                            far_px=p.junction_fit_far_px,
-                                                            max_move_px=p.junction_fit_near_px, shape=shape)
+    if p.junction_fit.far_px > 0:
+        net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit.near_px,
+                                                            far_px=p.junction_fit.far_px,
+                                                            max_move_px=p.junction_fit.near_px, shape=shape)
     counts["rounds"] = rounds
     counts["vertices"] = len({e.u for e in net.edges} | {e.v for e in net.edges})
     counts["edges"] = len(net.edges)
