@@ -139,16 +139,16 @@ def test_ld_hands_on_only_the_gap_fillers_the_linker_can_reach(scenes):
 
     image = scenes["rural"] / "image.tif"
     p = operating_point("balanced")
-    wide = replace(p, linker=replace(p.linker, end_search_px=14.0))
+    wide = replace(p, linker=replace(p.linker, continuation=replace(p.linker.continuation, search_px=14.0)))
     handed = {}
     for name, params in (("balanced", p), ("wide", wide)):
         r = extract_roads(image, params=params)
-        assert r.ld.params.filler_touch_m == params.linker.touch_m
-        assert r.ld.params.filler_end_px == params.linker.end_search_px
+        assert r.ld.params.filler_touch_m == params.linker.touch.distance_m
+        assert r.ld.params.filler_end_px == params.linker.continuation.search_px
         fillers = [s.rc for s in r.ld.rejected if fills_gaps(s.reasons)]
         ends = cKDTree(np.array([s.rc[k] for s in r.ld.segments for k in (0, -1)]))
         near = [min(ends.query(rc[0])[0], ends.query(rc[-1])[0]) for rc in fillers]
-        assert fillers and max(near) <= params.linker.end_search_px + 1e-9
+        assert fillers and max(near) <= params.linker.continuation.search_px + 1e-9
         handed[name] = len(fillers)
     assert handed["balanced"] < handed["wide"]
 

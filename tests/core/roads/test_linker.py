@@ -13,6 +13,22 @@ from delineate.core.roads.linker import (
     trim_parallel_tails,
     wiggle_deg,
 )
+from delineate.core.roads.linker_params import (
+    BridgeParams,
+    ContinuationParams,
+    DuplicateParams,
+    EvidenceParams,
+    FocusedParams,
+    HairpinParams,
+    HookParams,
+    JunctionFitParams,
+    ParallelMergeParams,
+    PruningParams,
+    TailTrimParams,
+    TangentParams,
+    TouchParams,
+    ZipParams,
+)
 from delineate.core.roads.network import (
     LinkerResult,
     PixelEdge,
@@ -22,6 +38,7 @@ from delineate.core.roads.network import (
     zip_shared_arms,
 )
 from delineate.core.roads.pipeline import PackedMask
+from delineate.core.roads.segments import SegmentSet
 
 SHAPE = (200, 200)
 
@@ -50,12 +67,13 @@ def _degrees(res):
     return deg
 
 
-P = LinkerParams(min_spur_m=0, min_component_m=0)
+NO_PRUNING = PruningParams(min_spur_m=0, min_component_m=0)
+P = LinkerParams(pruning=NO_PRUNING)
 
 
 def test_crossing_segs_meet_in_a_degree_four_vertex():
     segs = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
-    res = link_segments(segs, _mask(segs), SHAPE, params=P)
+    res = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=P)
     deg = _degrees(res)
     assert (deg == 4).sum() == 1
     centre = res.nodes[np.argmax(deg)]
@@ -67,14 +85,14 @@ def test_gap_at_a_crossing_is_closed_by_continuation():
     segs = [_line(100, 0, 100, 95), _line(100, 105, 100, 199), _line(0, 100, 95, 100),
             _line(105, 100, 199, 100)]
     full = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
-    res = link_segments(segs, _mask(full), SHAPE, params=P)
+    res = link_segments(SegmentSet.of(segs), _mask(full), SHAPE, params=P)
     assert (_degrees(res) == 4).sum() == 1
 
 
 def test_t_junction_by_tangent_extrapolation():
     main = _line(50, 0, 50, 199)
     branch = _line(70, 100, 190, 100)  # stops 20 px short of the main road
-    res = link_segments([main, branch], _mask([main]), SHAPE, params=P)
+    res = link_segments(SegmentSet.of([main, branch]), _mask([main]), SHAPE, params=P)
     deg = _degrees(res)
     assert (deg == 3).sum() == 1
     np.testing.assert_allclose(res.nodes[np.argmax(deg)], [50, 100], atol=1.0)
@@ -85,17 +103,17 @@ def test_t_junction_by_tangent_extrapolation():
     (70, False, 0.0, 1),  # off: the tangent alone makes the T
     (70, False, 0.5, 0),  # 20 px of bare ground: no T, the arm's end stays a dead end
     (70, True, 0.5, 1),  # the MASK runs across the gap
-    (62, False, 0.5, 1),  # 12 px: within tangent_evidence_px, no evidence asked for
+    (62, False, 0.5, 1),  # 12 px: within tangent.evidence_px, no evidence asked for
 ])
 def test_a_long_t_link_needs_mask_along_it(stop_row, gap_in_mask, min_evidence, t_links):
     main, branch = _line(50, 0, 50, 199), _line(stop_row, 100, 190, 100)
     mask = _mask([main, branch] + ([_line(50, 100, stop_row, 100)] if gap_in_mask else []))
-    params = LinkerParams(min_spur_m=0, min_component_m=0, tangent_min_evidence=min_evidence)
-    res = link_segments([main, branch], mask, SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, tangent=TangentParams(min_evidence=min_evidence))
+    res = link_segments(SegmentSet.of([main, branch]), mask, SHAPE, params=params)
     assert res.counts.get("links_t-junction", 0) == t_links
     assert (_degrees(res) == 3).sum() == t_links
     with pytest.raises(InvalidParameterError):
-        LinkerParams(tangent_min_evidence=1.5)
+        LinkerParams(tangent=TangentParams(min_evidence=1.5))
 
 
 @pytest.mark.parametrize(("oblique_deg", "col"), [(0.0, 100 + 12 * np.cos(np.radians(30))),
@@ -105,9 +123,9 @@ def test_an_oblique_t_junction_is_pulled_back_from_the_tangent_hit(oblique_deg, 
     end = np.array([106.0, 100.0])
     u = np.array([-np.sin(np.radians(30)), np.cos(np.radians(30))])
     main, arm = _line(100, 0, 100, 199), np.vstack([end - 40 * u, end])
-    params = LinkerParams(min_spur_m=0, min_component_m=0, oblique_t_deg=oblique_deg,
-                          junction_fit_far_px=0)  # the pull alone, before the junction refinement
-    res = link_segments([main, _line(*arm[0], *arm[1])], _mask([main]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, tangent=TangentParams(oblique_deg=oblique_deg),
+                          junction_fit=JunctionFitParams(far_px=0))  # the pull alone, before the refinement
+    res = link_segments(SegmentSet.of([main, _line(*arm[0], *arm[1])]), _mask([main]), SHAPE, params=params)
     deg = _degrees(res)
     assert (deg == 3).sum() == 1 and res.counts.get("links_t-junction") == 1
     np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, col], atol=0.6)
@@ -120,8 +138,8 @@ def test_the_first_road_the_tangent_meets_is_the_junction(ambiguity, t_links):
     # first hit's distance saw two choices)
     near, far = _line(50, 0, 50, 199), _line(40, 0, 40, 199)
     arm = _line(58, 100, 150, 100)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, tangent_ambiguity=ambiguity)
-    res = link_segments([near, far, arm], _mask([near, far]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, augmented=False, tangent=TangentParams(ambiguity=ambiguity))
+    res = link_segments(SegmentSet.of([near, far, arm]), _mask([near, far]), SHAPE, params=params)
     assert res.counts.get("links_t-junction", 0) == t_links
     if t_links:
         deg = _degrees(res)
@@ -140,18 +158,18 @@ def test_a_tangent_running_beside_a_road_makes_no_t_with_what_lies_beyond(graze_
     end = np.array([98.5, 60.0])
     arm = np.vstack([end + np.array([-30.0, -20.0]), end - 6 * np.array([slope, 1.0]), end])
     other = _line(150, 90, 99.4, 90)  # crossing the road from below, its end 0.6 px above it
-    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, tangent_graze_px=graze_px,
-                          touch_m=4.0, end_search_px=4.0)
-    res = link_segments([road, arm, other], _mask([road, other]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, augmented=False, tangent=TangentParams(graze_px=graze_px),
+                          touch=TouchParams(distance_m=4.0), continuation=ContinuationParams(search_px=4.0))
+    res = link_segments(SegmentSet.of([road, arm, other]), _mask([road, other]), SHAPE, params=params)
     assert res.counts.get("links_t-junction", 0) == t_links
 
 
 def test_two_segs_hit_at_about_the_same_place_mean_no_t_junction():
-    # two lines 3 px apart (under vertex_px) across the arm's tangent: which one is the road?
+    # two lines 3 px apart (under vertices.diameter_px) across the arm's tangent: which one is the road?
     near, twin = _line(50, 0, 50, 199), _line(47, 0, 47, 199)
     arm = _line(62, 100, 150, 100)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False)
-    res = link_segments([near, twin, arm], _mask([near, twin]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, augmented=False)
+    res = link_segments(SegmentSet.of([near, twin, arm]), _mask([near, twin]), SHAPE, params=params)
     assert "links_t-junction" not in res.counts
 
 
@@ -160,8 +178,8 @@ def test_two_choices_mean_no_link():
     a = _line(100, 10, 100, 90)
     b = _line(100, 98, 100, 150)
     c = _line(97, 98, 40, 98)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False, evidence_free=False)
-    res = link_segments([a, b, c], _mask([a]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, augmented=False, evidence=EvidenceParams(free=False))
+    res = link_segments(SegmentSet.of([a, b, c]), _mask([a]), SHAPE, params=params)
     assert not any(k.startswith("links_continuation") for k in res.counts)
 
 
@@ -169,8 +187,9 @@ def test_short_spurs_and_isolated_pieces_are_deleted():
     main = _line(100, 0, 100, 199)  # reaches the border: kept
     spur = _line(101, 60, 130, 60)  # 30 px = 120 m at 4 m < 300 m
     island = _line(185, 20, 185, 60)  # 40 px = 160 m, isolated, beyond the spur's tangent search
-    params = LinkerParams(strong_spur_m=float("inf"), strong_component_m=float("inf"))
-    res = link_segments([main, spur, island], _mask([main, spur, island]), SHAPE, params=params)
+    params = LinkerParams(pruning=PruningParams(strong_spur_m=float("inf"), strong_component_m=float("inf")))
+    res = link_segments(SegmentSet.of([main, spur, island]), _mask([main, spur, island]), SHAPE,
+                        params=params)
     assert res.counts["spurs_deleted"] == 1 and res.counts["components_deleted"] == 1
     assert len(res.edges) == 1
 
@@ -193,21 +212,21 @@ def test_wiggle_is_small_for_a_bend_and_large_for_a_zigzag():
 @pytest.mark.parametrize(("weak", "deleted"), [(_line(101, 60, 139, 60), 0), (_zigzag(101, 139, 60), 1)])
 def test_a_spur_strong_in_part_counts_its_strong_segs_unless_it_winds(weak, deleted):
     # a driveway: a weak 38 px piece at the road, then a strong 20 px seg (80 m of strong
-    # evidence, over strong_spur_m): a spur of 232 m kept; the same with a zigzag weak part (a
+    # evidence, over pruning.strong_spur_m): a spur of 232 m kept; the same with a zigzag weak part (a
     # field edge) deleted
     main, strong_part = _line(100, 0, 100, 199), _line(140, 60, 160, 60)
     segs = [main, weak, strong_part]
-    res = link_segments(segs, _mask(segs), SHAPE, params=LinkerParams(augmented=False),
-                        strong=[True, False, True])
+    res = link_segments(SegmentSet.of(segs, strong=[True, False, True]), _mask(segs), SHAPE,
+                        params=LinkerParams(augmented=False))
     assert res.counts["spurs_deleted"] == deleted
     assert len(res.edges) == 3 - 2 * deleted  # a deleted spur leaves the road in one piece
 
 
 def test_a_spur_with_too_little_strong_evidence_is_deleted():
     main, weak, strong_part = _line(100, 0, 100, 199), _line(101, 60, 139, 60), _line(140, 60, 150, 60)
-    segs = [main, weak, strong_part]  # 40 m of strong seg, under strong_spur_m (60 m)
-    res = link_segments(segs, _mask(segs), SHAPE, params=LinkerParams(augmented=False),
-                        strong=[True, False, True])
+    segs = [main, weak, strong_part]  # 40 m of strong seg, under pruning.strong_spur_m (60 m)
+    res = link_segments(SegmentSet.of(segs, strong=[True, False, True]), _mask(segs), SHAPE,
+                        params=LinkerParams(augmented=False))
     assert res.counts["spurs_deleted"] == 1
 
 
@@ -229,8 +248,8 @@ def test_linker_is_deterministic(augmented):
     rng = np.random.default_rng(0)
     segs = [_line(*rng.uniform(5, 195, 4)) for _ in range(12)]
     params = LinkerParams(augmented=augmented)
-    a = link_segments(segs, _mask(segs), SHAPE, params=params)
-    b = link_segments(segs, _mask(segs), SHAPE, params=params)
+    a = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=params)
+    b = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=params)
     assert len(a.edges) == len(b.edges) and a.counts == b.counts
 
 
@@ -251,7 +270,8 @@ def _bend_with_gap(gap_deg=(80, 110)):
 
 def test_a_faded_stretch_on_a_bend_is_bridged_by_a_curve_on_the_road():
     a, b = _bend_with_gap()  # 30° of arc: a 79 px (314 m) gap
-    res = link_segments([a, b], _mask([a, b], BIG), BIG, params=P, looks=[(-1, 8.0), (-1, 9.0)])
+    res = link_segments(SegmentSet.of([a, b], polarity=[-1, -1], width_m=[8.0, 9.0]), _mask([a, b], BIG), BIG,
+                        params=P)
     assert res.counts.get("links_bridge-unverified") == 1
     assert len(res.edges) == 1  # one road from end to end
     bridge = next(rc for kind, rc in res.links if kind == "bridge-unverified")
@@ -265,11 +285,11 @@ def test_no_bridge_without_a_clear_single_continuation(case):
     a, b = _bend_with_gap()
     segs, looks, params = [a, b], [(-1, 8.0), (-1, 9.0)], P
     if case == "basic":
-        params = LinkerParams(min_spur_m=0, min_component_m=0, augmented=False)
+        params = LinkerParams(pruning=NO_PRUNING, augmented=False)
     elif case == "no evidence-free links":
-        params = LinkerParams(min_spur_m=0, min_component_m=0, evidence_free=False)
+        params = LinkerParams(pruning=NO_PRUNING, evidence=EvidenceParams(free=False))
     elif case == "off":
-        params = LinkerParams(min_spur_m=0, min_component_m=0, bridge_search_m=0.0)
+        params = LinkerParams(pruning=NO_PRUNING, bridge=BridgeParams(search_m=0.0))
     elif case == "unlike":
         looks = [(-1, 8.0), (1, 8.0)]  # a dark road and a bright line
     elif case == "turned away":
@@ -284,7 +304,8 @@ def test_no_bridge_without_a_clear_single_continuation(case):
         # a dead end facing two parallel roads 8 px either side of its axis: equally good partners
         segs = [_line(200, 20, 200, 150), _line(192, 230, 192, 380), _line(208, 230, 208, 380)]
         looks = [*looks, (-1, 8.0)]
-    res = link_segments(segs, _mask(segs, BIG), BIG, params=params, looks=looks)
+    res = link_segments(SegmentSet.of(segs, polarity=[q for q, _ in looks], width_m=[w for _, w in looks]),
+                        _mask(segs, BIG), BIG, params=params)
     assert "links_bridge-unverified" not in res.counts
 
 
@@ -293,8 +314,8 @@ def _diagonal_gap_with(mask_between):
     a, b = _line(20, 20, 70, 70), _line(91.2, 91.2, 150, 150)
 
     def link(**kw):
-        res = link_segments([a, b], _mask([a, b, *mask_between]), SHAPE,
-                            params=LinkerParams(min_spur_m=0, min_component_m=0, **kw))
+        res = link_segments(SegmentSet.of([a, b]), _mask([a, b, *mask_between]), SHAPE,
+                            params=LinkerParams(pruning=NO_PRUNING, focused=FocusedParams(**kw)))
         (kind, rc), = [(k, rc) for k, rc in res.links if k.startswith("focused")]
         return kind, rc, (rc[:, 0] - rc[:, 1]) / np.sqrt(2)  # signed distance from the diagonal
     return link
@@ -305,7 +326,7 @@ def test_a_focused_link_does_not_follow_the_mask_off_its_strip():
     # detour that bulges 16 px aside (a field edge): the link keeps to its strip
     link = _diagonal_gap_with([np.vstack([_line(70, 70, 91.9, 69.3), _line(91.9, 69.3, 91.2, 91.2)])])
     assert np.abs(link()[2]).max() <= 8.0
-    kind, _, off = link(focused_corridor_px=float("inf"), focused_straight_wiggle_deg=float("inf"))
+    kind, _, off = link(corridor_px=float("inf"), straight_wiggle_deg=float("inf"))
     assert kind == "focused" and np.abs(off).max() > 12  # unbounded, the path takes the detour
 
 
@@ -316,7 +337,7 @@ def test_a_focused_link_over_zigzagging_clutter_is_drawn_straight_a_smooth_one_a
     corners = np.column_stack([t + side, t - side])
     zigzag = [_line(*corners[k], *corners[k + 1]) for k in range(len(corners) - 1)]
     link = _diagonal_gap_with(zigzag)
-    kind, rc, off = link(focused_straight_wiggle_deg=float("inf"))
+    kind, rc, off = link(straight_wiggle_deg=float("inf"))
     assert kind == "focused" and np.abs(off).max() > 2.0  # along the path, it zigzags too
     kind, rc, off = link()
     assert kind == "focused" and len(rc) == 2 and np.abs(off).max() < 0.5  # the chord
@@ -327,7 +348,7 @@ def test_a_focused_link_over_zigzagging_clutter_is_drawn_straight_a_smooth_one_a
     kind, rc, off = _diagonal_gap_with([arc])()
     assert kind == "focused" and len(rc) > 2 and np.abs(off).max() > 2.0
     with pytest.raises(InvalidParameterError):
-        LinkerParams(focused_straight_wiggle_deg=-1.0)
+        LinkerParams(focused=FocusedParams(straight_wiggle_deg=-1.0))
 
 
 # ---------------------------------------------------------------------------- parallel duplicates
@@ -353,27 +374,29 @@ def test_a_weaker_seg_running_beside_a_stronger_one_is_a_duplicate(other, weight
 @pytest.mark.parametrize("segs", [[], [ROAD]])
 def test_no_duplicates_among_fewer_than_two_segs(segs):
     assert parallel_duplicates(segs, [1.0] * len(segs), within_px=3.5, cover=0.6) == set()
-    res = link_segments(segs, _mask(segs), SHAPE, params=P, weights=[1.0] * len(segs))
+    res = link_segments(SegmentSet.of(segs, weight=[1.0] * len(segs)), _mask(segs), SHAPE, params=P)
     assert res.counts["duplicates_dropped"] == 0
 
 
 def test_duplicates_are_left_out_of_the_graph():
     verge = _line(103, 30, 103, 170)
-    res = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=P, weights=[5.0, 1.0])
+    res = link_segments(SegmentSet.of([ROAD, verge], weight=[5.0, 1.0]), _mask([ROAD, verge]), SHAPE,
+                        params=P)
     assert res.counts["duplicates_dropped"] == 1 and len(res.edges) == 1
     np.testing.assert_allclose(res.edges[0].rc[:, 0], 100)  # the road, not its verge
-    no_rule = LinkerParams(min_spur_m=0, min_component_m=0, duplicate_m=0.0)
-    off = link_segments([ROAD, verge], _mask([ROAD, verge]), SHAPE, params=no_rule, weights=[5.0, 1.0])
+    no_rule = LinkerParams(pruning=NO_PRUNING, duplicates=DuplicateParams(within_m=0.0))
+    off = link_segments(SegmentSet.of([ROAD, verge], weight=[5.0, 1.0]), _mask([ROAD, verge]), SHAPE,
+                        params=no_rule)
     assert off.counts["duplicates_dropped"] == 0 and len(off.edges) >= 2
 
 
 @pytest.mark.parametrize(("one_sided", "dropped"), [(False, 0), (True, 1)])
 def test_a_one_sided_line_farther_beside_a_road_is_a_duplicate_a_second_road_is_not(one_sided, dropped):
-    # 4.5 px (18 m at 4 m) beside the road: beyond duplicate_m (14 m), within duplicate_one_sided_m
+    # 4.5 px (18 m at 4 m) beside the road: beyond duplicates.within_m (14 m), within duplicates.one_sided_m
     # (20 m); a forest edge there (not clearly two-sided) is the road seen again, a road is a road
     beside = _line(104.5, 30, 104.5, 170)
-    res = link_segments([ROAD, beside], _mask([ROAD, beside]), SHAPE, params=P, weights=[5.0, 1.0],
-                        one_sided=[False, one_sided])
+    res = link_segments(SegmentSet.of([ROAD, beside], weight=[5.0, 1.0], one_sided=[False, one_sided]),
+                        _mask([ROAD, beside]), SHAPE, params=P)
     assert res.counts["duplicates_dropped"] == dropped
     assert parallel_duplicates([ROAD, beside], [5.0, 1.0], within_px=3.5, cover=0.6,
                                reach_px=[0.0, 5.0 if one_sided else 0.0]) == ({1} if one_sided else set())
@@ -392,8 +415,8 @@ def test_a_road_traced_twice_is_one_chain_of_edges_not_a_braid(merge_px, junctio
     # one road remains, and the arm leaving it at column 100 is the one junction
     road, arm = _line(100, 0, 100, 199), _line(100, 100, 199, 100)
     segs = [road, _braid(), arm]
-    params = LinkerParams(min_spur_m=0, min_component_m=0, parallel_merge_px=merge_px)
-    res = link_segments(segs, _mask(segs), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, parallel_merge=ParallelMergeParams(within_px=merge_px))
+    res = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=params)
     deg = _degrees(res)
     assert (deg >= 3).sum() in junctions
     if merge_px:
@@ -435,8 +458,8 @@ def test_a_junction_moves_to_where_its_arms_lines_meet(far_px, col):
     # lies 2 px (8 m) along the road from where the arm's own line meets it; refined, the vertex
     # moves there (within a pixel: the fit, from 3 px out, still sees the hook's start)
     main = _line(100, 0, 100, 199)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, junction_fit_far_px=far_px)
-    res = link_segments([main, _hooked_arm(2)], _mask([main]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, junction_fit=JunctionFitParams(far_px=far_px))
+    res = link_segments(SegmentSet.of([main, _hooked_arm(2)]), _mask([main]), SHAPE, params=params)
     deg = _degrees(res)
     assert (deg == 3).sum() == 1
     np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, col], atol=0.9)
@@ -448,7 +471,7 @@ def test_a_junction_moves_to_where_its_arms_lines_meet(far_px, col):
 
 def test_a_clean_crossing_and_an_arm_too_short_to_fit_stay_where_they_are():
     segs = [_line(100, 0, 100, 199), _line(0, 100, 199, 100)]
-    res = link_segments(segs, _mask(segs), SHAPE, params=P)
+    res = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=P)
     np.testing.assert_allclose(res.nodes[np.argmax(_degrees(res))], [100, 100], atol=0.5)
     # three arms at a vertex, one of them 2 px long: two lines cannot place a junction
     edges = (PixelEdge(0, 1, _line(50, 50, 50, 10), ("seg",), (0,), 1.0),
@@ -475,7 +498,7 @@ def test_a_junction_moves_at_most_its_bound_and_only_across_parallel_arms():
 @pytest.mark.parametrize(("near", "far"), [(10.0, 3.0), (0.0, 10.0), (3.0, float("inf"))])
 def test_junction_fit_bounds_are_checked(near, far):
     with pytest.raises(InvalidParameterError, match="junction_fit"):
-        LinkerParams(junction_fit_near_px=near, junction_fit_far_px=far)
+        LinkerParams(junction_fit=JunctionFitParams(near_px=near, far_px=far))
 
 
 def test_two_junctions_whose_arms_meet_at_one_point_are_not_pulled_onto_each_other():
@@ -525,8 +548,8 @@ def test_arms_that_leave_a_junction_together_are_unzipped_to_where_they_part(zip
     # refinement alone moves it its 3 px at most
     main = _line(100, 0, 100, 199)
     side = _side_road_along_the_verge(6)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, zip_within_px=zip_px)
-    res = link_segments([main, side], _mask([main, side]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, zip=ZipParams(within_px=zip_px))
+    res = link_segments(SegmentSet.of([main, side]), _mask([main, side]), SHAPE, params=params)
     deg = _degrees(res)
     assert (deg >= 3).sum() == 1
     np.testing.assert_allclose(res.nodes[np.argmax(deg)], [100, expect_col], atol=0.6)
@@ -562,10 +585,10 @@ def test_only_runs_between_the_bounds_are_unzipped():
             assert sorted({i for e in out.edges for i in e.seg_indices}) == [0, 1]
 
 
-@pytest.mark.parametrize("field", ["zip_within_px", "zip_min_run_px", "zip_max_run_px"])
+@pytest.mark.parametrize("field", ["within_px", "min_run_px", "max_run_px"])
 def test_zip_bounds_are_checked(field):
-    with pytest.raises(InvalidParameterError, match="zip_"):
-        LinkerParams(**{field: -1.0})
+    with pytest.raises(InvalidParameterError, match=r"zip\."):
+        LinkerParams(zip=ZipParams(**{field: -1.0}))
 
 
 def _side_road_turning_along(tail_px: float, aside_px: float = 2.0) -> np.ndarray:
@@ -581,8 +604,9 @@ def test_a_side_roads_trace_running_on_along_the_road_is_cut_back_to_where_it_me
     # the side road ends where it meets the road and the T is made there
     main = _line(100, 0, 100, 199)
     side = _side_road_turning_along(20)
-    params = LinkerParams(min_spur_m=0, min_component_m=0, tail_trim_px=trim_px, zip_within_px=0.0)
-    res = link_segments([main, side], _mask([main, side]), SHAPE, params=params)
+    params = LinkerParams(pruning=NO_PRUNING, tail_trim=TailTrimParams(within_px=trim_px),
+                          zip=ZipParams(within_px=0.0))
+    res = link_segments(SegmentSet.of([main, side]), _mask([main, side]), SHAPE, params=params)
     deg = _degrees(res)
     junctions = res.nodes[deg >= 3]
     assert len(junctions) == 1
@@ -618,8 +642,8 @@ def test_a_trace_turning_back_beside_a_roads_end_does_not_hide_it_from_the_t_sea
     main = _line(50, 0, 50, 199)
     branch = _line(70, 100, 190, 100)  # stops 20 px short of the main road
     trace = _line(71, 102, 131, 138)  # starts 2 px beside its end and runs back 31° off it
-    p = LinkerParams(min_spur_m=0, min_component_m=0, hairpin_deg=hairpin_deg)
-    res = link_segments([main, branch, trace], _mask([main]), SHAPE, params=p)
+    p = LinkerParams(pruning=NO_PRUNING, hairpin=HairpinParams(max_angle_deg=hairpin_deg))
+    res = link_segments(SegmentSet.of([main, branch, trace]), _mask([main]), SHAPE, params=p)
     deg = _degrees(res)
     assert res.counts.get("links_t-junction", 0) == t_links
     if t_links:
@@ -655,8 +679,10 @@ def test_two_ends_side_by_side_beside_a_third_seg_are_a_fork_not_a_hairpin():
 def test_the_end_of_a_long_strong_road_beyond_its_last_junction_is_kept(tail_m, seg_m, deleted):
     road = _line(100, 0, 100, 160)  # 640 m from the border, 40 m past the crossing road
     cross = _line(0, 150, 199, 150)
-    params = LinkerParams(augmented=False, strong_tail_m=tail_m, strong_tail_seg_m=seg_m)
-    res = link_segments([road, cross], _mask([road, cross]), SHAPE, params=params, strong=[True, True])
+    params = LinkerParams(augmented=False,
+                          pruning=PruningParams(strong_tail_m=tail_m, strong_tail_seg_m=seg_m))
+    res = link_segments(SegmentSet.of([road, cross], strong=[True, True]), _mask([road, cross]), SHAPE,
+                        params=params)
     assert res.counts["spurs_deleted"] == deleted
     assert len(res.edges) == 4 - deleted  # the tail is the fourth arm of the crossing
 
@@ -684,8 +710,8 @@ def test_a_hooked_arm_end_looks_along_its_road_for_the_t(hook_px, off_by):
     main = _line(50, 0, 50, 199)
     arm = _line(190, 100, 80, 100)  # 30 px short of the main road ...
     hook = np.vstack([arm, [[79, 98.27], [78, 96.54]]])  # ... with a 4 px hook turning 60° at its end
-    p = LinkerParams(min_spur_m=0, min_component_m=0, hook_px=hook_px)
-    res = link_segments([main, hook], _mask([main]), SHAPE, params=p)
+    p = LinkerParams(pruning=NO_PRUNING, hook=HookParams(length_px=hook_px))
+    res = link_segments(SegmentSet.of([main, hook]), _mask([main]), SHAPE, params=p)
     assert res.counts["hooks_trimmed"] == (1 if hook_px else 0)
     deg = _degrees(res)
     assert (deg == 3).sum() == 1  # a T either way; from a hooked end it lands off the arm's road
@@ -787,7 +813,7 @@ def _arm_and_piece(piece_to_row: float):
 def test_a_gap_filling_piece_joins_an_arm_only_when_it_reaches_another_road(to_row, as_filler, junctions):
     main, arm, piece = _arm_and_piece(to_row)
     pieces = {"fillers": [piece]} if as_filler else {"candidates": [piece]}
-    res = link_segments([main, arm], _mask([main, arm]), SHAPE, params=P, **pieces)
+    res = link_segments(SegmentSet.of([main, arm], **pieces), _mask([main, arm]), SHAPE, params=P)
     deg = _degrees(res)
     assert (deg == 3).sum() == junctions
     assert res.counts.get("links_rpath", 0) == (1 if junctions else 0)
