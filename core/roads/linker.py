@@ -1,44 +1,33 @@
-"""SNL: the semantic network linker — road-segs into a topological road graph.
+"""SNL: the semantic network linker — road-segs into a topological road graph (SRI report, Appendix 2).
 
-The linker of the report (Appendix 2; Appendix 1 §5) turns the road-segs of
-the semantic filter into a road graph: it recovers the intersections that
-the segs imply, fills gaps "only on evidence", and uses what a road network
-is (one connected network; spurs of 300 m and more; no road isolated) to
-throw out what cannot be road. This module follows its design:
+The linker turns the semantic filter's road-segs into a road graph: it
+recovers the intersections the segs imply, fills gaps only on evidence, and
+uses what a road network is (one connected network; spurs of 300 m or more;
+no road isolated, §6) to throw out what cannot be road. Its bounds are
+:class:`~delineate.core.roads.linker_params.LinkerParams`, one group per rule
+(pixels of the LD grid unless ``_m``):
 
-* **link decisions per pair of seg ends**, candidates from a spatial index
-  (a KD-tree over the ends, an STRtree over the segs), never all pairs,
-  each bounded by join angle and end separation (Appendix 2 §3);
-* **the four directed searches** for the continuation of an end (§3.1):
-  any part of another seg within ``touch_m`` (5–10 m): join, no further
-  test; another end within ``end_search_px`` (the 10–30 px area search):
-  join if the MASK holds an acceptably dense path between them (found by
-  the least-cost path search F*, :mod:`delineate.core.roads.costpath`), or without
-  evidence when both are dead ends that continue each other well; the
-  tangent's straight extrapolation (``tangent_search_px``) hitting exactly
-  one other seg: a T-intersection (we accept the first hit unless another
-  seg is hit within ``tangent_ambiguity`` × its distance + ``vertex_px``:
-  a road beyond the first cannot be reached without meeting the first, so
-  only two segs at about the same place are ambiguous); and, in the
-  *augmented* linker, a
-  focused search for a vertex in a narrow strip along the tangent of a dead
-  end (30–60 px), confirmed in the MASK;
-* **vertex clustering**: the ends that meet form a vertex only if it is at
-  most ``vertex_px`` (5 px, 25 m) across, and a vertex never holds both ends
-  of a seg shorter than ``min_seg_px`` (5 px); clusters that would break
-  either rule are split (complete-linkage agglomeration);
-* **traces that run on along a road** (ours): a seg whose end runs beside
-  another seg for a while before turning away is cut back to where it
-  turns, so the linker meets the road where the side road does;
-* **network semantics**: small isolated components go (unless they reach the
-  image border: the network continues outside), spurs shorter than
-  ``min_spur_m`` (300 m) go, and the linker runs again until nothing changes
-  (2–3 rounds), each round with a simpler, better connected graph;
+* **link decisions per pair of seg ends** (§3), candidates from a spatial
+  index (a KD-tree over the ends, an STRtree over the segs), never all pairs;
+* **the four searches** for the continuation of an end (§3.1): another seg
+  within ``touch`` (join, no test); another end within ``continuation``
+  (join on a dense MASK path found by the least-cost search F*,
+  :mod:`delineate.core.roads.costpath`, or without evidence between two dead
+  ends that continue each other); the ``tangent``'s straight extrapolation
+  meeting one seg (a T-intersection); and, in the augmented linker, the
+  ``focused`` search in a strip along a dead end's tangent, confirmed in the MASK;
+* **vertices** (§3, criterion 1): ends that meet form a vertex at most
+  ``vertices.diameter_px`` across, never holding both ends of a short seg;
+* **network semantics** (§2 step 3, §6): the ``pruning`` rules delete short
+  spurs and isolated pieces away from the border, and the linker runs again
+  (``rounds``, 2–3), each round on a simpler, better connected graph;
 * **conservative**: where an end has more than one obvious continuation of
-  about the same quality, nothing is done.
+  about the same quality, nothing is done (§2).
 
-Work is in pixels of the LD grid (the paper's thresholds are in pixels);
-the caller turns the result into map coordinates.
+Our rules beside the report's, each in its group: ``bridge`` (long gaps between
+dead ends), ``duplicates``, ``tail_trim``, ``hook``, ``hairpin`` before
+linking; ``parallel_merge``, ``zip`` and ``junction_fit`` on the graph. The
+caller turns the result (pixels) into map coordinates.
 """
 
 from __future__ import annotations
@@ -251,7 +240,7 @@ def _touch_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shape
     e_idx, l_idx = tree.query(pts, predicate="dwithin", distance=p.touch_px)
     if not len(e_idx):
         return out
-    order = np.argsort(e_idx, kind="stable")  # group the hits by end in one pass (was O(ends × hits))
+    order = np.argsort(e_idx, kind="stable")  # group the hits by end in one pass
     e_idx, l_idx = e_idx[order], l_idx[order]
     starts = np.flatnonzero(np.r_[True, e_idx[1:] != e_idx[:-1]])
     for e, group in zip(e_idx[starts], np.split(l_idx, starts[1:]), strict=True):
@@ -358,42 +347,23 @@ def _line_support(mask: object, a: np.ndarray, b: np.ndarray) -> float:
 
 def _tangent_links(ends: _Ends, p: LinkerParams, tree: shapely.STRtree, lines: list[LineString],
                    taken: set[int], mask: object = None) -> list[Link]:
-    """A dead end's straight extrapolation hitting exactly one other seg: a T-intersection.
+    """The tangent search: a dead end's straight extrapolation meeting one other seg is a T (§3.1).
 
-    Where the arm meets the other road obliquely (under ``oblique_t_deg``),
-    the tangent overshoots: near the junction the two lines' responses merge
-    and the arm's last pixels lean towards the other road, so its end
-    direction is too shallow and the ray lands past the true junction. The
-    junction is then put ``oblique_t_pull`` of the way back from the hit to
-    the foot of the perpendicular from the arm's end. Our addition to the
-    paper's rule: on ten rural scenes at 4 m it raised junction recall
-    (8 m) from 0.651 to 0.696, and from 0.616 to 0.662 on ten held-out ones,
-    with quality unchanged (±0.001).
+    The first hit stands unless another seg is hit within ``tangent.ambiguity``
+    × its distance + ``vertices.diameter_px``: the arm cannot reach a seg beyond
+    the first without meeting the first, so only two segs at about the same
+    place are ambiguous (the report asks for exactly one hit).
 
-    The first hit stands unless another seg is hit within
-    ``tangent_ambiguity`` × its distance + ``vertex_px``. At 3 (the earlier
-    bound: a second road must be three times farther) an arm 8 px from one
-    road and 18 px from the next one beyond it got no T. At 1, on ten rural
-    scenes at 4 m, graph 0.9013/0.9498 → 0.9014/0.9500, junction recall
-    0.761 → 0.770, APLS 0.589 → 0.593; held-out seeds 0.8855/0.9208 →
-    0.8856/0.9205, junctions 0.711 → 0.720, APLS 0.568 → 0.572; mountain
-    junctions 0.252 → 0.272; conservative 0.816/0.965 → 0.820/0.965
-    (held-out 0.769/0.952 → 0.778/0.952, junctions 0.576 → 0.594); grid and
-    Massachusetts at 4 m unchanged. ``complete`` keeps 3: on Massachusetts
-    at 2 m it cost tile 10228660 quality 0.180 → 0.176 and APLS 0.032 →
-    0.027 (suburban clutter is hit second as often as a road).
+    Where the arm meets the other road obliquely (under ``tangent.oblique_deg``)
+    its last pixels lean towards that road and the tangent lands past the true
+    junction; the junction is then pulled ``tangent.oblique_pull`` of the way
+    back to the foot of the perpendicular from the arm's end (ours).
 
-    With `mask` and ``tangent_min_evidence``, a T longer than
-    ``tangent_evidence_px`` must run over MASK (ours, not the paper's,
-    which asks no evidence of a T): of the T links left in the graph on 50
-    rural scenes at 4 m, 80 lay off the roads (5.3 km), and 55 of those
-    came from an arm that is a road, whose road ends or turns away short of
-    the road its tangent hits. The bad ones had a median MASK support of
-    0.62 along the straight link and a median length of 71 m, the good
-    ones 0.95 and 27 m; longer than 15 px (60 m) and under 0.5 they were 20
-    bad links (1.9 km) to 8 good ones (0.6 km). A refused end stays free
-    for the focused and bridge searches.
-    See :func:`delineate.core.roads.job.operating_point` for what the graph gained.
+    With `mask` and ``tangent.min_evidence``, a T longer than
+    ``tangent.evidence_px`` must run over MASK (ours: a long T across bare
+    ground is most often an arm whose road ends or turns away short of the
+    road its tangent hits). A refused end stays free for the focused and
+    bridge searches.
     """
     out = []
     dead = np.array([e for e in np.flatnonzero(ends.dead) if int(e) not in taken], int)
@@ -426,13 +396,11 @@ def _grazes(origin: np.ndarray, direction: np.ndarray, first: float, tree: shape
             lines: list[LineString], skip: tuple[int, int], p: LinkerParams) -> bool:
     """Whether a dead end's tangent runs beside a seg (other than `skip`) before its first hit.
 
-    Within ``tangent_graze_px`` of it for ``tangent_graze_run_px`` or more
-    of its length (sampled every half pixel), and still beside it where the
-    ray hits at `first`: the hit then lies on the line of the road the arm
-    runs into. A ray that passes a short piece beside the road it continues
-    (a duplicate) and goes on to that road's next seg is not refused (it
-    was, at first: rural seed 1 with a 2 m second run, correctness 0.991 →
-    0.983).
+    Within ``tangent.graze_px`` of it for ``tangent.graze_run_px`` or more of
+    its length (sampled every half pixel), and still beside it where the ray
+    hits at `first` (pixels): the hit then lies on the line of the road the arm
+    runs into. A ray that passes a short piece beside the road it continues (a
+    duplicate) and goes on to that road's next seg is not refused.
     """
     if first < 1.5:
         return False
@@ -461,37 +429,17 @@ def _oblique_junction(line: LineString, origin: np.ndarray, direction: np.ndarra
 
 def _focused_links(segs: Sequence[Seg2], ends: _Ends, mask: object, p: LinkerParams,
                    taken: set[int]) -> list[Link]:
-    """Augmented SNL: a vertex in a narrow strip along a dead end's tangent, confirmed in the MASK.
+    """The focused search of the augmented SNL: a vertex in a strip along a dead end's tangent (§3.1).
 
-    The confirming MASK path must stay within ``focused_corridor_px`` of the
-    straight line to the vertex (ours): unbounded, it wandered along field
-    edges, and the link drawn along it missed the road (on ten rural scenes
-    at 4 m, 0.65 of 2.85 km of such links lay off road). With 8 px: rural
-    graph unchanged, held-out seeds quality 0.816 → 0.820, Massachusetts at
-    2 m ``complete`` quality 0.174/0.405/0.151 → 0.180/0.409/0.153.
-
-    The link is drawn along that path only when the path runs smoothly (it
-    follows the road's own MASK, or the road it joins); a path that winds
-    more than ``focused_straight_wiggle_deg`` zigzags over clutter beside a
-    road the MASK does not show (field stripes crossing a faint track, the
-    edge of a wood along it), and the link is then the straight line the
-    search found the vertex on (ours). Of the focused links in the graph on
-    50 rural scenes at 4 m ``balanced``, 29 lay more than half off the
-    roads (2.8 km), most between two ends that are both on the road. Graph:
-    the ten bench scenes 0.937/0.965 → 0.941/0.971 (quality 0.907 →
-    0.915, APLS 0.716 → 0.733), held-out seeds 0.927/0.948 → 0.934/0.952
-    (quality 0.884 → 0.893, APLS 0.688 → 0.703, junctions 88 → 87 of
-    108), 50 scenes 0.932/0.949 → 0.936/0.953 (quality 0.889 → 0.896,
-    APLS 0.679 → 0.692, junctions 472 either way); ``conservative`` on the
-    50 quality 0.812 → 0.819 (junctions 402 → 400), ``complete`` 0.747 →
-    0.757 (445 → 441); mountain quality 0.502 → 0.508; grid unchanged;
-    Massachusetts at 4 m ``balanced`` quality 0.124/0.250/0.118 →
-    0.136/0.256/0.118, at 2 m ``complete`` 0.180/0.392/0.153 →
-    0.192/0.386/0.162 (APLS 0.036/0.065/0.059 → 0.036/0.060/0.073); the
-    Vegas chip at 2 m ``complete`` 0.113 → 0.119 (APLS 0.001 → 0.004).
-    Always straight lost two held-out junctions: a frontage road's end
-    whose path ran along the main road to a vertex down it was drawn as a
-    diagonal across the field. 20–60°/100 m gave the same within ±0.001.
+    The nearest end in the strip (``focused.search_px`` long,
+    ``focused.halfwidth_px`` either side) is joined when a dense MASK path
+    confirms it; that path must stay within ``focused.corridor_px`` of the
+    straight line to the vertex (ours: unbounded, it wandered along field
+    edges). The link follows the path only when the path runs smoothly; one
+    winding more than ``focused.straight_wiggle_deg`` zigzags over clutter
+    beside a road the MASK does not show, and the link is then the straight
+    line (ours). Without evidence, two dead ends that continue each other are
+    joined when ``evidence.free`` (§2, step 3).
     """
     out = []
     kd = cKDTree(ends.pos)
@@ -586,38 +534,31 @@ def _min_radius(rc: np.ndarray) -> float:
 
 def _bridge_links(segs: Sequence[Seg2], ends: _Ends, p: LinkerParams, tree: shapely.STRtree,
                   attrs: Sequence[tuple[int, float] | None], taken: set[int]) -> list[Link]:
-    """Augmented SNL: bridge a long gap between two dead ends that continue each other.
+    """Bridge a long gap between two dead ends that continue each other (augmented SNL; ours).
 
     Where a road fades for a few hundred metres (a surface much like the
     fields beside it, a cloud shadow) LD leaves two dead ends facing each
-    other across the gap, farther apart than the area search (10 px) and,
-    on a bend, off the narrow strip of the focused search. The report
-    links such ends without MASK evidence when they continue each other
-    well (Appendix 2 §2, step 3); we bound how well, since the gap may be
-    up to ``bridge_search_m`` long:
+    other across the gap, farther apart than the area search and, on a bend,
+    off the focused search's strip. The report links such ends without MASK
+    evidence when they continue each other well (Appendix 2 §2, step 3); we
+    bound how well, since the gap may be up to ``bridge.search_m`` long:
 
     * both ends dead and away from the image border, each turning at most
-      ``bridge_max_turn_deg`` to face the other;
+      ``bridge.max_turn_deg`` to face the other;
     * the smooth (cubic Hermite) curve leaving one end along its direction
       and arriving along the other's bends no tighter than
-      ``bridge_min_radius_m`` — a road's curve, not a zigzag;
+      ``bridge.min_radius_m`` — a road's curve, not a zigzag;
     * the curve passes no other seg (a crossing would need a junction
       decision the gap gives no evidence for);
-    * the two roads look alike where the filter measured them: the same
-      polarity, widths within ``bridge_max_width_ratio`` (unknown for a
-      link: no objection);
+    * the two roads look alike where the filter measured them (`attrs`: per
+      input seg, polarity and width in metres, or None): the same polarity,
+      widths within ``bridge.max_width_ratio`` (unknown: no objection);
     * conservative: each end's best partner is the other's, and clearly
       better than its second (score 1.5×).
 
-    The bridge is the Hermite curve, marked unverified (so graded lower and
-    flagged). Ours, not the paper's: on ten rural scenes at 4 m it made 8
-    bridges, 1.81 of their 1.91 km on road; on ten held-out ones 5, 0.73 of
-    1.25 km (two joined a dead-end road to another road's bend). The MASK
-    holds nothing in such a gap, and a cross-profile averaged along the
-    curve did not tell true gaps from false ones either (a faded stretch is
-    12% of the road's contrast in the synthetic scenes), so the geometry
-    and the two roads' looks are the evidence. The rule's effect on the
-    graph is in :func:`delineate.core.roads.job.operating_point`.
+    The bridge is the Hermite curve, marked unverified (graded lower and
+    flagged). The MASK holds nothing in such a gap, so the geometry and the
+    two roads' looks are the evidence.
     """
     if not p.evidence.free or p.bridge.search_m <= 0:
         return []
@@ -795,11 +736,10 @@ def trim_hooked_ends(seg_rcs: Sequence[np.ndarray], *, hook_px: float, base_px: 
 
     With `depart_px`, a hook that turns by at most `depart_max_turn_deg` off
     a straight road (see :func:`_departure`) is cut back to where it leaves
-    the road's line by more than `depart_px`: a turn that begins 8 px from
-    the tip, cut 4 px in, left the new end 2 px off the road and pointing
-    19° off it, and the T-junction 36 m down the road it met (rural seed
-    10). A sharper turn or a curving road is cut as before: on winding
-    mountain roads a bend cut back to its start lost its link across.
+    the road's line by more than `depart_px`: a turn that begins farther in
+    than `hook_px`, cut only `hook_px` deep, leaves the new end off the road
+    and pointing off it. A sharper turn or a curving road is cut by
+    `hook_px` only: a hairpin bend cut back to its start loses its link across.
 
     Returns
     -------
@@ -957,11 +897,11 @@ def _rpath_links(ends: _Ends, pool: list[np.ndarray | None], p: LinkerParams, ta
                  closing: shapely.STRtree | None = None) -> list[Link]:
     """Extend dead ends along rejected segs that continue them (the extended linker's *rpaths*).
 
-    A rejected seg whose nearer end lies within ``end_search_px`` of a dead
+    A rejected seg whose nearer end lies within ``continuation.search_px`` of a dead
     end, with the gap and the seg itself both heading on in the dead end's
-    direction (within ``max_join_turn_deg``), becomes part of the road. Used
+    direction (within ``continuation.max_turn_deg``), becomes part of the road. Used
     segs leave the pool. With `closing` (the tree of the round's segs), a
-    seg is taken only when its far end lies within ``touch_m`` of a seg
+    seg is taken only when its far end lies within ``touch.distance_m`` of a seg
     other than the dead end's own: it closes the gap to another road and
     leaves no new dead end behind.
     """

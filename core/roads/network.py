@@ -2,12 +2,12 @@
 
 :mod:`delineate.core.roads.linker` decides links; this module turns *road-segs2* (the
 input segs plus the links) into a graph and applies what the SRI linker knows
-about road networks (Appendix 2 §2, §3; Definitions):
+about road networks (SRI report, Appendix 2 §2, §3, §6):
 
 * :func:`cluster_ends` — seg ends that meet form one vertex at most
-  ``vertex_px`` across (complete linkage, so a cluster that would be wider is
+  ``vertices.diameter_px`` across (complete linkage, so a cluster that would be wider is
   never formed: it stays split), and a vertex never holds both ends of a seg
-  shorter than ``min_seg_px``;
+  shorter than ``vertices.min_seg_px``;
 * :func:`hairpin_pairs` — two ends side by side pointing alike (a road's end and a
   trace turning back beside it) make no vertex (ours);
 * :func:`build_network` — crossings and T-junctions noded, vertices of
@@ -19,9 +19,9 @@ about road networks (Appendix 2 §2, §3; Definitions):
   a loop that never leaves its vertex goes;
 * :func:`drop_small_components` — "a completely isolated road-like object is
   not a road": pieces with less road than a bound go, unless they reach the
-  image border (the network continues outside);
+  image border (the network continues outside; §6);
 * :func:`prune_spurs` — "a spur is considered to be a road if it is at least
-  300 m long": shorter dead-end edges go, repeatedly;
+  300 m long" (§6): shorter dead-end edges go, repeatedly;
 * :func:`zip_shared_arms` — two arms that leave a junction along one line
   for a few pixels are one stretch traced twice: the junction moves to
   where they part (ours);
@@ -182,12 +182,11 @@ def hairpin_pairs(pos: np.ndarray, dirs: np.ndarray, owner: np.ndarray, *, withi
     `max_angle_deg`, with no third end within `within_px` of either: the two
     segs leave the spot the same way, a turn of more than 180° − the bound.
     A road does not turn back on itself in a vertex; what meets like this is
-    a road's end and a trace along some other boundary beside it (rural seed
-    10 at 4 m: a side road's dead end and a field edge's, 1 px apart, joined
-    into a hairpin that hid the side road's end from the T search). With
-    `lines` (the segs, indexed like `owner`), a pair with a third seg within
-    `clear_px` of either end is no hairpin: two arms converging on a road
-    beside them are a fork at a junction (rural seed 3).
+    a road's end and a trace along some other boundary beside it (a side
+    road's dead end and a field edge's, joined into a hairpin that hides the
+    side road's end from the T search). With `lines` (the segs, indexed like
+    `owner`), a pair with a third seg within `clear_px` of either end is no
+    hairpin: two arms converging on a road beside them are a fork at a junction.
 
     Returns
     -------
