@@ -2,6 +2,11 @@
 #   make demo   set up .venv, make a sample scene, run the main job on it, write out/
 #   make test   install the system packages the tests use (scripts/system-packages.sh), set up .venv
 #               with the test tools, run ruff, mypy and the whole pytest suite
+#   make bench  run every benchmark (one at a time) into bench/results/NAME.json, then
+#               make benchmarks-doc; `make bench-ld` (any NAME of BENCHES) runs one, ARGS="..."
+#               passes it options
+#   make benchmarks-doc  write docs/benchmarks.md and the README's accuracy table from
+#               bench/results/*.json (bench/report.py)
 
 PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
 VENV   := .venv
@@ -9,7 +14,13 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 OUT    ?= out
 
-.PHONY: demo test system lint typecheck pytest openapi bench clean venv
+.PHONY: demo test system lint typecheck pytest openapi bench benchmarks-doc clean venv
+
+# bench/results/NAME.json comes from bench/NAME.py; accuracy_heldout is bench/accuracy.py on the
+# ten rural scenes the rules were never tuned on. Each is written to a temporary file and moved
+# into place only when its run succeeded (scripts/bench.sh).
+BENCHES := accuracy accuracy_heldout ld raster hra stereo service editing evaluation
+ARGS ?=
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; assert sys.version_info >= (3, 11), "Delineate needs Python 3.11 or newer, found " + sys.version.split()[0]'
@@ -45,7 +56,18 @@ openapi: $(STAMP)
 	$(BIN)/python -m delineate.app.openapi
 
 bench: $(STAMP)
-	@for script in bench/*.py; do echo "== $$script"; $(BIN)/python $$script || exit 1; done
+	@failed=""; for b in $(BENCHES); do $(MAKE) --no-print-directory bench-$$b ARGS= || failed="$$failed $$b"; done; \
+	$(MAKE) --no-print-directory benchmarks-doc; \
+	if [ -n "$$failed" ]; then echo "benchmarks that failed (their old results kept):$$failed"; exit 1; fi
+
+bench-accuracy_heldout: $(STAMP)
+	@PYTHON=$(BIN)/python bash scripts/bench.sh accuracy_heldout accuracy --first-seed 11 --kinds rural --no-real $(ARGS)
+
+bench-%: $(STAMP)
+	@PYTHON=$(BIN)/python bash scripts/bench.sh $* $* $(ARGS)
+
+benchmarks-doc: $(STAMP)
+	$(BIN)/python bench/report.py
 
 clean:
 	rm -rf $(VENV) $(OUT) .pytest_cache .mypy_cache .ruff_cache

@@ -68,7 +68,8 @@ def measure(path: Path, resolution: float, runs: int) -> dict[str, object]:
 
 
 def baseline_rss_mb() -> float:
-    code = "import resource, core.raster; print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024)"
+    code = ("import resource, delineate.core.raster; "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss/1024)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return float(out.stdout)
 

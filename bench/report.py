@@ -1,0 +1,428 @@
+"""Write docs/benchmarks.md and the README's accuracy table from bench/results/*.json.
+
+Every figure in those two places comes from a benchmark's JSON (``make bench``
+writes them, one file per benchmark; ``NAME.meta.json`` beside each holds the
+command and its wall time), so none is typed by hand. A benchmark whose JSON
+is missing gets a section saying it was not run; a JSON this script has no
+section for is listed key by key.
+
+    .venv/bin/python bench/report.py [--results bench/results] [--doc docs/benchmarks.md]
+        [--readme README.md]
+
+The README's table goes between the lines ``<!-- accuracy:begin -->`` and
+``<!-- accuracy:end -->``; a README without them is refused (exit status 2).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+BEGIN, END = "<!-- accuracy:begin -->", "<!-- accuracy:end -->"
+SCORES = ("completeness", "correctness", "quality", "apls", "junction_recall")
+SCORE_HEADERS = ["completeness", "correctness", "quality", "APLS", "junction recall"]
+
+Results = dict[str, Any]
+
+
+# ---------------------------------------------------------------------------- formatting
+
+
+def fmt(value: Any, digits: int | None = None) -> str:
+    """A table cell, None as "–".
+
+    A float gets `digits` decimals; by default 3 under 10 (scores, seconds),
+    1 under 100 and none above. A non-zero value that would show as 0 is
+    "<0.001".
+    """
+    if value is None:
+        return "–"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if digits is None:
+            digits = 3 if abs(value) < 10 else 1 if abs(value) < 100 else 0
+        if value != 0 and abs(value) < 0.5 * 10**-digits:
+            return f"<{10**-digits:.{digits}f}"
+        return f"{value:.{digits}f}"
+    if isinstance(value, list | tuple):
+        return ", ".join(fmt(v, digits) for v in value)
+    return str(value)
+
+
+def span(values: Sequence[Any], digits: int | None = None) -> str:
+    """One value, or the range "lo–hi" of several (None left out)."""
+    vals = [v for v in values if v is not None]
+    if not vals:
+        return "–"
+    lo, hi = fmt(min(vals), digits), fmt(max(vals), digits)
+    return lo if lo == hi else f"{lo}–{hi}"
+
+
+def table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
+    """A Markdown table; cells that are not strings go through :func:`fmt`."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    for row in rows:
+        lines.append("| " + " | ".join(c if isinstance(c, str) else fmt(c) for c in row) + " |")
+    return "\n".join(lines)
+
+
+def scores(s: dict[str, Any] | None) -> list[Any]:
+    """The five scores of an evaluation block, in :data:`SCORES` order."""
+    return [None if s is None else s.get(k) for k in SCORES]
+
+
+# ---------------------------------------------------------------------------- accuracy
+
+
+def _at_8m(row: dict[str, Any]) -> dict[str, Any]:
+    """A setting's graph scored at 8 m (the baseline's tolerance): 2 m runs carry it apart."""
+    return row.get("graph_at_8m", row["graph"])
+
+
+def _setting(key: str) -> str:
+    """ "2m_complete" → "2 m complete"."""
+    res, _, point = key.partition("_")
+    return f"{res.removesuffix('m')} m {point}"
+
+
+def _synthetic_label(acc: Results, kind: str) -> str:
+    first, last = acc["seeds"]
+    return f"{last - first + 1} synthetic {kind} scenes (seeds {first}–{last})"
+
+
+def _run_setting(acc: Results) -> str:
+    out = f"{acc['resolution_m']:g} m {acc['operating_point']}"
+    if acc.get("second_resolution_m"):
+        out += f" + {acc['second_resolution_m']:g} m"
+    return out
+
+
+def _real_tiles(acc: Results, prefix: str) -> list[dict[str, Any]]:
+    real = acc.get("real") or {}
+    return [v for k, v in real.items() if k.startswith(prefix) and isinstance(v, dict)]
+
+
+def accuracy_rows(acc: Results | None, heldout: Results | None) -> list[list[Any]]:
+    """The README's rows: rural, held-out rural, grid, mountain, Massachusetts, Vegas."""
+    rows: list[list[Any]] = []
+    if acc is None:
+        return rows
+    synth = acc.get("synthetic", {})
+    tol = f"{acc['tolerance_m']:g} m"
+    if "rural" in synth:
+        rows.append([_synthetic_label(acc, "rural"), _run_setting(acc), tol,
+                     *scores(synth["rural"]["mean_graph"])])
+    if heldout is None:
+        rows.append(["held-out rural scenes (seeds 11–20, never tuned on)", "not run: "
+                     "`make bench-accuracy_heldout`", "", *[""] * len(SCORES)])
+    elif "rural" in heldout.get("synthetic", {}):
+        first, last = heldout["seeds"]
+        rows.append([f"{last - first + 1} held-out rural scenes (seeds {first}–{last}, never tuned on)",
+                     _run_setting(heldout), f"{heldout['tolerance_m']:g} m",
+                     *scores(heldout["synthetic"]["rural"]["mean_graph"])])
+    for kind in ("grid", "mountain"):
+        if kind in synth:
+            rows.append([_synthetic_label(acc, kind), _run_setting(acc), tol,
+                         *scores(synth[kind]["mean_graph"])])
+    real_sets = (("massachusetts/", "Massachusetts tiles (1 m suburban)", "2m_complete"),
+                 ("spacenet_vegas", "SpaceNet Las Vegas chip (0.3 m, 390 m)", "2m_complete"))
+    for prefix, label, setting in real_sets:
+        tiles = [t for t in _real_tiles(acc, prefix) if setting in t]
+        if not tiles:
+            continue
+        n = f"{len(tiles)} " if len(tiles) > 1 else ""
+        ours = [scores(_at_8m(t[setting])) for t in tiles]
+        base = [scores(t.get("skimage_baseline")) for t in tiles]
+        rows.append([f"{n}{label}", _setting(setting), "8 m",
+                     *(span(col) for col in zip(*ours, strict=True))])
+        rows.append(["", "scikit-image skeleton baseline", "8 m",
+                     *(span(col) for col in zip(*base, strict=True))])
+    return rows
+
+
+def readme_table(results: dict[str, Results]) -> str:
+    """The block that goes between the README's markers."""
+    rows = accuracy_rows(results.get("accuracy"), results.get("accuracy_heldout"))
+    if not rows:
+        return "_Not run yet: `make bench-accuracy` writes bench/results/accuracy.json._"
+    note = ("Road graph against the reference; ranges are over the real tiles. Generated by "
+            "`bench/report.py` from `bench/results/accuracy*.json`; details in "
+            "[docs/benchmarks.md](docs/benchmarks.md).")
+    return table(["data", "setting", "tolerance", *SCORE_HEADERS], rows) + "\n\n" + note
+
+
+def section_accuracy(results: dict[str, Results]) -> list[str]:
+    out = ["## Accuracy (`bench/accuracy.py`)", ""]
+    acc, held = results.get("accuracy"), results.get("accuracy_heldout")
+    if acc is None and held is None:
+        return [*out, "Not run.", ""]
+    out += ["The road graph and, before linking, the road-segs (`segments`), scored against the "
+            "reference (quality and APLS as the evaluation report defines them; junction recall: "
+            "true junctions with a graph junction within the tolerance).", ""]
+    for name, data in (("accuracy", acc), ("accuracy_heldout", held)):
+        if data is None:
+            out += [f"`{name}.json`: not run.", ""]
+            continue
+        out += [f"### {name}: {_run_setting(data)}, tolerance {data['tolerance_m']:g} m, "
+                f"seeds {data['seeds'][0]}–{data['seeds'][1]}", "", *meta_line(results, name)]
+        rows = []
+        for kind, block in data.get("synthetic", {}).items():
+            for stage in ("segments", "graph"):
+                rows.append([kind, stage, *scores(block[f"mean_{stage}"])])
+        if rows:
+            out += ["Means over the scenes:", "", table(["kind", "stage", *SCORE_HEADERS], rows), ""]
+        for kind, block in data.get("synthetic", {}).items():
+            per = [[sc.get("seed"), *scores(sc["graph"]), sc.get("edges"), fmt(sc.get("seconds"), 2)]
+                   for sc in block.get("scenes", [])]
+            if per:
+                out += [f"Per scene, {kind} (graph):", "",
+                        table(["seed", *SCORE_HEADERS, "edges", "seconds"], per), ""]
+        out += real_section(data.get("real"))
+    return out
+
+
+def real_section(real: dict[str, Any] | None) -> list[str]:
+    if real is None:
+        return []
+    if "skipped" in real:
+        return [f"Real tiles: skipped ({real['skipped']}).", ""]
+    rows = []
+    for tile, block in real.items():
+        for key, row in block.items():
+            if key == "note" or not isinstance(row, dict):
+                continue
+            if key == "skimage_baseline":
+                rows.append([tile, "scikit-image skeleton baseline", "graph at 8 m", *scores(row),
+                             None, None])
+                continue
+            rows.append([tile, _setting(key), "segments", *scores(row["segments"]), None, None])
+            rows.append([tile, _setting(key), "graph", *scores(row["graph"]), row.get("edges"),
+                         fmt(row.get("seconds"), 2)])
+            if "graph_at_8m" in row:
+                rows.append([tile, _setting(key), "graph at 8 m", *scores(row["graph_at_8m"]), None, None])
+    notes = [f"* {tile}: {block['note']}" for tile, block in real.items() if "note" in block]
+    return ["Real tiles (tolerance 2 LD pixels unless \"at 8 m\"):", "",
+            table(["tile", "setting", "scored", *SCORE_HEADERS, "edges", "seconds"], rows), "",
+            *notes, *([""] if notes else [])]
+
+
+# ---------------------------------------------------------------------------- the other benchmarks
+
+
+def section_ld(d: Results) -> list[str]:
+    rows = [[r["image"], r["stage"], r["workers"], r["runs"], r["median_wall_s"], r["ld_pixels"],
+             r["median_mpx_per_s"], r["peak_rss_mb"], r["workers_peak_rss_mb"], r["road_segs"], r["edges"]]
+            for r in d.get("scaling", [])]
+    res = d.get("resolution_m", 4.0)
+    out = [f"LD resolution {res:g} m; `segments` is LD → SF, `graph` the whole job.", "",
+           table(["scene", "stage", "workers", "runs", "median s", "LD pixels", "Mpx/s", "peak RSS MB",
+                  "worker RSS MB", "road-segs", "edges"], rows), ""]
+    for key, label in (("time_ratios", "segments"), ("graph_time_ratios", "graph")):
+        if d.get(key):
+            out += [f"Time ratios ({label}): " + ", ".join(f"{k}: {v:g}" for k, v in d[key].items()), ""]
+    if "big_1m" in d:
+        b = d["big_1m"]
+        out += [f"A 20,000² orthophoto at 1 m to road-segs at 4 m: {fmt(b['median_wall_s'], 1)} s, "
+                f"peak RSS {fmt(b['peak_rss_mb'], 0)} MB.", ""]
+    return out
+
+
+def section_raster(d: Results) -> list[str]:
+    rows = []
+    for key in ("with_overviews", "without_overviews"):
+        if key in d:
+            r = d[key]
+            rows.append([key.replace("_", " "), fmt(r.get("overviews")), r["median_seconds"],
+                         r["peak_rss_mb_max"], "×".join(map(str, r["shape"])), r["overview_level"]])
+    return [f"A {d['size_px']}² image at {d['source_resolution_m']:g} m ({fmt(d['full_image_mb'], 0)} MB of "
+            f"pixels) read at {d['target_resolution_m']:g} m; a process that only imports the reader "
+            f"peaks at {fmt(d['import_only_rss_mb'], 0)} MB.", "",
+            table(["file", "overviews", "median s", "peak RSS MB", "read shape", "overview used"], rows), ""]
+
+
+def section_hra(d: Results) -> list[str]:
+    sc = d.get("scene", {})
+    keys = ("images", "seconds", "s_per_km", "road_km", "images_per_edge_max", "width_mae_m",
+            "rms_offset_before_m", "rms_offset_after_m")
+    rows = [[r[k] for k in keys] for r in d.get("results", [])]
+    growth = [[f"{g['from']} → {g['to']}", g["time_ratio"], g["per_added_image_s"]]
+              for g in d.get("growth", [])]
+    return [f"Scene: {sc.get('kind')} {sc.get('size_px')}² at {sc.get('resolution_m')} m "
+            f"(seed {sc.get('seed')}); medians of {d.get('repeat')} runs.", "",
+            table(["images", "seconds", "s per km", "road km", "images per edge (max)", "width MAE m",
+                   "RMS offset before m", "after m"], rows), "",
+            table(["images", "time ratio", "s per added image"], growth), ""]
+
+
+def section_stereo(d: Results) -> list[str]:
+    rows, dense = [], []
+    for name, p in d.get("pairs", {}).items():
+        for key in ("ours", "ours_semantic", "ours_n300", "sift_lmeds"):
+            m = p[key]
+            rows.append([name, key, m["matches"], m["evaluated"], m["gross"], m["gross_pct"], m.get("time_s"),
+                         m.get("cpu_s")])
+        ours, sgbm, eq = p["dense"]["ours"], p["dense"]["sgbm"], p["dense"]["equal_density"]
+        dense.append([name, ours["density_pct"], ours["bad2_pct"], sgbm["density_pct"], sgbm["bad2_pct"],
+                      eq["density_pct"], eq["ours_bad2_pct"], eq["sgbm_bad2_pct"]])
+    pooled = [[k, v["matches"], v["evaluated"], v["gross"], v["gross_pct"]]
+              for k, v in d.get("pooled", {}).items()]
+    targets = [[k, v] for k, v in d.get("targets", {}).items()]
+    st = d.get("settings", {})
+    return [f"Middlebury pairs; N = {st.get('n_matches')}, medians of {st.get('repeat')} runs, a gross "
+            f"error is more than {st.get('gross_error_px')} px from the ground truth.", "",
+            table(["pair", "method", "matches", "with ground truth", "gross", "gross %", "wall s", "CPU s"],
+                  rows), "",
+            "Pooled:", "", table(["method", "matches", "with ground truth", "gross", "gross %"], pooled), "",
+            "Dense disparity against OpenCV StereoSGBM (bad-2.0 = % of pixels more than 2 px off):", "",
+            table(["pair", "ours density %", "ours bad-2 %", "SGBM density %", "SGBM bad-2 %",
+                   "equal density %", "ours bad-2 %", "SGBM bad-2 %"], dense), "",
+            table(["target", "met"], targets), ""]
+
+
+def section_service(d: Results) -> list[str]:
+    rows = [[r["workers"], r["ld_resolution_m"], r["jobs"], r["seconds"], r["jobs_per_minute"],
+             *(r["get_job_latency_ms"][k] for k in ("requests", "p50", "p95", "p99", "max"))]
+            for r in d.get("runs", [])]
+    return [f"Road jobs on a {d.get('scene')}, {d.get('store')} store, {d.get('cpus')} CPUs.", "",
+            table(["workers", "LD m", "jobs", "seconds", "jobs/min", "GET /jobs/{id} requests", "p50 ms",
+                   "p95 ms", "p99 ms", "max ms"], rows), ""]
+
+
+def section_editing(d: Results) -> list[str]:
+    rows = [[r["seed"], *scores(r["automatic"])[:2], *scores(r["edited"])[:2], r["actions"],
+             r["digitise_vertices"], r["action_ratio"], r["reached_target"], r["seconds"]]
+            for r in d.get("scenes", [])]
+    return [f"A scripted editor brings the automatic graph to {d.get('target')} / {d.get('target')} at "
+            f"{d.get('tolerance_m')} m; an action is a click or a deletion, against the vertices a person "
+            "would digitise by hand.", "",
+            table(["seed", "auto completeness", "auto correctness", "edited completeness",
+                   "edited correctness", "actions", "digitise vertices", "action ratio", "reached",
+                   "seconds"], rows), "",
+            f"In all: {d.get('total_actions')} actions for {d.get('total_digitise_vertices')} vertices "
+            f"(ratio {fmt(d.get('action_ratio'))}).", ""]
+
+
+def section_evaluation(d: Results) -> list[str]:
+    rows = [[r["km_target"], r["reference_km"], r["reference_lines"], r["derived_lines"], r["median_s"],
+             r["parts_s"].get("buffer"), r["parts_s"].get("apls"), r["completeness"], r["correctness"],
+             r["quality"], r["apls"]] for r in d.get("runs", [])]
+    growth = ", ".join(f"{k} km: {v:g}" for k, v in d.get("growth_ratio", {}).items())
+    return [f"`evaluate` on jittered grids against perturbed copies; medians of {d.get('repeat')} runs.", "",
+            table(["km", "reference km", "reference lines", "derived lines", "median s", "buffer s", "APLS s",
+                   "completeness", "correctness", "quality", "APLS"], rows), "",
+            f"Time growth: {growth}.", ""]
+
+
+def section_other(d: Results) -> list[str]:
+    """A JSON this script has no section for: its leaves, key by key."""
+    rows: list[list[Any]] = []
+
+    def walk(prefix: str, v: Any) -> None:
+        if isinstance(v, dict):
+            for k, w in v.items():
+                walk(f"{prefix}.{k}" if prefix else str(k), w)
+        else:
+            rows.append([f"`{prefix}`", json.dumps(v) if isinstance(v, list) else v])
+
+    walk("", d)
+    return [table(["key", "value"], rows), ""]
+
+
+#: name → (title, section writer), in the order of the document
+SECTIONS: dict[str, tuple[str, Callable[[Results], list[str]]]] = {
+    "ld": ("LD speed, scaling and memory (`bench/ld.py`)", section_ld),
+    "raster": ("Reading a huge orthophoto (`bench/raster.py`)", section_raster),
+    "hra": ("High-resolution analysis (`bench/hra.py`)", section_hra),
+    "stereo": ("Stereo (`bench/stereo.py`)", section_stereo),
+    "service": ("Service throughput (`bench/service.py`)", section_service),
+    "editing": ("Editing effort (`bench/editing.py`)", section_editing),
+    "evaluation": ("Evaluation speed (`bench/evaluation.py`)", section_evaluation),
+}
+ACCURACY = ("accuracy", "accuracy_heldout")
+
+
+def meta_line(results: dict[str, Results], name: str) -> list[str]:
+    meta = results.get(f"{name}.meta")
+    if not meta:
+        return []
+    return [f"Command: `{meta['command']}` ({meta['wall_s']} s).", ""]
+
+
+def document(results: dict[str, Results]) -> str:
+    """docs/benchmarks.md."""
+    out = ["# Benchmarks", "",
+           "Generated by `bench/report.py` from `bench/results/*.json`; do not edit by hand. "
+           "`make bench` runs every benchmark and writes this file again; `make bench-NAME` runs one "
+           "(see the Makefile). Times are on the machine that ran them (shared, two cores, unless "
+           "the section says otherwise).", ""]
+    out += section_accuracy(results)
+    for name, (title, writer) in SECTIONS.items():
+        out += [f"## {title}", ""]
+        if name not in results:
+            out += ["Not run.", ""]
+            continue
+        out += meta_line(results, name)
+        out += writer(results[name])
+    for name in sorted(set(results) - set(SECTIONS) - set(ACCURACY)):
+        if not name.endswith(".meta"):
+            out += [f"## {name}", "", *meta_line(results, name), *section_other(results[name])]
+    return "\n".join(out).rstrip() + "\n"
+
+
+# ---------------------------------------------------------------------------- files
+
+
+def load_results(folder: Path) -> dict[str, Results]:
+    """Every ``NAME.json`` (and ``NAME.meta.json``) of `folder`, by name."""
+    out = {}
+    for path in sorted(folder.glob("*.json")):
+        if not path.name.startswith("."):
+            out[path.name.removesuffix(".json")] = json.loads(path.read_text())
+    return out
+
+
+def with_accuracy(readme: str, block: str) -> str:
+    """`readme` with `block` between its accuracy markers."""
+    if readme.count(BEGIN) != 1 or readme.count(END) != 1 or readme.index(BEGIN) > readme.index(END):
+        raise ValueError(f"the README must hold one {BEGIN} line before one {END} line")
+    head, rest = readme.split(BEGIN)
+    _, tail = rest.split(END)
+    return f"{head}{BEGIN}\n{block}\n{END}{tail}"
+
+
+def write_if_changed(path: Path, text: str) -> None:
+    if not path.exists() or path.read_text() != text:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--results", type=Path, default=REPO / "bench" / "results")
+    ap.add_argument("--doc", type=Path, default=REPO / "docs" / "benchmarks.md")
+    ap.add_argument("--readme", type=Path, default=REPO / "README.md")
+    args = ap.parse_args(argv)
+    results = load_results(args.results)
+    try:
+        readme = with_accuracy(args.readme.read_text(), readme_table(results))
+    except (OSError, ValueError) as err:
+        print(f"bench/report.py: {args.readme}: {err}", file=sys.stderr)
+        return 2
+    write_if_changed(args.doc, document(results))
+    write_if_changed(args.readme, readme)
+    print(f"wrote {args.doc} and the accuracy table of {args.readme}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
