@@ -74,6 +74,11 @@ def table(headers: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     return "\n".join(lines)
 
 
+def medians(repeat: Any) -> str:
+    """ "medians of 3 runs", or "one run" when there was one."""
+    return "one run" if repeat == 1 else f"medians of {repeat} runs"
+
+
 def scores(s: dict[str, Any] | None) -> list[Any]:
     """The five scores of an evaluation block, in :data:`SCORES` order."""
     return [None if s is None else s.get(k) for k in SCORES]
@@ -256,7 +261,7 @@ def section_hra(d: Results) -> list[str]:
     growth = [[f"{g['from']} → {g['to']}", g["time_ratio"], g["per_added_image_s"]]
               for g in d.get("growth", [])]
     return [f"Scene: {sc.get('kind')} {sc.get('size_px')}² at {sc.get('resolution_m')} m "
-            f"(seed {sc.get('seed')}); medians of {d.get('repeat')} runs.", "",
+            f"(seed {sc.get('seed')}); {medians(d.get('repeat'))}.", "",
             table(["images", "seconds", "s per km", "road km", "images per edge (max)", "width MAE m",
                    "RMS offset before m", "after m"], rows), "",
             table(["images", "time ratio", "s per added image"], growth), ""]
@@ -276,7 +281,7 @@ def section_stereo(d: Results) -> list[str]:
               for k, v in d.get("pooled", {}).items()]
     targets = [[k, v] for k, v in d.get("targets", {}).items()]
     st = d.get("settings", {})
-    return [f"Middlebury pairs; N = {st.get('n_matches')}, medians of {st.get('repeat')} runs, a gross "
+    return [f"Middlebury pairs; N = {st.get('n_matches')}, {medians(st.get('repeat'))}, a gross "
             f"error is more than {st.get('gross_error_px')} px from the ground truth.", "",
             table(["pair", "method", "matches", "with ground truth", "gross", "gross %", "wall s", "CPU s"],
                   rows), "",
@@ -315,7 +320,7 @@ def section_evaluation(d: Results) -> list[str]:
              r["parts_s"].get("buffer"), r["parts_s"].get("apls"), r["completeness"], r["correctness"],
              r["quality"], r["apls"]] for r in d.get("runs", [])]
     growth = ", ".join(f"{k} km: {v:g}" for k, v in d.get("growth_ratio", {}).items())
-    return [f"`evaluate` on jittered grids against perturbed copies; medians of {d.get('repeat')} runs.", "",
+    return [f"`evaluate` on jittered grids against perturbed copies; {medians(d.get('repeat'))}.", "",
             table(["km", "reference km", "reference lines", "derived lines", "median s", "buffer s", "APLS s",
                    "completeness", "correctness", "quality", "APLS"], rows), "",
             f"Time growth: {growth}.", ""]
