@@ -12,6 +12,7 @@ import click
 from delineate.app.cli.options import StageProgress, echo_json, input_file, overwrite_opt, quiet_opt
 from delineate.core import __version__
 from delineate.core.fileio import atomic_write_bytes, atomic_write_json, check_output
+from delineate.core.stages import Stage
 
 _out_file = click.Path(dir_okay=False, writable=True)
 
@@ -88,7 +89,7 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
         from delineate.core.evaluation.overlay import image_grid
         image_grid(image)  # fail on a bad image before the evaluation runs
     progress = StageProgress(quiet)
-    progress("evaluation", 0, 1)
+    progress(Stage.EVALUATION, 0, 1)
     report = evaluate_files(derived, reference, tolerance_m=tolerance_m,
                             dont_evaluate=dont_evaluate, apls_snap_m=apls_snap_m)
     # everything is computed before anything is written: an error leaves no output behind

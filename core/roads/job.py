@@ -52,6 +52,7 @@ from delineate.core.roads.pipeline import (
 )
 from delineate.core.roads.ragged import Polylines
 from delineate.core.roads.segments import StrongSegParams, segment_set
+from delineate.core.stages import Stage
 
 __all__ = ["OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult", "extract_roads",
            "operating_point"]
@@ -267,21 +268,21 @@ def extract_roads(
     ld_params = replace(p.ld, filler_touch_m=p.linker.touch.distance_m,
                         filler_end_px=p.linker.continuation.search_px)
     ld = delineate_segments(image, params=ld_params, assume_crs=assume_crs, workers=workers,
-                            executor=executor, keep_debug=keep_debug, progress=tile_progress("LD tiles"))
+                            executor=executor, keep_debug=keep_debug, progress=tile_progress(Stage.LD_TILES))
     seg_rcs = [s.rc for s in ld.segments]
     if p.second_resolution_m is not None:
         coarse_params = replace(operating_point("conservative", resolution_m=p.second_resolution_m).ld,
                                 tile_px=p.ld.tile_px, halo_px=p.ld.halo_px)
         coarse = delineate_segments(image, params=coarse_params, assume_crs=assume_crs, workers=workers,
-                                    executor=executor, progress=tile_progress("LD tiles (coarse)"))
+                                    executor=executor, progress=tile_progress(Stage.LD_TILES_SECOND))
         seg_rcs = _superimpose(ld, coarse, 2 * max(p.second_resolution_m, p.ld.resolution_m))
     t1 = time.perf_counter()
     if progress:
-        progress("linking", 0, 1)
+        progress(Stage.LINKING, 0, 1)
     segs = segment_set(ld, strong=p.strong, gap_filling=set(p.gap_filling), extra=seg_rcs[len(ld.segments):])
     linked = link_segments(segs, ld.mask, ld.grid.shape, params=p.linker)
     if progress:
-        progress("linking", 1, 1)
+        progress(Stage.LINKING, 1, 1)
     t2 = time.perf_counter()
     graph = _to_graph(linked, ld, p, source=str(image))
     timings = {"ld_s": t1 - t0, "linking_s": t2 - t1, "graph_s": time.perf_counter() - t2,

@@ -87,9 +87,9 @@ class LDParams:
         Which segs rejected for :data:`GAP_FILLING` reasons LD hands on: one
         end within `filler_touch_m` of a road-seg and the other within
         `filler_end_px` of a road-seg's end. No other can close a gap (the
-        linker takes such a seg from a dead end within its ``end_search_px``
-        to a seg within its ``touch_m``), and at 16384² there are 300,000 of
-        them. :func:`delineate.core.roads.job.extract_roads` sets both from its
+        linker takes such a seg from a dead end within its
+        ``continuation.search_px`` to a seg within its ``touch.distance_m``),
+        and a large image has hundreds of thousands of the others. :func:`delineate.core.roads.job.extract_roads` sets both from its
         ``LinkerParams``; the defaults are the linker's at ``complete``.
     """
 
