@@ -89,7 +89,8 @@ class LDParams:
         `filler_end_px` of a road-seg's end. No other can close a gap (the
         linker takes such a seg from a dead end within its
         ``continuation.search_px`` to a seg within its ``touch.distance_m``),
-        and a large image has hundreds of thousands of the others. :func:`delineate.core.roads.job.extract_roads` sets both from its
+        and a large image has hundreds of thousands of the others.
+        :func:`delineate.core.roads.job.extract_roads` sets both from its
         ``LinkerParams``; the defaults are the linker's at ``complete``.
     """
 
