@@ -22,9 +22,12 @@ The whole job with 3-D refinement, evaluation and files is
 
 from __future__ import annotations
 
+import math
+import tempfile
 import time
 import tomllib
 from collections.abc import Callable
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass, field, replace
 from importlib import resources
 from pathlib import Path
@@ -54,8 +57,8 @@ from delineate.core.roads.ragged import Polylines
 from delineate.core.roads.segments import StrongSegParams, segment_set
 from delineate.core.stages import Stage
 
-__all__ = ["OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult", "extract_roads",
-           "operating_point"]
+__all__ = ["OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult", "detector_info",
+           "extract_roads", "operating_point", "road_segments"]
 
 
 
@@ -75,7 +78,8 @@ class GradeParams:
     """How an edge's confidence and dubious flags are computed from its evidence.
 
     confidence = link factor × (base + w_support × MASK support + w_snr × min(1, SNR / snr_full)
-    + w_consistency × contrast consistency), clipped to [0, 1].
+    + w_consistency × contrast consistency), clipped to [0, 1]; on learned evidence
+    confidence = link factor × support × the mean road probability of its segs.
 
     Attributes
     ----------
@@ -130,6 +134,10 @@ class RoadParams:
         When a road-seg's own evidence spares it the spur and small-piece rules.
     grading : GradeParams
         The edges' confidence and flags.
+    detector : str
+        The evidence: ``"classic"`` (the line detector, report §4.1.3),
+        ``"learned"`` (the shipped road model) or the path of an ONNX road
+        model (:mod:`delineate.core.roads.detector`).
     """
 
     ld: LDParams = field(default_factory=LDParams)
@@ -139,8 +147,11 @@ class RoadParams:
     gap_filling: tuple[str, ...] = tuple(sorted(GAP_FILLING))
     strong: StrongSegParams = field(default_factory=StrongSegParams)
     grading: GradeParams = field(default_factory=GradeParams)
+    detector: str = "classic"
 
     def __post_init__(self) -> None:
+        if self.detector != "classic" and self.second_resolution_m is not None:
+            raise InvalidParameterError("a second resolution applies to the classic detector only")
         if not set(self.gap_filling) <= GAP_FILLING:
             raise InvalidParameterError(f"gap_filling must be among {', '.join(sorted(GAP_FILLING))}, "
                                         f"got {', '.join(self.gap_filling)}")
@@ -267,8 +278,8 @@ def extract_roads(
     # LD hands on only the gap-filling segs this linker could take
     ld_params = replace(p.ld, filler_touch_m=p.linker.touch.distance_m,
                         filler_end_px=p.linker.continuation.search_px)
-    ld = delineate_segments(image, params=ld_params, assume_crs=assume_crs, workers=workers,
-                            executor=executor, keep_debug=keep_debug, progress=tile_progress(Stage.LD_TILES))
+    ld = road_segments(image, replace(p, ld=ld_params), assume_crs=assume_crs, workers=workers,
+                       executor=executor, keep_debug=keep_debug, progress=progress)
     seg_rcs = [s.rc for s in ld.segments]
     if p.second_resolution_m is not None:
         coarse_params = replace(operating_point("conservative", resolution_m=p.second_resolution_m).ld,
@@ -287,9 +298,56 @@ def extract_roads(
     graph = _to_graph(linked, ld, p, source=str(image))
     timings = {"ld_s": t1 - t0, "linking_s": t2 - t1, "graph_s": time.perf_counter() - t2,
                "total_s": time.perf_counter() - t0}
+    if p.detector != "classic":
+        graph.metadata["detector"] = detector_info(p.detector)
     graph.metadata["timings_s"] = {**{k: round(v, 4) for k, v in ld.timings.items()},
                                    **{k: round(v, 4) for k, v in timings.items()}}
     return RoadsResult(graph, ld, linked, timings)
+
+
+def road_segments(image: str | Path, params: RoadParams, *, assume_crs: Any = None, workers: int = 1,
+                  executor: Any = None, keep_debug: bool = False,
+                  progress: Callable[[str, int, int], None] | None = None) -> LDResult:
+    """LD → SF on the evidence of ``params.detector``: the road-segs before linking.
+
+    With a learned detector the image's road probability is computed first
+    (tiled, into a temporary file removed afterwards) and LD's MASK and SF
+    work on it; else the line detector runs on the image.
+    """
+    def tile_progress(stage: str) -> Callable[[int, int], None]:
+        return lambda done, total: progress(stage, done, total) if progress else None
+
+    with ExitStack() as stack:
+        learned: dict[str, Any] = {}
+        if params.detector != "classic":
+            learned = _probability(image, params.detector, stack, assume_crs=assume_crs, workers=workers,
+                                   executor=executor, progress=tile_progress(Stage.DETECTOR_TILES))
+        return delineate_segments(image, params=params.ld, assume_crs=assume_crs, workers=workers,
+                                  executor=executor, keep_debug=keep_debug,
+                                  progress=tile_progress(Stage.LD_TILES), **learned)
+
+
+def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_crs: Any, workers: int,
+                 executor: Any, progress: Callable[[int, int], None]) -> dict[str, Any]:
+    """The image's road probability in a temporary GeoTIFF: `delineate_segments`' evidence arguments."""
+    from delineate.core.roads.detector import load_model, write_road_probability
+
+    model = load_model(None if detector == "learned" else detector)
+    folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="delineate-prob-")))
+    out = folder / "probability.tif"
+    write_road_probability(image, out, model=model, dtype="uint8", assume_crs=assume_crs, workers=workers,
+                           executor=executor, progress=progress)
+    return {"evidence": out, "threshold": model.threshold}
+
+
+def detector_info(detector: str) -> dict[str, Any]:
+    """What the graph's metadata says of its evidence: the model's file, version and threshold."""
+    if detector == "classic":
+        return {"kind": "classic"}
+    from delineate.core.roads.detector import load_model
+
+    info = load_model(None if detector == "learned" else detector).info
+    return {"kind": "learned", **info.to_dict()}
 
 
 # ---------------------------------------------------------------------------- grading the edges
@@ -345,8 +403,13 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
     linked = [s for s in e.sources if s != "seg"]
     unverified = any(s.endswith("-unverified") for s in e.sources)
     link_factor = g.unverified_factor if unverified else (g.linked_factor if linked else 1.0)
-    confidence = link_factor * (g.base + g.w_support * support + g.w_snr * min(1.0, snr / g.snr_full)
-                                + g.w_consistency * consistency)
+    probability = (float(np.average([s.scores.probability for s in members], weights=weights))
+                   if members else 0.0)
+    if p.detector != "classic":
+        confidence = link_factor * support * probability
+    else:
+        confidence = link_factor * (g.base + g.w_support * support + g.w_snr * min(1.0, snr / g.snr_full)
+                                    + g.w_consistency * consistency)
     length_m = e.length_px * res_m
     flags = []
     if support < g.min_support:
@@ -362,7 +425,8 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
         flags.append("low confidence")
     return {"width_m": round(width, 2) if width is not None else None,
             "confidence": round(confidence, 3), "dubious": bool(flags), "flags": flags,
-            "mask_support": round(support, 3), "snr": round(snr, 2),
+            "mask_support": round(support, 3), "snr": round(snr, 2) if math.isfinite(snr) else None,
+            **({"probability": round(probability, 3)} if p.detector != "classic" else {}),
             "link": sorted(set(linked)), "segs": list(e.seg_indices)}
 
 

@@ -51,6 +51,7 @@ from delineate.core.raster import (
 from delineate.core.roads.line_mask import LineMaskParams, estimate_noise, line_mask
 from delineate.core.roads.mst import MSTParams, spanning_forest
 from delineate.core.roads.paths import PathParams, parse_paths
+from delineate.core.roads.probability_filter import ProbabilityParams, centre_lines, probability_filter
 from delineate.core.roads.semantic_filter import (
     GAP_FILLING,
     RESCUABLE,
@@ -83,6 +84,9 @@ class LDParams:
         Tile core size and the context read around it.
     mask, mst, paths, sf
         Stage parameters.
+    probability : ProbabilityParams
+        MASK and SF on learned evidence (a road-probability raster) instead of
+        the line detector's ``mask`` and the classic ``sf``.
     filler_touch_m, filler_end_px : float
         Which segs rejected for :data:`GAP_FILLING` reasons LD hands on: one
         end within `filler_touch_m` of a road-seg and the other within
@@ -101,6 +105,7 @@ class LDParams:
     mst: MSTParams = field(default_factory=MSTParams)
     paths: PathParams = field(default_factory=PathParams)
     sf: SemanticFilterParams = field(default_factory=SemanticFilterParams)
+    probability: ProbabilityParams = field(default_factory=ProbabilityParams)
     filler_touch_m: float = 8.0
     filler_end_px: float = 14.0
 
@@ -240,6 +245,9 @@ class _TileTask:
     assume_crs: str | None
     keep_debug: bool
     fine: bool = False  # also read the tile at twice the LD resolution (SF's texture test)
+    evidence: str | None = None  # a road-probability raster: the learned chain instead of the line detector
+    threshold: float = 0.5  # the probability threshold in use with `evidence`
+    evidence_scale: float = 1.0  # `evidence` values × this = probability (1/255 for 8-bit)
 
 
 @dataclass(frozen=True)
@@ -309,6 +317,8 @@ def _stretch(pan: np.ndarray, low: float, high: float, valid: np.ndarray | None 
 
 def _process_tile(task: _TileTask) -> _TileResult:
     """LD → SF on one tile (core + halo); a module-level function for process pools."""
+    if task.evidence is not None:
+        return _process_probability_tile(task)
     p = task.params
     r0, c0, h, w = task.core
     rr0, cc0 = r0 - task.halo, c0 - task.halo
@@ -339,6 +349,53 @@ def _process_tile(task: _TileTask) -> _TileResult:
     segs = semantic_filter(paths, img, lm, resolution_m=p.resolution_m, params=p.sf, image_box=box,
                            fine=fine, fine_noise=fine_noise)
     timings["sf"] = time.perf_counter() - t
+    return _tile_result(task, forest, paths, segs, valid, lm.mask, timings)
+
+
+def _process_probability_tile(task: _TileTask) -> _TileResult:
+    """MASK → MST → RPATHS → SF on a tile of a road-probability raster (learned evidence)."""
+    p = task.params
+    r0, c0, h, w = task.core
+    rr0, cc0 = r0 - task.halo, c0 - task.halo
+    win = Window(cc0, rr0, w + 2 * task.halo, h + 2 * task.halo)
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    assert task.evidence is not None
+    raster = read_raster(task.evidence, grid=task.grid, window=win)
+    prob = raster.data[0].astype(np.float32) * np.float32(task.evidence_scale)
+    inside = _inside_image(task.grid, rr0, cc0, prob.shape)
+    valid = raster.valid & inside
+    prob[~valid] = 0.0
+    timings["read"] = time.perf_counter() - t
+    t = time.perf_counter()
+    mask, region = centre_lines(prob, valid, threshold=task.threshold, params=p.probability)
+    timings["mask"] = time.perf_counter() - t
+    t = time.perf_counter()
+    forest = spanning_forest(mask, params=p.mst)
+    timings["mst"] = time.perf_counter() - t
+    t = time.perf_counter()
+    pts = forest.points
+    paths = parse_paths(forest, rc=pts.astype(float), intensity=prob[pts[:, 0], pts[:, 1]], params=p.paths)
+    timings["paths"] = time.perf_counter() - t
+    t = time.perf_counter()
+    box = (-rr0, -cc0, task.grid.height - rr0, task.grid.width - cc0)
+    segs = probability_filter(paths, prob, region, threshold=task.threshold, resolution_m=p.resolution_m,
+                              params=p.probability, image_box=box)
+    timings["sf"] = time.perf_counter() - t
+    return _tile_result(task, forest, paths, segs, valid, region, timings)
+
+
+def _tile_result(task: _TileTask, forest: Any, paths: Sequence[Any], segs: Sequence[Any],
+                 valid: np.ndarray, evidence: np.ndarray, timings: dict[str, float]) -> _TileResult:
+    """A tile's road-segs, usable rejected segs, counts and evidence, in global LD pixels.
+
+    `evidence` is what the linker searches for gap-closing paths in: the MASK of
+    the line detector, or the road region of a probability.
+    """
+    p = task.params
+    r0, c0, h, w = task.core
+    rr0, cc0 = r0 - task.halo, c0 - task.halo
+    pts = forest.points
     offset = np.array([rr0, cc0], float)
     inner = (slice(task.halo, task.halo + h), slice(task.halo, task.halo + w))
     in_core = _in_core(pts, task.halo, h, w)
@@ -366,7 +423,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     rejected = [(s.rc + offset, s.scores, s.reasons) for k, s in enumerate(segs)
                 if not s.accepted and (task.keep_debug or set(s.reasons) <= RESCUABLE or k in keep)]
     rpaths = [q.rc + offset for q in paths] if task.keep_debug else []
-    mask_core = np.packbits(lm.mask[inner], axis=1)
+    mask_core = np.packbits(evidence[inner], axis=1)
     return _TileResult(task.core, accepted, rejected, rpaths, mask_core, counts, timings)
 
 
@@ -545,6 +602,8 @@ def delineate_segments(
     executor: Any = None,
     keep_debug: bool = False,
     progress: Callable[[int, int], None] | None = None,
+    evidence: str | Path | None = None,
+    threshold: float = 0.5,
 ) -> LDResult:
     """Road-segs from an orthophoto: LD → SF, tiled and parallel.
 
@@ -563,6 +622,14 @@ def delineate_segments(
         Also return the MASK, the RPATHS and the rejected segs.
     progress : callable, optional
         Called as ``progress(done, total)`` after each tile.
+    evidence : path-like, optional
+        A road-probability raster of the image (float in [0, 1], or 8-bit
+        0–255; any grid covering it, resampled on read): MASK and SF then
+        work on it (:mod:`delineate.core.roads.probability_filter`) instead
+        of the line detector.
+    threshold : float
+        With `evidence`: the probability threshold (``params.probability``'s
+        own, when it sets one, wins).
 
     Returns
     -------
@@ -579,11 +646,18 @@ def delineate_segments(
     crs_text = None if assume_crs is None else str(assume_crs)
     grid = ld_grid(path, resolution_m=p.resolution_m, assume_crs=crs_text)
     t = time.perf_counter()
-    norm = measure_normalization(path, grid, params=p, assume_crs=crs_text)
+    if evidence is None:
+        norm = measure_normalization(path, grid, params=p, assume_crs=crs_text)
+        fine = fine_texture_applies(path, p, assume_crs=crs_text)
+        learned: dict[str, Any] = {}
+    else:
+        norm, fine = Normalization(0.0, 1.0, ()), False
+        scale = 1.0 / 255.0 if inspect_raster(evidence).dtype == "uint8" else 1.0
+        learned = {"evidence": str(evidence), "threshold": p.probability.high(threshold),
+                   "evidence_scale": scale}
     t_norm = time.perf_counter() - t
     cores = _tiles(grid, p.tile_px)
-    fine = fine_texture_applies(path, p, assume_crs=crs_text)
-    tasks = [_TileTask(str(path), grid, core, p.halo_px, p, norm, crs_text, keep_debug, fine)
+    tasks = [_TileTask(str(path), grid, core, p.halo_px, p, norm, crs_text, keep_debug, fine, **learned)
              for core in cores]
     results: list[_TileResult | None] = [None] * len(tasks)
     for done, (i, res) in enumerate(run_tasks(_process_tile, tasks, workers=workers,

@@ -21,8 +21,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from delineate.core.errors import InvalidParameterError
-from delineate.core.roads.job import RoadParams, RoadsResult, extract_roads, operating_point
-from delineate.core.roads.pipeline import LDResult, delineate_segments
+from delineate.core.roads.job import RoadParams, RoadsResult, extract_roads, operating_point, road_segments
+from delineate.core.roads.pipeline import LDResult
 from delineate.core.stages import Stage
 
 if TYPE_CHECKING:
@@ -212,9 +212,8 @@ def run_road_job(job: RoadJob, files: RoadFiles | None = None, *, workers: int =
     graph: RoadGraph | None = None
     refined: Refine3DResult | None = None
     if job.output == Output.SEGMENTS:
-        ld = delineate_segments(image, params=params.ld, assume_crs=job.assume_crs, workers=workers,
-                                executor=executor, keep_debug=job.keep_debug,
-                                progress=lambda d, t: tell(Stage.LD_TILES, d, t))
+        ld = road_segments(image, params, assume_crs=job.assume_crs, workers=workers, executor=executor,
+                           keep_debug=job.keep_debug, progress=progress)
     else:
         roads = extract_roads(image, params=params, assume_crs=job.assume_crs, workers=workers,
                               executor=executor, keep_debug=job.keep_debug, progress=progress)

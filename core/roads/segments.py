@@ -10,6 +10,7 @@ one from an :class:`~delineate.core.roads.pipeline.LDResult`;
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -20,7 +21,7 @@ from delineate.core.errors import InvalidParameterError
 
 if TYPE_CHECKING:
     from delineate.core.roads.pipeline import LDResult, RoadSeg
-    from delineate.core.roads.semantic_filter import SemanticFilterParams
+    from delineate.core.roads.semantic_filter import SegScores, SemanticFilterParams
 
 __all__ = ["SegRole", "SegmentSet", "StrongSegParams", "is_strong", "segment_set"]
 
@@ -55,6 +56,9 @@ class StrongSegParams:
         than the filter's ``roughness.narrow_px`` may be rougher by its ``roughness.narrow_factor``.
     max_width_m : float
         A seg measured this wide (metres) or wider is not strong (river banks, field margins).
+    min_probability : float
+        On learned evidence, the least mean road probability along the seg (with
+        `min_length_px`; the photometric bounds above do not apply).
     """
 
     min_snr: float = 3.0
@@ -62,6 +66,7 @@ class StrongSegParams:
     min_length_px: float = 15.0
     max_roughness: float = 0.10
     max_width_m: float = 16.0
+    min_probability: float = 0.8
 
     def __post_init__(self) -> None:
         if not (self.min_length_px >= 0 and self.max_roughness >= 0 and self.max_width_m > 0):
@@ -71,6 +76,8 @@ class StrongSegParams:
 def is_strong(seg: RoadSeg, p: StrongSegParams, sf: SemanticFilterParams, resolution_m: float) -> bool:
     """Whether `seg` (measured at `resolution_m` metres per pixel) is a clear, consistent, smooth line."""
     sc = seg.scores
+    if not math.isnan(sc.probability):
+        return sc.probability >= p.min_probability and sc.length_px >= p.min_length_px
     narrow_dark = sc.polarity < 0 and sc.width_m / resolution_m < sf.roughness.narrow_px
     bound = p.max_roughness * (sf.roughness.narrow_factor if narrow_dark else 1.0)
     return (sc.snr >= p.min_snr and sc.contrast_consistency >= p.min_contrast_consistency
@@ -90,9 +97,9 @@ class SegmentSet:
     strong : (N,) ndarray of bool
         Whether its own evidence is strong (:func:`is_strong`); False for rejected segs.
     weight : (N,) ndarray of float or None
-        Strength of its evidence: SNR × contrast consistency (at most 1) × length in pixels;
-        0 where unknown. None: no weights at all (the linker then keeps duplicates and ranks
-        by length).
+        Strength of its evidence: SNR × contrast consistency (at most 1) × length in pixels,
+        or on learned evidence mean probability × length in pixels; 0 where unknown.
+        None: no weights at all (the linker then keeps duplicates and ranks by length).
     polarity : (N,) ndarray of int8
         +1 light, −1 dark, 0 unknown.
     width_m : (N,) ndarray of float
@@ -150,6 +157,13 @@ class SegmentSet:
         return np.flatnonzero(self.role == role)
 
 
+def _weight(sc: SegScores) -> float:
+    """Strength of a seg's evidence: SNR × contrast consistency × length, or probability × length."""
+    if not math.isnan(sc.probability):
+        return sc.probability * sc.length_px
+    return sc.snr * min(1.0, sc.contrast_consistency) * sc.length_px
+
+
 def segment_set(ld: LDResult, *, strong: StrongSegParams, gap_filling: frozenset[str] | set[str],
                 extra: Sequence[np.ndarray] = ()) -> SegmentSet:
     """The linker's segs from LD → SF: the road-segs, `extra` road paths, and the usable rejected segs.
@@ -176,7 +190,7 @@ def segment_set(ld: LDResult, *, strong: StrongSegParams, gap_filling: frozenset
     return SegmentSet.of(
         [*(s.rc for s in segs), *extra],
         strong=[is_strong(s, strong, sf, res) for s in segs],
-        weight=[c.snr * min(1.0, c.contrast_consistency) * c.length_px for c in sc],
+        weight=[_weight(c) for c in sc],
         polarity=[c.polarity for c in sc], width_m=[c.width_m for c in sc],
         one_sided=[c.sidedness < sf.one_sided.clear_sidedness for c in sc],
         candidates=rescuable, fillers=fillers)

@@ -103,6 +103,8 @@ class Rejection(enum.StrEnum):
     NOT_SMOOTH = "not smooth"
     #: dark, long and mottled at crown scale on the finer image: a row of trees
     TEXTURED = "textured"
+    #: learned evidence: the mean road probability along it is under the acceptance bound
+    LOW_PROBABILITY = "low road probability"
 
 
 #: Reasons that one stretch of a long seg can bring about alone; a long seg rejected only for
@@ -114,7 +116,7 @@ PIECEWISE = frozenset({Rejection.EDGE, Rejection.ROUGH, Rejection.INCONSISTENT_C
 #: along such a seg; it never starts one from it).
 RESCUABLE = frozenset({Rejection.ROUGH, Rejection.EDGE, Rejection.NOT_SMOOTH,
                        Rejection.NO_CONSISTENT_DIRECTION, Rejection.INCONSISTENT_CONTRAST,
-                       Rejection.SHORT})
+                       Rejection.SHORT, Rejection.LOW_PROBABILITY})
 
 #: Reasons that leave a seg fit to close a gap between two roads' segs and nothing else (the
 #: linker extends a dead end along it only when its far end touches another seg): a road
@@ -158,6 +160,8 @@ class SegScores:
     corridor: float = float("nan")
     corridor_ridges: float = float("nan")
     corridor_far_texture: float = float("nan")
+    #: mean road probability along the seg (learned evidence only)
+    probability: float = float("nan")
 
 
 @dataclass(frozen=True, eq=False)
