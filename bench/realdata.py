@@ -1,4 +1,18 @@
-"""The real road data sets of ../shared/data, made ready for the benchmarks.
+"""Benchmark on real imagery, and the real road data sets of ../shared/data made ready for benchmarks.
+
+Run as a script it scores, on the three public Massachusetts tiles, the
+Vegas chip and the validation split of ../shared/data/training (tiles the
+shipped model was not trained on), each at 8 m: the graph of the defaults
+(``auto`` detector), of the classic detector (4 m, balanced), the naive
+model (the same probability thresholded at the model's threshold and
+skeletonized, no LD/SF/SNL) and the scikit-image ridge baseline:
+completeness, correctness, F1, APLS; on the graphs also whether confidence
+means something (share of the length of edges of confidence ≥ 0.8 that lies
+within 8 m of a true road; share of the wrong length flagged dubious); and
+the detector's throughput. Writes JSON (``--out``, default
+bench/results/realdata.json).
+
+    .venv/bin/python bench/realdata.py [--runs 3] [--no-training-split] [--out FILE]
 
 * Massachusetts (Mnih 2013; MassGIS imagery, OSM labels): 1500² RGB PNG tiles
   at 1 m with no georeferencing, partly white no-data, and OSM centre lines
@@ -16,6 +30,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -97,3 +112,179 @@ def spacenet_vegas() -> RealTile:
     return RealTile(name="spacenet_vegas0", image=folder / "image.tif",
                     reference=[f.geometry for f in ref.features], reference_crs=ref.crs,
                     dont_evaluate=[], source="SpaceNet 3 (CC BY-SA 4.0), imagery Maxar, via CosmiQ apls")
+
+
+# --------------------------------------------------------------------------- the benchmark
+
+TRAINING = SHARED / "training"
+TOLERANCE_M = 8.0
+
+
+def training_validation() -> list[RealTile]:
+    """The validation split of the training tiles (held out by ``delineate train``), as GeoTIFFs."""
+    from delineate.core.roads.detector.datasets import load_tile, tile_resolution, validation_tiles
+
+    tiles = []
+    for pair in validation_tiles([TRAINING]):
+        res = tile_resolution(pair, TRAINING_RESOLUTIONS)
+        tile = load_tile(pair, resolution_m=res, resolutions=TRAINING_RESOLUTIONS)  # as it is
+        rgb, labels, valid = tile.image, tile.road, tile.valid
+        grid = Grid(UTM19, Affine(res, 0, 300000.0, 0, -res, 4700000.0), rgb.shape[1], rgb.shape[0])
+        CACHE.mkdir(parents=True, exist_ok=True)
+        tif = CACHE / f"training_val_{pair.source.replace('/', '_')}_{pair.name}.tif"
+        if not tif.exists():
+            write_raster(tif, np.moveaxis(rgb, 2, 0), grid, valid=valid, colorinterp=["red", "green", "blue"])
+        tiles.append(RealTile(name=f"training-val/{pair.source}/{pair.name}", image=tif,
+                              reference=mask_centrelines(labels & valid, grid), reference_crs=UTM19,
+                              dont_evaluate=nodata_regions(valid, grid), source=pair.source))
+    return tiles
+
+
+#: Ground resolutions of the training sources (their README), metres per pixel.
+TRAINING_RESOLUTIONS = {"cil*": 0.45, "massachusetts": 1.0}
+
+
+def _f1(c: float | None, r: float | None) -> float | None:
+    if c is None or r is None or c + r == 0:
+        return None if c is None or r is None else 0.0
+    return 2 * c * r / (c + r)
+
+
+def score(lines: list[Any], crs: Any, tile: RealTile) -> dict[str, Any]:
+    """Completeness, correctness, F1 and APLS at 8 m of `lines` (in `crs`) against the tile's roads."""
+    from delineate.core.evaluation import evaluate
+    from delineate.core.vector import reproject
+
+    ref = reproject(tile.reference, tile.reference_crs, crs)
+    dont = reproject(tile.dont_evaluate, tile.reference_crs, crs) if tile.dont_evaluate else None
+    rep = evaluate(lines, ref, tolerance_m=TOLERANCE_M, dont_evaluate=dont)
+    out = {"completeness": rep.completeness, "correctness": rep.correctness,
+           "f1": _f1(rep.completeness, rep.correctness),
+           "apls": rep.apls.apls if rep.apls is not None else None}
+    return {k: round(v, 4) if isinstance(v, float) else v for k, v in out.items()}
+
+
+def confidence_check(graph: Any, tile: RealTile) -> dict[str, Any]:
+    """Whether confidence and dubious mean something: length shares against the truth at 8 m."""
+    from delineate.core.vector import reproject
+
+    ref = reproject(tile.reference, tile.reference_crs, graph.crs)
+    near = shapely.union_all(ref).buffer(TOLERANCE_M) if ref else shapely.Polygon()
+    dont = (shapely.union_all(reproject(tile.dont_evaluate, tile.reference_crs, graph.crs))
+            if tile.dont_evaluate else None)
+    conf_len = conf_ok = wrong = wrong_flagged = 0.0
+    for *_, d in graph.edges():
+        line = d["geometry"] if dont is None else d["geometry"].difference(dont)
+        length = line.length
+        ok = line.intersection(near).length
+        if d.get("confidence", 0.0) >= 0.8:
+            conf_len += length
+            conf_ok += ok
+        wrong += length - ok
+        if d.get("dubious"):
+            wrong_flagged += length - ok
+    return {"confident_length_m": round(conf_len, 1),
+            "confident_correct": round(conf_ok / conf_len, 4) if conf_len else None,
+            "wrong_length_m": round(wrong, 1),
+            "wrong_flagged_dubious": round(wrong_flagged / wrong, 4) if wrong else None}
+
+
+def naive_lines(tile: RealTile, model: Any) -> tuple[list[Any], Any]:
+    """The naive model: the probability at the model's threshold, skeletonized, as centre lines."""
+    from delineate.core.roads.detector import road_probability
+
+    prob = road_probability(tile.image, model=model, workers=2)
+    road = (prob.data[0] >= model.threshold) & prob.valid
+    return mask_centrelines(road, prob.grid), prob.grid.crs
+
+
+def graph_row(tile: RealTile, detector: str) -> dict[str, Any]:
+    """The road graph with `detector` and its defaults, scored."""
+    import time
+
+    from delineate.core.roads.job import extract_roads, road_params
+
+    t = time.perf_counter()
+    params = road_params(tile.image, detector=detector)
+    result = extract_roads(tile.image, params=params, workers=2)
+    row = {"detector": params.detector if params.detector == "classic" else "learned",
+           "resolution_m": params.ld.resolution_m, "seconds": round(time.perf_counter() - t, 2),
+           "edges": result.graph.n_edges, **score(result.graph.lines(), result.graph.crs, tile),
+           "confidence": confidence_check(result.graph, tile)}
+    return row
+
+
+def throughput(image: Path, model: Any, runs: int) -> dict[str, Any]:
+    """Detector throughput on `image`: working-resolution Mpx/s, median of `runs` runs on 2 workers."""
+    import statistics
+    import tempfile
+
+    from delineate.core.roads.detector import write_road_probability
+
+    rates, walls = [], []
+    for _ in range(runs):
+        with tempfile.TemporaryDirectory() as folder:
+            rep = write_road_probability(image, Path(folder) / "p.tif", model=model, workers=2)
+        walls.append(rep.timings["wall"])
+        rates.append(rep.counts["pixels"] / rep.timings["wall"] / 1e6)
+    return {"image": image.name, "working_pixels": rep.counts["pixels"], "runs": runs,
+            "median_wall_s": round(statistics.median(walls), 3),
+            "median_mpx_per_s": round(statistics.median(rates), 3)}
+
+
+def _pooled(rows: list[dict[str, Any]], key: str) -> dict[str, Any]:
+    vals = {m: [r[key][m] for r in rows if r[key].get(m) is not None] for m in ("completeness", "correctness",
+                                                                               "f1", "apls")}
+    return {m: round(float(np.mean(v)), 4) if v else None for m, v in vals.items()}
+
+
+def main() -> None:
+    import argparse
+    import json
+    import sys
+    import time
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from accuracy import skimage_baseline
+
+    from delineate.core.roads.detector import load_model
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--runs", type=int, default=3, help="detector throughput runs (median)")
+    parser.add_argument("--no-training-split", action="store_true",
+                        help="skip the validation split of the training tiles")
+    parser.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "realdata.json")
+    args = parser.parse_args()
+    if not available():
+        print(json.dumps({"skipped": "../shared/data is absent"}))
+        return
+    model = load_model()
+    t0 = time.perf_counter()
+    public = [massachusetts(n) for n in MASSACHUSETTS] + [spacenet_vegas()]
+    held_out = [] if args.no_training_split else training_validation()
+    report: dict[str, Any] = {"tolerance_m": TOLERANCE_M, "model": model.info.to_dict(), "tiles": {}}
+    for tile in [*public, *held_out]:
+        lines, crs = naive_lines(tile, model)
+        row = {"source": tile.source, "default": graph_row(tile, "auto"),
+               "classic": graph_row(tile, "classic"), "naive": score(lines, crs, tile)}
+        if tile in public:
+            base = skimage_baseline(tile)
+            base["f1"] = _f1(base["completeness"], base["correctness"])
+            row["skimage_baseline"] = {k: base[k] for k in ("completeness", "correctness", "f1", "apls")}
+        row["beats_naive"] = all((row["default"][m] or 0) > (row["naive"][m] or 0) for m in ("f1", "apls"))
+        report["tiles"][tile.name] = row
+        print(f"{tile.name}: default {row['default']['f1']} / {row['default']['apls']}, "
+              f"naive {row['naive']['f1']} / {row['naive']['apls']}", file=sys.stderr)
+    if held_out:
+        rows = [report["tiles"][t.name] for t in held_out]
+        report["training_validation_mean"] = {k: _pooled(rows, k) for k in ("default", "classic", "naive")}
+        report["training_validation_beats_naive"] = sum(r["beats_naive"] for r in rows) / len(rows)
+    report["throughput"] = throughput(public[0].image, model, args.runs)
+    report["seconds"] = round(time.perf_counter() - t0, 1)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    print(json.dumps({k: report[k] for k in report if k != "tiles"}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -25,8 +25,10 @@ GEOTIFF = "image/tiff; application=geotiff"
 GEOJSON = "application/geo+json"
 JSON = "application/json"
 PNG = "image/png"
+ONNX = "application/onnx"
 
 OperatingPoint = Literal["conservative", "balanced", "complete"]
+Detector = Literal["auto", "learned", "classic"]
 
 
 class Href(BaseModel):
@@ -88,7 +90,16 @@ class RoadExtractionInputs(_Inputs):
         description="Reference road lines: the report gets the scores.",
         json_schema_extra={"x-media-type": GEOJSON},
     )
-    resolution: Resolution = Field(4.0, description="LD ground resolution, metres per pixel.")
+    detector: Detector | Href = Field(
+        "auto",
+        description="Road evidence: auto (the learned model for images of 1.5 m or finer, else the "
+        "classic line detector), learned, classic, or an ONNX road model file.",
+        json_schema_extra={"x-media-type": ONNX},
+    )
+    resolution: Resolution | None = Field(
+        None, description="LD ground resolution, metres per pixel; default 2 with the learned detector, 4 "
+        "with the classic one."
+    )
     operating_point: OperatingPoint = Field("balanced", description="Trade completeness for correctness.")
     augmented: bool = Field(True, description="The augmented linker (focused search along dead ends).")
     second_resolution: Resolution | None = Field(
@@ -104,6 +115,8 @@ class RoadExtractionInputs(_Inputs):
             raise ValueError("dsm, dem_units and images are used by the 3-D refinement: give dem too")
         if self.second_resolution is not None and self.second_resolution == self.resolution:
             raise ValueError("second_resolution must differ from resolution")
+        if self.second_resolution is not None and self.detector not in ("auto", "classic"):
+            raise ValueError("second_resolution applies to the classic detector")
         return self
 
 

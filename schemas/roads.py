@@ -8,6 +8,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from delineate.schemas.processes import Href, OperatingPoint, Resolution, RoadExtractionInputs
 
+DETECTORS = ("auto", "learned", "classic")
+
 if TYPE_CHECKING:
     from delineate.core.graph import RoadGraph
 
@@ -24,8 +26,10 @@ class RoadsRequest(BaseModel):
     dem: str | None = Field(None, min_length=1, max_length=4096)
     dsm: str | None = Field(None, min_length=1, max_length=4096)
     reference: str | None = Field(None, min_length=1, max_length=4096)
-    resolution: Resolution = 4.0
+    resolution: Resolution | None = None
     operating_point: OperatingPoint = "balanced"
+    detector: str = Field("auto", min_length=1, max_length=4096,
+                          description="auto, learned, classic, or a model file (data root or upload).")
 
     def to_inputs(self) -> RoadExtractionInputs:
         """The equivalent road-extraction inputs (raises ``ValidationError`` as they do)."""
@@ -41,6 +45,7 @@ class RoadsRequest(BaseModel):
             reference=ref(self.reference),
             resolution=self.resolution,
             operating_point=self.operating_point,
+            detector=self.detector if self.detector in DETECTORS else Href(href=self.detector),
         )
 
 

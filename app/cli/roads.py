@@ -18,7 +18,7 @@ from delineate.app.cli.options import StageProgress, input_file, note, overwrite
 from delineate.core.fileio import check_folder, check_output
 from delineate.core.parallel import default_workers
 from delineate.core.raster import inspect_raster
-from delineate.core.roads.job import OPERATING_POINTS, operating_point
+from delineate.core.roads.job import DETECTORS, OPERATING_POINTS, road_params
 from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
 from delineate.core.roads.run import Output, RoadFiles, RoadJob, run_road_job
 
@@ -31,8 +31,12 @@ _out = click.Path(dir_okay=False)
 @click.option("--stage", type=click.Choice([o.value for o in Output]), default=Output.GRAPH.value,
               show_default=True,
               help="'graph': the linked road graph; 'segments': stop after the semantic filter.")
-@click.option("--resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=4.0,
-              show_default=True, help="LD ground resolution in metres per pixel (2–8).")
+@click.option("--resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=None,
+              help="LD ground resolution in metres per pixel (2–8); default 2 with the learned detector, "
+                   "4 with the classic one.")
+@click.option("--detector", default="auto", show_default=True, metavar="auto|learned|classic|PATH.onnx",
+              help="Road evidence: the learned model (for images of 1.5 m or finer under auto), the "
+                   "classic line detector, or a road model file.")
 @click.option("--operating-point", "operating_point_name", type=click.Choice(OPERATING_POINTS),
               default="balanced",
               show_default=True, help="Trade completeness for correctness (conservative) or back.")
@@ -68,7 +72,7 @@ _out = click.Path(dir_okay=False)
               help="Tile size at the LD resolution (a multiple of 8).")
 @overwrite_opt
 @quiet_opt
-def roads(images: tuple[str, ...], output: str, stage: str, resolution: float, **kw: Any) -> None:
+def roads(images: tuple[str, ...], output: str, stage: str, resolution: float | None, **kw: Any) -> None:
     """Extract the roads of IMAGE (GeoTIFF/COG, 1–4 bands, 8/16-bit or float) [and refine them in 3-D].
 
     Usage: ``delineate roads IMAGE [MORE_IMAGES...] -o roads.geojson [--dem DEM] ...``
@@ -96,7 +100,8 @@ def _crs_arg(value: str | None) -> str | None:
     return value
 
 
-def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *, operating_point_name: str,
+def _run(images: tuple[str, ...], output: str, stage: str, resolution: float | None, *, detector: str,
+         operating_point_name: str,
          basic: bool, second_resolution: float | None, pixel_crs: str | None, gpkg: str | None,
          report: str | None, overlay: str | None, reference: str | None, debug_dir: str | None,
          workers: int | None, tile_px: int, overwrite: bool, quiet: bool, dem: str | None, dsm: str | None,
@@ -119,8 +124,11 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float, *,
                                  param_hint="IMAGE")
     _check_hra(images, stage, {"--dem": dem, "--las": las, "--dsm": dsm, "--dem-units": dem_units,
                                "--ribbons": ribbons})
-    params = operating_point(operating_point_name, resolution_m=resolution, augmented=not basic,
-                             second_resolution_m=second_resolution)
+    if detector not in DETECTORS and not Path(detector).is_file():
+        raise click.BadParameter(f"{detector!r} is neither one of {', '.join(DETECTORS)} nor a model file",
+                                 param_hint="--detector")
+    params = road_params(images[0], detector=detector, point=operating_point_name, resolution_m=resolution,
+                         augmented=not basic, second_resolution_m=second_resolution, assume_crs=pixel_crs)
     params = replace(params, ld=replace(params.ld, tile_px=tile_px))
     job = RoadJob(tuple(images), params=params, output=Output(stage), assume_crs=pixel_crs, dem=dem, dsm=dsm,
                   las=las, dem_units=dem_units, reference=reference, keep_debug=debug_dir is not None)

@@ -29,7 +29,7 @@ from urllib.parse import unquote, urlsplit
 
 from delineate.app.errors import BadRequestError, InputRefusedError
 from delineate.core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
-from delineate.schemas.processes import GEOJSON, Href
+from delineate.schemas.processes import GEOJSON, ONNX, Href
 
 #: GDAL raster drivers an input may use: none of them reads other files or URLs.
 RASTER_DRIVERS = ("GTiff", "COG", "PNG", "JPEG", "JP2OpenJPEG", "GPKG")
@@ -145,6 +145,16 @@ def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> No
         read_lines(path)
 
 
+def check_model(path: Path, *, name: str) -> None:
+    """Load a road model once to refuse a corrupt or wrong-shape file before the job is accepted."""
+    from delineate.core.roads.detector import load_model
+
+    try:
+        load_model(path, threads=1)
+    except InvalidInputError as err:
+        raise InvalidInputError(f"{name}: {str(err).replace(str(path), path.name)}") from err
+
+
 def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> CheckedInputs:
     """Resolve and check every file input of a process's inputs model."""
     values = inputs.model_dump(mode="json")
@@ -159,7 +169,9 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
         path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
         if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
             uploads.append(str(path))
-        if extra.get("x-media-type") == GEOJSON:
+        if extra.get("x-media-type") == ONNX:
+            check_model(path, name=label)
+        elif extra.get("x-media-type") == GEOJSON:
             check_vector(
                 path, name=label, max_bytes=settings.max_vector_bytes, polygons=bool(extra.get("x-polygons"))
             )

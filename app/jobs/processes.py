@@ -19,14 +19,16 @@ if TYPE_CHECKING:
 def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     """The road job (:func:`delineate.core.roads.run.run_road_job`), then the viewer's products."""
     from delineate.app.jobs.products import write_road_products
-    from delineate.core.roads.job import operating_point
+    from delineate.core.roads.job import road_params
     from delineate.core.roads.run import RoadFiles, RoadJob, run_road_job
     from delineate.core.stages import Stage
 
     image = inputs["image"]
-    params = operating_point(
-        inputs["operating_point"],
-        resolution_m=inputs["resolution"],
+    params = road_params(
+        image,
+        detector=inputs.get("detector", "auto"),
+        point=inputs["operating_point"],
+        resolution_m=inputs.get("resolution"),
         augmented=inputs.get("augmented", True),
         second_resolution_m=inputs.get("second_resolution"),
     )

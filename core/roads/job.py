@@ -39,7 +39,7 @@ import shapely
 from shapely import LineString
 
 from delineate.core import __version__
-from delineate.core.errors import InvalidParameterError
+from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.graph import RoadGraph
 from delineate.core.params import with_overrides
 from delineate.core.raster import ground_resolution
@@ -57,8 +57,9 @@ from delineate.core.roads.ragged import Polylines
 from delineate.core.roads.segments import StrongSegParams, segment_set
 from delineate.core.stages import Stage
 
-__all__ = ["OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult", "detector_info",
-           "extract_roads", "operating_point", "road_segments"]
+__all__ = ["DETECTORS", "OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult",
+           "detector_info", "extract_roads", "operating_point", "resolve_detector", "road_params",
+           "road_segments"]
 
 
 
@@ -192,6 +193,79 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
                             point.get("linker", {}), where="linker")
     base = RoadParams(ld=ld, linker=linker, operating_point=name, second_resolution_m=second_resolution_m)
     return with_overrides(base, point.get("job", {}), where="job")
+
+
+#: Detector choices besides a model file's path.
+DETECTORS = ("auto", "learned", "classic")
+#: ``auto`` takes the learned detector for images this fine or finer (metres per pixel).
+LEARNED_FINEST_IMAGE_M = 1.5
+#: Default LD resolution (metres per pixel) on learned evidence and on the line detector's.
+LEARNED_LD_RESOLUTION_M = 2.0
+CLASSIC_LD_RESOLUTION_M = 4.0
+
+
+def resolve_detector(image: str | Path, detector: str = "auto", *, assume_crs: Any = None) -> str:
+    """The evidence a road job on `image` uses: ``"classic"``, ``"learned"`` or a model file's path.
+
+    ``auto`` picks the learned detector (when the shipped model is installed)
+    for an image of ground resolution :data:`LEARNED_FINEST_IMAGE_M` or finer,
+    the line detector for coarser ones. A path must name a loadable model.
+
+    Raises
+    ------
+    InvalidInputError
+        A model file that does not load, or ``learned`` without a shipped model.
+    InvalidParameterError
+        Neither a choice of :data:`DETECTORS` nor a ``.onnx`` path.
+    """
+    from delineate.core.raster import inspect_raster
+    from delineate.core.roads.detector import default_model_path, load_model
+
+    if detector == "classic":
+        return detector
+    if detector == "learned":
+        load_model(default_model_path())
+        return detector
+    if detector == "auto":
+        info = inspect_raster(image, assume_crs=assume_crs)
+        res = info.ground_resolution_m
+        try:
+            default_model_path()
+        except InvalidInputError:
+            return "classic"
+        return "learned" if res is not None and res <= LEARNED_FINEST_IMAGE_M else "classic"
+    if not str(detector).lower().endswith(".onnx"):
+        raise InvalidParameterError(f"detector must be one of {', '.join(DETECTORS)} or a .onnx model file, "
+                                    f"got {detector!r}")
+    load_model(detector)
+    return str(detector)
+
+
+def road_params(image: str | Path, *, detector: str = "auto", point: str = "balanced",
+                resolution_m: float | None = None, augmented: bool = True,
+                second_resolution_m: float | None = None, assume_crs: Any = None) -> RoadParams:
+    """The parameters of a road job on `image`: the detector resolved, the LD resolution defaulted.
+
+    Parameters
+    ----------
+    detector : str
+        ``auto``, ``learned``, ``classic`` or a model path (:func:`resolve_detector`).
+    point : str
+        The operating point.
+    resolution_m : float, optional
+        LD resolution, metres per pixel; default :data:`LEARNED_LD_RESOLUTION_M`
+        on learned evidence, :data:`CLASSIC_LD_RESOLUTION_M` otherwise.
+    augmented, second_resolution_m
+        As :func:`operating_point`; a second resolution makes ``auto`` the classic detector.
+    """
+    if detector == "auto" and second_resolution_m is not None:
+        detector = "classic"  # the multi-resolution integration is the line detector's
+    chosen = resolve_detector(image, detector, assume_crs=assume_crs)
+    if resolution_m is None:
+        resolution_m = CLASSIC_LD_RESOLUTION_M if chosen == "classic" else LEARNED_LD_RESOLUTION_M
+    base = operating_point(point, resolution_m=resolution_m, augmented=augmented,
+                           second_resolution_m=second_resolution_m)
+    return replace(base, detector=chosen)
 
 
 @dataclass(frozen=True, eq=False)
