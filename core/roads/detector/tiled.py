@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 import multiprocessing as mp
 import os
+import signal
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
@@ -305,7 +306,7 @@ def _results(plan: Plan, *, workers: int, executor: Executor | None) -> Iterator
         if pool is None:
             pool = stack.enter_context(ProcessPoolExecutor(
                 max_workers=min(workers, len(tasks)), mp_context=mp.get_context("forkserver"),
-                initializer=limit_threads))
+                initializer=_init_worker))
         in_flight = max(2 * workers, 2)
         pending: set[Future[_Tile]] = set()
         try:
@@ -322,6 +323,14 @@ def _results(plan: Plan, *, workers: int, executor: Executor | None) -> Iterator
         finally:
             for fut in pending:
                 fut.cancel()
+            if pool is not executor:
+                pool.shutdown(wait=True, cancel_futures=True)  # the running tiles end; none start
+
+
+def _init_worker() -> None:
+    """A pool worker: one thread for OpenCV and BLAS, and Ctrl-C left to the parent, which stops the pool."""
+    limit_threads()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class _Assembler:
