@@ -15,6 +15,8 @@ __all__ = ["Stage"]
 class Stage(enum.StrEnum):
     """A stage of a job, as it is shown to people."""
 
+    #: the learned road detector over the image's tiles (progress counts tiles)
+    DETECTION = "road detector tiles"
     #: LD → SF over the image's tiles (progress counts tiles)
     LD_TILES = "LD tiles"
     #: LD → SF at the second resolution (multi-resolution integration)

@@ -22,6 +22,7 @@ from delineate.core.errors import CoreError
 #: so ``delineate --version`` does not pay for GDAL and OpenCV.
 COMMANDS: dict[str, str] = {
     "roads": "delineate.app.cli.roads:roads",
+    "detect": "delineate.app.cli.detect:detect",
     "synth": "delineate.app.cli.synth:synth",
     "evaluate": "delineate.app.cli.evaluate:evaluate",
     "stereo": "delineate.app.cli.stereo:stereo",
