@@ -395,7 +395,7 @@ def road_segments(image: str | Path, params: RoadParams, *, assume_crs: Any = No
         learned: dict[str, Any] = {}
         if params.detector != "classic":
             learned = _probability(image, params.detector, stack, assume_crs=assume_crs, workers=workers,
-                                   executor=executor, progress=tile_progress(Stage.DETECTOR_TILES))
+                                   executor=executor, progress=tile_progress(Stage.DETECTION))
         return delineate_segments(image, params=params.ld, assume_crs=assume_crs, workers=workers,
                                   executor=executor, keep_debug=keep_debug,
                                   progress=tile_progress(Stage.LD_TILES), **learned)
