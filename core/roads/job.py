@@ -415,13 +415,13 @@ def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_c
 
 
 def detector_info(detector: str) -> dict[str, Any]:
-    """What the graph's metadata says of its evidence: the model's file, version and threshold."""
+    """What the graph's metadata says of its evidence: the model's file name, version and threshold."""
     if detector == "classic":
         return {"kind": "classic"}
     from delineate.core.roads.detector import load_model
 
     info = load_model(None if detector == "learned" else detector).info
-    return {"kind": "learned", **info.to_dict()}
+    return {"kind": "learned", **info.to_dict(), "path": Path(info.path).name}
 
 
 # ---------------------------------------------------------------------------- grading the edges

@@ -9,11 +9,12 @@ import pytest
 import rasterio
 from conftest import KEYS
 from rasterio.transform import from_origin
-from servicekit import files_under, submit
+from servicekit import files_under, submit, wait_job
 
 from delineate.app.errors import BadRequestError, InputRefusedError
 from delineate.app.jobs.inputs import resolve_href
 from delineate.core.errors import InvalidInputError
+from delineate.core.roads.detector import testing
 
 ALPHA = KEYS[0]
 
@@ -61,6 +62,9 @@ def bad(data_root):
         "</VRTRasterBand></VRTDataset>"
     )
     os.symlink("/etc/hostname", folder / "link-out.tif")
+    (folder / "text.onnx").write_text("not a model\n")
+    testing.line_model(folder / "four-bands.onnx", in_channels=4)
+    testing.line_model(folder / "lines.onnx", resolution_m=2.0)
     return folder
 
 
@@ -107,6 +111,36 @@ CASES = [
         422,
     ),
     ("no image", lambda b, s: {"resolution": 4}, 422),
+    ("unknown detector", lambda b, s: {**_image(str(s / "image.tif")), "detector": "neural"}, 422),
+    (
+        "detector not a model",
+        lambda b, s: {**_image(str(s / "image.tif")), "detector": {"href": str(b / "text.onnx")}},
+        422,
+    ),
+    (
+        "detector of the wrong shape",
+        lambda b, s: {**_image(str(s / "image.tif")), "detector": {"href": str(b / "four-bands.onnx")}},
+        422,
+    ),
+    (
+        "detector missing",
+        lambda b, s: {**_image(str(s / "image.tif")), "detector": {"href": str(b / "none.onnx")}},
+        422,
+    ),
+    (
+        "detector outside the roots",
+        lambda b, s: {**_image(str(s / "image.tif")), "detector": {"href": "/etc/model.onnx"}},
+        403,
+    ),
+    (
+        "second resolution with a model",
+        lambda b, s: {
+            **_image(str(s / "image.tif")),
+            "detector": {"href": str(b / "lines.onnx")},
+            "second_resolution": 8,
+        },
+        422,
+    ),
 ]
 
 
@@ -170,3 +204,24 @@ def test_resolve_href_unit(tmp_path, data_root):
         resolve_href("data:,hello", roots=roots, owner="o", store=None)
     with pytest.raises(InvalidInputError):
         resolve_href(str(data_root / "small"), roots=roots, owner="o", store=None)  # a folder
+
+
+def test_detector_choices_run(server, bad, small):
+    """A model file under a data root is the job's evidence; ``classic`` is the line detector."""
+    with server.client(ALPHA) as c:
+        ids = {
+            d if isinstance(d, str) else "file": submit(c, {**_image(str(small / "image.tif")), "detector": d}).json()[
+                "jobID"
+            ]
+            for d in ("classic", {"href": str(bad / "lines.onnx")})
+        }
+        for kind, job_id in ids.items():
+            assert wait_job(c, job_id)["status"] == "successful", kind
+            roads = c.get(f"/jobs/{job_id}/results/roads").json()
+            meta = roads["delineate"]
+            if kind == "classic":
+                assert "detector" not in meta
+            else:
+                assert meta["detector"]["kind"] == "learned"
+                assert meta["detector"]["resolution_m"] == 2.0
+            assert roads["features"]

@@ -45,7 +45,7 @@ def test_rejections_write_their_text_and_the_sets_hold_members():
     assert [str(r) for r in Rejection] == [
         "short", "too wide", "too narrow", "edge", "inconsistent contrast", "repeated structure", "water",
         "one-sided and rough", "one-sided and wide", "rough", "no consistent direction", "not smooth",
-        "textured"]
+        "textured", "low road probability"]
     assert json.dumps([Rejection.ONE_SIDED_AND_ROUGH]) == '["one-sided and rough"]'
     assert all(isinstance(r, Rejection) for r in PIECEWISE | RESCUABLE | GAP_FILLING)
     assert "too wide" in GAP_FILLING and Rejection("too wide") is Rejection.TOO_WIDE
