@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -61,9 +62,13 @@ def onnx_bytes(model: RoadUNet, metadata: Mapping[str, str]) -> bytes:
     dummy = torch.rand(1, 3, 4 * MULTIPLE, 4 * MULTIPLE)
     buf = io.BytesIO()
     # The TorchScript exporter: dynamic axes without shape guards, no onnxscript needed.
-    torch.onnx.export(model, (dummy,), buf, input_names=[INPUT], output_names=[OUTPUT],
-                      opset_version=OPSET, dynamo=False,
-                      dynamic_axes={INPUT: {0: "N", 2: "H", 3: "W"}, OUTPUT: {0: "N", 2: "H", 3: "W"}})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.onnx.export(model, (dummy,), buf,  # type: ignore[arg-type]  # a file object works
+                          input_names=[INPUT], output_names=[OUTPUT],
+                          opset_version=OPSET, dynamo=False,
+                          dynamic_axes={INPUT: {0: "N", 2: "H", 3: "W"},
+                                        OUTPUT: {0: "N", 2: "H", 3: "W"}})
     proto = onnx.load_from_string(buf.getvalue())
     del proto.metadata_props[:]
     for k, v in metadata.items():

@@ -13,6 +13,7 @@ import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -26,19 +27,46 @@ from delineate.core.roads.detector.datasets import Tile
 from delineate.core.roads.detector.train.metrics import Counts, centerline_counts, pixel_counts, skeleton
 from delineate.core.roads.detector.train.network import MULTIPLE, RoadUNet, count_parameters
 
-__all__ = ["TrainConfig", "TrainResult", "predict", "train", "validate"]
+__all__ = ["CHECKPOINT", "TrainConfig", "TrainResult", "check_checkpoint", "predict", "train", "validate"]
 
 Progress = Callable[[str, int, int], None]
 Log = Callable[[str], None]
 
 #: Probability thresholds tried on the validation split (the best is the suggested one).
 THRESHOLDS = tuple(round(0.3 + 0.05 * i, 2) for i in range(9))
+#: The checkpoint's file name in the checkpoint folder.
 CHECKPOINT = "last.pt"
 
 
 @dataclass
 class TrainConfig:
-    """Settings of a training run (the ones that shape the weights are checked on resume)."""
+    """Settings of a training run (the ones in ``SHAPING`` are checked on resume).
+
+    Attributes
+    ----------
+    resolution_m : float
+        Working resolution in metres per pixel; tiles are resampled to it.
+    epochs : int or None
+        Stop after this many epochs (an epoch: as many crops as cover the training pixels once).
+    minutes : float or None
+        Stop when this much training time (minutes, validation not counted) is spent.
+    batch : int
+        Crops per optimiser step.
+    crop : int
+        Side of a training crop in pixels (a multiple of 16).
+    val_fraction : float
+        Share of each source's tiles held out for validation, in [0, 1).
+    seed : int
+        Seed of the weights and of the crops.
+    base_channels : int
+        Channels of the U-Net's top level.
+    lr : float
+        Adam's peak learning rate.
+    threads : int
+        PyTorch threads.
+    tolerance_m : float
+        Centre-line match tolerance of the validation, in metres.
+    """
 
     resolution_m: float = 1.0
     epochs: int | None = None
@@ -65,8 +93,14 @@ class TrainConfig:
             raise InvalidParameterError(f"minutes must be positive, not {self.minutes}")
         if self.crop < MULTIPLE or self.crop % MULTIPLE:
             raise InvalidParameterError(f"crop {self.crop} is not a positive multiple of {MULTIPLE}")
-        if self.batch < 1 or self.base_channels < 2 or not self.lr > 0:
-            raise InvalidParameterError("batch must be ≥ 1, base channels ≥ 2 and lr > 0")
+        if self.batch < 1 or self.base_channels < 2 or not self.lr > 0 or self.threads < 1:
+            raise InvalidParameterError("batch must be ≥ 1, base channels ≥ 2, lr > 0 and threads ≥ 1")
+        if not (math.isfinite(self.resolution_m) and self.resolution_m > 0):
+            raise InvalidParameterError(f"resolution {self.resolution_m} m is not a positive number")
+        if not 0.0 <= self.val_fraction < 1.0:
+            raise InvalidParameterError(f"validation fraction {self.val_fraction} is not in [0, 1)")
+        if not (math.isfinite(self.tolerance_m) and self.tolerance_m > 0):
+            raise InvalidParameterError(f"tolerance {self.tolerance_m} m is not a positive number")
 
     def shaping(self) -> dict[str, Any]:
         """The settings that a resumed run must share."""
@@ -136,8 +170,8 @@ class CropSampler:
 
         top, left = corner(cy, h), corner(cx, w)
         img = _window(t.image, top, left, side)
-        road = _window(t.road, top, left, side).astype(np.float32)
-        valid = _window(t.valid, top, left, side).astype(np.uint8)
+        road: np.ndarray = _window(t.road, top, left, side).astype(np.float32)
+        valid: np.ndarray = _window(t.valid, top, left, side).astype(np.uint8)
         if side != C:
             img = cv2.resize(img, (C, C), interpolation=cv2.INTER_AREA if side > C else cv2.INTER_LINEAR)
             road = cv2.resize(road, (C, C), interpolation=cv2.INTER_LINEAR)
@@ -225,6 +259,11 @@ def predict(model: RoadUNet, image: np.ndarray) -> np.ndarray:
     return out[0, 0, :h, :w].numpy()
 
 
+def _rank(counts: dict[float, Counts], th: float) -> tuple[float, float]:
+    """Order of thresholds: best pixel F1, then nearest 0.5 (the first of equals wins in ``max``)."""
+    return (counts[th].f1, -abs(th - 0.5))
+
+
 @dataclass
 class _ValTile:
     tile: Tile
@@ -261,7 +300,7 @@ def validate(model: RoadUNet, tiles: Sequence[Tile | _ValTile], *, tolerance_m: 
             cl[t.pair.source][th] += c
     out: dict[str, Any] = {}
     for key in pix:
-        best = max(thresholds, key=lambda th, k=key: (pix[k][th].f1, -abs(th - 0.5)))
+        best = max(thresholds, key=partial(_rank, pix[key]))
         out[key] = {
             "tiles": sum(1 for vt in vts if key in ("all", vt.tile.pair.source)),
             "pixel": {f"{th:.2f}": pix[key][th].as_dict() for th in thresholds},
@@ -275,15 +314,57 @@ def validate(model: RoadUNet, tiles: Sequence[Tile | _ValTile], *, tolerance_m: 
 
 
 def _save(path: Path, state: dict[str, Any]) -> None:
+    """Write the checkpoint whole or not at all (a temporary file renamed over it)."""
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
-    os.replace(tmp, path)
+    try:
+        torch.save(state, tmp)
+        os.replace(tmp, path)
+    except BaseException:  # an interrupt or a full disk leaves the old checkpoint and no .tmp
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _lr_factor(progress: float) -> float:
     """Cosine from 1 to 0.05 over the run."""
     f = min(max(progress, 0.0), 1.0)
     return 0.05 + 0.95 * 0.5 * (1.0 + math.cos(math.pi * f))
+
+
+def check_checkpoint(checkpoint_dir: str | os.PathLike[str] | None, config: TrainConfig, *,
+                     resume: bool, overwrite: bool) -> dict[str, Any] | None:
+    """The saved state to resume from (None to start afresh), after refusing a wrong start.
+
+    Raises
+    ------
+    OutputExistsError
+        ``checkpoint_dir/last.pt`` exists and neither `resume` nor `overwrite` is given.
+    InvalidParameterError
+        `resume` without a checkpoint folder.
+    InvalidInputError
+        The checkpoint cannot be read or was made with other shaping settings.
+    """
+    if checkpoint_dir is None:
+        if resume:
+            raise InvalidParameterError("--resume needs --checkpoint-dir")
+        return None
+    path = Path(checkpoint_dir) / CHECKPOINT
+    if not path.exists():
+        return None
+    if not resume:
+        if overwrite:
+            return None
+        raise OutputExistsError(f"{path} exists: use --resume to continue it or --overwrite "
+                                "to start again")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+        saved = state["config"]
+    except Exception as err:  # a truncated or foreign file: torch raises many kinds
+        raise InvalidInputError(f"{path}: not a training checkpoint ({type(err).__name__})") from err
+    if saved != config.shaping():
+        diff = {k: v for k, v in saved.items() if config.shaping().get(k) != v}
+        raise InvalidInputError(f"{path} was made with other settings ({diff}); "
+                                "give the same ones or start again with --overwrite")
+    return dict(state)
 
 
 def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainConfig, *,
@@ -300,7 +381,8 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
     checkpoint_dir : path, optional
         ``last.pt`` is written there after every epoch (model, optimiser, best weights, history).
     resume : bool
-        Continue from ``checkpoint_dir/last.pt`` (its shaping settings must equal `config`'s).
+        Continue from ``checkpoint_dir/last.pt`` (its shaping settings must equal `config`'s);
+        without one, start afresh.
     overwrite : bool
         Start afresh even though ``checkpoint_dir/last.pt`` exists.
     progress : callable, optional
@@ -311,12 +393,8 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
     config.check()
     torch.set_num_threads(config.threads)
     say = log or (lambda _m: None)
+    state = check_checkpoint(checkpoint_dir, config, resume=resume, overwrite=overwrite)
     ckpt_path = Path(checkpoint_dir) / CHECKPOINT if checkpoint_dir is not None else None
-    if ckpt_path is not None and ckpt_path.exists() and not (resume or overwrite):
-        raise OutputExistsError(f"{ckpt_path} exists: use --resume to continue it or --overwrite "
-                                "to start again")
-    if resume and ckpt_path is None:
-        raise InvalidParameterError("--resume needs --checkpoint DIR")
 
     torch.manual_seed(config.seed)
     mean, std = _normalisation(train_tiles)
@@ -329,12 +407,7 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
     epoch, steps, elapsed = 0, 0, 0.0
     history: list[dict[str, Any]] = []
     best_score, best_epoch, best_state = -1.0, 0, None
-    if resume and ckpt_path is not None and ckpt_path.exists():
-        state = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-        if state["config"] != config.shaping():
-            diff = {k: v for k, v in state["config"].items() if config.shaping().get(k) != v}
-            raise InvalidInputError(f"{ckpt_path} was made with other settings ({diff}); "
-                                    "give the same ones or start again with --overwrite")
+    if state is not None:
         model.load_state_dict(state["model"])
         opt.load_state_dict(state["optimizer"])
         epoch, steps, elapsed = state["epoch"], state["steps"], state["elapsed"]

@@ -40,6 +40,9 @@ class RoadUNet(nn.Module):
         Per-channel normalisation of the [0, 1] input (stored in the model).
     """
 
+    mean: torch.Tensor
+    std: torch.Tensor
+
     def __init__(self, base_channels: int = 16, mean: Sequence[float] = (0.4, 0.4, 0.4),
                  std: Sequence[float] = (0.2, 0.2, 0.2)) -> None:
         super().__init__()
@@ -52,6 +55,7 @@ class RoadUNet(nn.Module):
         self.up = nn.ModuleList([nn.ConvTranspose2d(c[i], c[i - 1], 2, stride=2) for i in range(4, 0, -1)])
         self.dec = nn.ModuleList([_Block(2 * c[i - 1], c[i - 1]) for i in range(4, 0, -1)])
         self.head = nn.Conv2d(c[0], 1, 1)
+        assert self.head.bias is not None
         nn.init.constant_(self.head.bias, -2.0)  # start near the road share (~10 %)
 
     def logits(self, x: torch.Tensor) -> torch.Tensor:

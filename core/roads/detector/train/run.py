@@ -20,7 +20,14 @@ from typing import Any
 from delineate.core.errors import InvalidInputError
 from delineate.core.roads.detector.datasets import find_pairs, load_tile, split_pairs
 from delineate.core.roads.detector.train.export import contract_metadata, export_onnx, verify_onnx
-from delineate.core.roads.detector.train.loop import Log, Progress, TrainConfig, TrainResult, train
+from delineate.core.roads.detector.train.loop import (
+    Log,
+    Progress,
+    TrainConfig,
+    TrainResult,
+    check_checkpoint,
+    train,
+)
 
 __all__ = ["RunResult", "default_version", "run_training"]
 
@@ -82,11 +89,11 @@ def run_training(paths: Iterable[str | os.PathLike[str]], output: str | os.PathL
     report_path = out.with_name(out.name + ".json")
     check_output(report_path, overwrite=overwrite)
     say = log or (lambda _m: None)
+    check_checkpoint(checkpoint_dir, config, resume=resume, overwrite=overwrite)
     pairs = find_pairs(list(paths))
     train_pairs, val_pairs = split_pairs(pairs, config.val_fraction)
     if not train_pairs:
         raise InvalidInputError("no training tile left after the validation split")
-    say(f"{len(pairs)} tiles: {len(train_pairs)} for training, {len(val_pairs)} for validation")
     loaded = []
     every = train_pairs + val_pairs
     for i, p in enumerate(every):
@@ -97,6 +104,7 @@ def run_training(paths: Iterable[str | os.PathLike[str]], output: str | os.PathL
     train_tiles, val_tiles = loaded[:len(train_pairs)], loaded[len(train_pairs):]
     if not any(t.valid.any() for t in train_tiles):
         raise InvalidInputError("the training tiles have no valid pixels")
+    say(f"{len(pairs)} tiles: {len(train_pairs)} for training, {len(val_pairs)} for validation")
 
     result = train(train_tiles, val_tiles, config, checkpoint_dir=checkpoint_dir, resume=resume,
                    overwrite=overwrite, progress=progress, log=log)
