@@ -27,6 +27,7 @@ COMMANDS: dict[str, str] = {
     "stereo": "delineate.app.cli.stereo:stereo",
     "serve": "delineate.app.cli.serve:serve",
     "submit": "delineate.app.cli.submit:submit",
+    "train": "delineate.app.cli.train:train",
 }
 
 EXIT_USER_ERROR = 2

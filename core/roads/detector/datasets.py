@@ -346,7 +346,7 @@ def tile_resolution(pair: TilePair, resolutions: Mapping[str, float] | None = No
         return float(default_m)
     raise InvalidInputError(
         f"{pair.image}: no georeferencing to tell its ground resolution; give it with "
-        f"--tile-resolution-m or --source-resolution '{_source_key(pair.source)}=METRES'")
+        f"--tile-resolution or --source-resolution '{_source_key(pair.source)}=METRES'")
 
 
 # --------------------------------------------------------------------------- loading
