@@ -4292,13 +4292,28 @@ components:
           - type: 'null'
           description: 'Reference road lines: the report gets the scores.'
           x-media-type: application/geo+json
+        detector:
+          anyOf:
+          - type: string
+            enum:
+            - auto
+            - learned
+            - classic
+          - $ref: '#/components/schemas/Href'
+          title: Detector
+          description: 'Road evidence: auto (the learned model for images of 1.5 m or finer, else the
+            classic line detector), learned, classic, or an ONNX road model file.'
+          default: auto
+          x-media-type: application/onnx
         resolution:
-          type: number
-          maximum: 8.0
-          minimum: 2.0
+          anyOf:
+          - type: number
+            maximum: 8.0
+            minimum: 2.0
+          - type: 'null'
           title: Resolution
-          description: LD ground resolution, metres per pixel.
-          default: 4.0
+          description: LD ground resolution, metres per pixel; default 2 with the learned detector, 4
+            with the classic one.
         operating_point:
           type: string
           enum:
@@ -4373,11 +4388,12 @@ components:
           - type: 'null'
           title: Reference
         resolution:
-          type: number
-          maximum: 8.0
-          minimum: 2.0
+          anyOf:
+          - type: number
+            maximum: 8.0
+            minimum: 2.0
+          - type: 'null'
           title: Resolution
-          default: 4.0
         operating_point:
           type: string
           enum:
@@ -4386,6 +4402,13 @@ components:
           - complete
           title: Operating Point
           default: balanced
+        detector:
+          type: string
+          maxLength: 4096
+          minLength: 1
+          title: Detector
+          description: auto, learned, classic, or a model file (data root or upload).
+          default: auto
       additionalProperties: false
       type: object
       required:
