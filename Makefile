@@ -19,7 +19,7 @@ OUT    ?= out
 # bench/results/NAME.json comes from bench/NAME.py; accuracy_heldout is bench/accuracy.py on the
 # ten rural scenes the rules were never tuned on. Each is written to a temporary file and moved
 # into place only when its run succeeded (scripts/bench.sh).
-BENCHES := accuracy accuracy_heldout ld raster hra stereo service editing evaluation
+BENCHES := realdata detector accuracy accuracy_heldout ld raster hra stereo service editing evaluation
 ARGS ?=
 
 $(STAMP): pyproject.toml

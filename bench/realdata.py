@@ -9,10 +9,10 @@ skeletonized, no LD/SF/SNL) and the scikit-image ridge baseline:
 completeness, correctness, F1, APLS; on the graphs also whether confidence
 means something (share of the length of edges of confidence ≥ 0.8 that lies
 within 8 m of a true road; share of the wrong length flagged dubious); and
-the detector's throughput. Writes JSON (``--out``, default
-bench/results/realdata.json).
+the detector's throughput. Prints JSON; ``make bench-realdata`` writes it to
+bench/results/realdata.json.
 
-    .venv/bin/python bench/realdata.py [--runs 3] [--no-training-split] [--out FILE]
+    .venv/bin/python bench/realdata.py [--runs 3] [--no-training-split] [--out FILE] > realdata.json
 
 * Massachusetts (Mnih 2013; MassGIS imagery, OSM labels): 1500² RGB PNG tiles
   at 1 m with no georeferencing, partly white no-data, and OSM centre lines
@@ -159,8 +159,9 @@ def score(lines: list[Any], crs: Any, tile: RealTile) -> dict[str, Any]:
     dont = reproject(tile.dont_evaluate, tile.reference_crs, crs) if tile.dont_evaluate else None
     rep = evaluate(lines, ref, tolerance_m=TOLERANCE_M, dont_evaluate=dont)
     out = {"completeness": rep.completeness, "correctness": rep.correctness,
-           "f1": _f1(rep.completeness, rep.correctness),
-           "apls": rep.apls.apls if rep.apls is not None else None}
+           "f1": _f1(rep.completeness, rep.correctness), "quality": rep.quality,
+           "apls": rep.apls.apls if rep.apls is not None else None,
+           "junction_recall": rep.junctions.recall if rep.junctions is not None else None}
     return {k: round(v, 4) if isinstance(v, float) else v for k, v in out.items()}
 
 
@@ -253,7 +254,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3, help="detector throughput runs (median)")
     parser.add_argument("--no-training-split", action="store_true",
                         help="skip the validation split of the training tiles")
-    parser.add_argument("--out", type=Path, default=REPO / "bench" / "results" / "realdata.json")
+    parser.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     args = parser.parse_args()
     if not available():
         print(json.dumps({"skipped": "../shared/data is absent"}))
@@ -270,7 +271,8 @@ def main() -> None:
         if tile in public:
             base = skimage_baseline(tile)
             base["f1"] = _f1(base["completeness"], base["correctness"])
-            row["skimage_baseline"] = {k: base[k] for k in ("completeness", "correctness", "f1", "apls")}
+            row["skimage_baseline"] = {k: base.get(k) for k in ("completeness", "correctness", "f1", "quality",
+                                                                "apls", "junction_recall")}
         row["beats_naive"] = all((row["default"][m] or 0) > (row["naive"][m] or 0) for m in ("f1", "apls"))
         report["tiles"][tile.name] = row
         print(f"{tile.name}: default {row['default']['f1']} / {row['default']['apls']}, "
@@ -281,9 +283,11 @@ def main() -> None:
         report["training_validation_beats_naive"] = sum(r["beats_naive"] for r in rows) / len(rows)
     report["throughput"] = throughput(public[0].image, model, args.runs)
     report["seconds"] = round(time.perf_counter() - t0, 1)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
-    print(json.dumps({k: report[k] for k in report if k != "tiles"}, indent=2))
+    text = json.dumps(report, indent=2) + "\n"
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(text, encoding="utf-8")
+    sys.stdout.write(text)
 
 
 if __name__ == "__main__":

@@ -78,7 +78,7 @@ def test_the_readme_table_is_written_between_the_markers_from_the_json(tmp_path:
     assert "an old table" not in readme
     block = readme.split("<!-- accuracy:begin -->")[1].split("<!-- accuracy:end -->")[0]
     assert _row(block, "10 synthetic rural scenes (seeds 1–10)")[1:] == [
-        "4 m balanced", "8 m", "0.901", "0.950", "0.877", "0.700", "0.800"]
+        "4 m balanced", "8 m", "0.901", "0.950", "0.925", "0.877", "0.700", "0.800"]  # F1 from c and r
     assert _row(block, "10 held-out rural scenes (seeds 11–20")[3] == "0.901"
     assert _row(block, "10 synthetic grid")[3] == "0.801"
     assert _row(block, "10 synthetic mountain")[3] == "0.701"
@@ -136,6 +136,41 @@ def test_without_accuracy_results_the_table_says_so(tmp_path: Path) -> None:
 
 
 BEGIN, END = "<!-- accuracy:begin -->\n", "<!-- accuracy:end -->\n"
+
+
+def _real_row(f1: float, apls: float, **extra: object) -> dict:
+    return {"completeness": 0.9, "correctness": 0.8, "f1": f1, "quality": 0.7, "apls": apls,
+            "junction_recall": 0.5, **extra}
+
+
+def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_path: Path) -> None:
+    def tile(f1: float) -> dict:
+        return {"default": _real_row(f1, 0.6, detector="learned", resolution_m=2.0, edges=40, seconds=3.0,
+                                     confidence={"confident_correct": 0.93, "wrong_flagged_dubious": 0.71}),
+                "classic": _real_row(0.3, 0.05, detector="classic", resolution_m=4.0),
+                "naive": _real_row(0.8, 0.4), "skimage_baseline": _real_row(0.35, 0.01), "beats_naive": True}
+    real = {"tolerance_m": 8.0, "model": {"path": "/x/roads_1m.onnx", "version": "v1", "resolution_m": 1.0,
+                                          "threshold": 0.4},
+            "tiles": {"massachusetts/a": tile(0.86), "massachusetts/b": tile(0.91), "spacenet_vegas0": tile(0.72),
+                      "training-val/cil/x": {k: v for k, v in tile(0.7).items() if k != "skimage_baseline"}},
+            "training_validation_mean": {"default": _real_row(0.7, 0.5), "classic": _real_row(0.2, 0.1),
+                                         "naive": _real_row(0.6, 0.3)},
+            "training_validation_beats_naive": 1.0,
+            "throughput": {"image": "a.tif", "working_pixels": 10, "runs": 3, "median_wall_s": 1.0,
+                           "median_mpx_per_s": 2.5}}
+    done = _run(tmp_path, {"realdata": real, "accuracy": _accuracy(1, kinds=("rural",), real=True)})
+    assert done.returncode == 0, done.stderr
+    block = (tmp_path / "README.md").read_text().split(BEGIN)[1].split(END)[0]
+    rows = [line for line in block.splitlines() if line.startswith("| ") and not line.startswith("| data")]
+    assert rows[0].startswith("| 2 public Massachusetts tiles (1 m suburban) | defaults (learned detector, 2 m)")
+    assert _row(block, "2 public Massachusetts")[5] == "0.860–0.910"
+    assert "naive model" in rows[1] and "classic detector" in rows[2] and "scikit-image" in rows[3]
+    assert _row(block, "1 held-out training tiles (mean)")[5] == "0.700"
+    assert "2 m complete" not in block  # accuracy.json's real rows give way to realdata.json's
+    doc = (tmp_path / "docs" / "benchmarks.md").read_text()
+    assert doc.index("## Real imagery") < doc.index("## Accuracy")
+    assert _row(doc.split("## Real imagery")[1], "massachusetts/a")[-4:] == ["0.930", "0.710", "40", "3.000"]
+    assert "2.500 Mpx/s" in doc
 
 
 @pytest.mark.parametrize("readme", ["# no markers\n", END + BEGIN, BEGIN + BEGIN + END])
