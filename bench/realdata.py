@@ -271,8 +271,8 @@ def main() -> None:
         if tile in public:
             base = skimage_baseline(tile)
             base["f1"] = _f1(base["completeness"], base["correctness"])
-            row["skimage_baseline"] = {k: base.get(k) for k in ("completeness", "correctness", "f1", "quality",
-                                                                "apls", "junction_recall")}
+            keys = ("completeness", "correctness", "f1", "quality", "apls", "junction_recall")
+            row["skimage_baseline"] = {k: base.get(k) for k in keys}
         row["beats_naive"] = all((row["default"][m] or 0) > (row["naive"][m] or 0) for m in ("f1", "apls"))
         report["tiles"][tile.name] = row
         print(f"{tile.name}: default {row['default']['f1']} / {row['default']['apls']}, "

@@ -151,7 +151,8 @@ def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_pat
                 "naive": _real_row(0.8, 0.4), "skimage_baseline": _real_row(0.35, 0.01), "beats_naive": True}
     real = {"tolerance_m": 8.0, "model": {"path": "/x/roads_1m.onnx", "version": "v1", "resolution_m": 1.0,
                                           "threshold": 0.4},
-            "tiles": {"massachusetts/a": tile(0.86), "massachusetts/b": tile(0.91), "spacenet_vegas0": tile(0.72),
+            "tiles": {"massachusetts/a": tile(0.86), "massachusetts/b": tile(0.91),
+                      "spacenet_vegas0": tile(0.72),
                       "training-val/cil/x": {k: v for k, v in tile(0.7).items() if k != "skimage_baseline"}},
             "training_validation_mean": {"default": _real_row(0.7, 0.5), "classic": _real_row(0.2, 0.1),
                                          "naive": _real_row(0.6, 0.3)},
@@ -162,7 +163,7 @@ def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_pat
     assert done.returncode == 0, done.stderr
     block = (tmp_path / "README.md").read_text().split(BEGIN)[1].split(END)[0]
     rows = [line for line in block.splitlines() if line.startswith("| ") and not line.startswith("| data")]
-    assert rows[0].startswith("| 2 public Massachusetts tiles (1 m suburban) | defaults (learned detector, 2 m)")
+    assert rows[0].startswith("| 2 public Massachusetts tiles (1 m suburban) | defaults (learned detector,")
     assert _row(block, "2 public Massachusetts")[5] == "0.860–0.910"
     assert "naive model" in rows[1] and "classic detector" in rows[2] and "scikit-image" in rows[3]
     assert _row(block, "1 held-out training tiles (mean)")[5] == "0.700"

@@ -209,12 +209,9 @@ def test_resolve_href_unit(tmp_path, data_root):
 def test_detector_choices_run(server, bad, small):
     """A model file under a data root is the job's evidence; ``classic`` is the line detector."""
     with server.client(ALPHA) as c:
-        ids = {
-            d if isinstance(d, str) else "file": submit(c, {**_image(str(small / "image.tif")), "detector": d}).json()[
-                "jobID"
-            ]
-            for d in ("classic", {"href": str(bad / "lines.onnx")})
-        }
+        ids = {}
+        for kind, d in (("classic", "classic"), ("file", {"href": str(bad / "lines.onnx")})):
+            ids[kind] = submit(c, {**_image(str(small / "image.tif")), "detector": d}).json()["jobID"]
         for kind, job_id in ids.items():
             assert wait_job(c, job_id)["status"] == "successful", kind
             roads = c.get(f"/jobs/{job_id}/results/roads").json()

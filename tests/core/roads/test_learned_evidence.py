@@ -117,7 +117,7 @@ def test_bad_detector_choices_are_refused(files, tmp_path):
     image, _, _ = files
     broken = tmp_path / "broken.onnx"
     broken.write_bytes(b"not a model")
-    with pytest.raises(InvalidInputError, match="broken.onnx"):
+    with pytest.raises(InvalidInputError, match=r"broken\.onnx"):
         resolve_detector(image, str(broken))
     with pytest.raises(InvalidParameterError, match="detector must be one of"):
         resolve_detector(image, "sharpest")
