@@ -5,8 +5,8 @@ of web and CLI code), :mod:`delineate.app` (the ``delineate`` command and the
 HTTP service) and :mod:`delineate.schemas` (the API's pydantic models). The
 names below are the entry points most scripts need; each is loaded on first use.
 
->>> from delineate import extract_roads, operating_point       # doctest: +SKIP
->>> result = extract_roads("ortho.tif", params=operating_point("balanced", resolution_m=2.0))
+>>> from delineate import extract_roads, road_params       # doctest: +SKIP
+>>> result = extract_roads("ortho.tif", params=road_params("ortho.tif", detector="auto"))
 >>> result.graph.write_geojson("roads.geojson")
 """
 
@@ -23,6 +23,7 @@ except PackageNotFoundError:  # a source tree that is not installed
 _ENTRY_POINTS = {
     "extract_roads": "delineate.core.roads.job",
     "operating_point": "delineate.core.roads.job",
+    "road_params": "delineate.core.roads.job",
     "RoadParams": "delineate.core.roads.job",
     "RoadGraph": "delineate.core.graph",
     "evaluate": "delineate.core.evaluation",

@@ -329,7 +329,8 @@ def extract_roads(
     image : path-like
         The orthophoto.
     params : RoadParams, optional
-        Default: :func:`operating_point` ``("balanced")``.
+        Default: :func:`road_params` ``(image)``, the command line's defaults
+        (the ``auto`` detector, the balanced operating point).
     assume_crs : CRS-like, optional
         CRS for an image that has none.
     workers, executor
@@ -343,7 +344,7 @@ def extract_roads(
     -------
     RoadsResult
     """
-    p = params or operating_point()
+    p = params or road_params(image, assume_crs=assume_crs)
     t0 = time.perf_counter()
 
     def tile_progress(stage: str) -> Callable[[int, int], None]:
