@@ -9,9 +9,11 @@ Targets (issue 3): ≥ 2 Mpx/s of LD-resolution pixels, 16k² ≤ 18 × the 4k²
 time, peak RSS ≤ 2 GiB at 16k², the 20,000² 1 m input in ≤ 3 minutes.
 The whole graph job (LD → SF → SNL, issue 4) is timed up to 4k², and with
 ``--big`` at 16k² too (one run), with its own time ratios: it must scale like
-the segments do.
+the segments do. ``--learned-big`` runs the road job with its defaults (the
+learned detector, then LD at 2 m) on a 10,000² 1 m orthophoto end to end
+(target, issue 26: ≤ 4 minutes, peak memory ≤ 2 GiB).
 
-    .venv/bin/python bench/ld.py [--sizes 1024 4096 16384] [--big] [--runs 3]
+    .venv/bin/python bench/ld.py [--sizes 1024 4096 16384] [--big] [--learned-big] [--runs 3]
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ def measure(image: str, resolution: float, workers: int, stage: str) -> dict[str
     if stage == "segments":
         result = delineate_segments(image, params=LDParams(resolution_m=resolution), workers=workers)
         counts, pixels = result.counts, result.counts["pixels"]
+    elif stage == "defaults":  # the command line's defaults: the detector and resolution chosen for the image
+        roads = extract_roads(image, workers=workers)
+        counts, pixels = roads.graph.metadata["counts"], roads.ld.counts["pixels"]
     else:
         roads = extract_roads(image, params=operating_point(resolution_m=resolution), workers=workers)
         counts, pixels = roads.graph.metadata["counts"], roads.ld.counts["pixels"]
@@ -61,6 +66,9 @@ def measure(image: str, resolution: float, workers: int, stage: str) -> dict[str
         "workers_peak_rss_mb": (result.counts if stage == "segments" else roads.ld.counts).get(
             "worker_peak_rss_mb"),
         "road_segs": counts.get("road_segs"), "edges": counts.get("snl_edges"),
+        "detector": roads.graph.metadata.get("detector", {}).get("kind", "classic") if stage != "segments"
+        else "classic",
+        "children_peak_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
     }
 
 
@@ -79,6 +87,8 @@ def run(image: Path, resolution: float, *, workers: int, stage: str, runs: int) 
         "peak_rss_mb": max(r["peak_rss_mb"] for r in results),
         "workers_peak_rss_mb": max(r["workers_peak_rss_mb"] for r in results),
         "road_segs": results[0]["road_segs"], "edges": results[0]["edges"],
+        "detector": results[0]["detector"],
+        "children_peak_rss_mb": max(r["children_peak_rss_mb"] for r in results),
     }
 
 
@@ -91,6 +101,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--big", action="store_true", help="also the 20,000² 1 m input end to end")
+    parser.add_argument("--learned-big", action="store_true",
+                        help="also the road job's defaults on a 10,000² 1 m orthophoto")
     args = parser.parse_args()
     report: dict[str, object] = {"resolution_m": 4.0, "scaling": []}
     rows = []
@@ -108,6 +120,8 @@ def main() -> None:
             for a, b in itertools.pairwise(sorted(by_px))}
     if args.big:
         report["big_1m"] = run(scene(20000, 1.0), 4.0, workers=args.workers, stage="segments", runs=1)
+    if args.learned_big:
+        report["learned_10k_1m"] = run(scene(10000, 1.0), 0.0, workers=args.workers, stage="defaults", runs=1)
     print(json.dumps(report, indent=2))
 
 
