@@ -68,10 +68,11 @@ def _load_operating_points() -> dict[str, dict[str, Any]]:
         return tomllib.load(f)
 
 
-#: point name → {"sf": overrides, "linker": overrides, "job": overrides}, from operating_points.toml
+#: point name → {"sf": overrides, "linker": overrides, "job": overrides}, from operating_points.toml;
+#: ``learned`` → the overrides applied on top of a point on learned evidence
 OPERATING_POINT_TABLE: dict[str, dict[str, Any]] = _load_operating_points()
 OPERATING_POINTS = ("conservative", "balanced", "complete")
-assert set(OPERATING_POINT_TABLE) == set(OPERATING_POINTS), "operating_points.toml names other points"
+assert set(OPERATING_POINT_TABLE) == {*OPERATING_POINTS, "learned"}, "operating_points.toml names other points"
 
 
 @dataclass(frozen=True)
@@ -257,6 +258,9 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
         on learned evidence, :data:`CLASSIC_LD_RESOLUTION_M` otherwise.
     augmented, second_resolution_m
         As :func:`operating_point`; a second resolution makes ``auto`` the classic detector.
+
+    On learned evidence the ``learned`` table of ``operating_points.toml`` is
+    applied on top of the point (the network rules' and strong segs' bounds).
     """
     if detector == "auto" and second_resolution_m is not None:
         detector = "classic"  # the multi-resolution integration is the line detector's
@@ -265,6 +269,10 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
         resolution_m = CLASSIC_LD_RESOLUTION_M if chosen == "classic" else LEARNED_LD_RESOLUTION_M
     base = operating_point(point, resolution_m=resolution_m, augmented=augmented,
                            second_resolution_m=second_resolution_m)
+    if chosen != "classic":
+        learned = OPERATING_POINT_TABLE["learned"]
+        base = replace(base, linker=with_overrides(base.linker, learned.get("linker", {}), where="learned.linker"))
+        base = with_overrides(base, learned.get("job", {}), where="learned.job")
     return replace(base, detector=chosen)
 
 

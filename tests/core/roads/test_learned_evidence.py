@@ -90,7 +90,7 @@ def test_the_graph_on_learned_evidence_finds_the_roads_with_their_junction(files
     degrees = [result.graph.graph.degree(v) for v in result.graph.graph.nodes]
     assert 4 in degrees  # the cross is one junction
     meta = result.graph.metadata
-    assert meta["detector"]["kind"] == "learned" and meta["detector"]["path"] == str(model)
+    assert meta["detector"]["kind"] == "learned" and meta["detector"]["path"] == model.name  # no server path
     for *_, d in result.graph.edges():
         assert 0.5 < d["probability"] <= 1 and 0 <= d["confidence"] <= d["probability"]
     assert all(s.scores.probability > 0.5 for s in result.ld.segments)
