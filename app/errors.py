@@ -13,6 +13,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from delineate.app.jobs.urlguard import CallbackRefused
 from delineate.core.errors import (
     CancelledError,
     CoreError,
@@ -97,6 +98,7 @@ STATUS_CODES: tuple[tuple[type[Exception], int], ...] = (
     (PayloadTooLargeError, 413),
     (QueueFullError, 429),
     (BadRequestError, 400),
+    (CallbackRefused, 422),
     (CancelledError, 409),
     (ResourceLimitError, 413),
     (CRSError, 422),
@@ -146,6 +148,10 @@ def add_exception_handlers(app: FastAPI) -> None:
         response = problem(status_for(exc), str(exc), type_=exc.problem_type)
         response.headers.update(exc.headers)
         return response
+
+    @app.exception_handler(CallbackRefused)
+    async def _callback(_: Request, exc: CallbackRefused) -> JSONResponse:
+        return problem(422, str(exc), title="Callback refused")
 
     @app.exception_handler(CoreError)
     async def _core(_: Request, exc: CoreError) -> JSONResponse:

@@ -48,6 +48,23 @@ class Settings(BaseSettings):
         description="Accepted API keys (header X-API-Key); none: the server binds loopback only.",
     )
 
+    public_url: str | None = Field(
+        None,
+        pattern=r"^https?://[^/?#\s]+(/[^?#\s]*)?$",
+        description="The service's public base URL (e.g. https://roads.example.org/api), used in every link "
+        "and Location; default: taken from the request, whose Host must then be allowed.",
+    )
+    allowed_hosts: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Host names a request may name in its Host header when public_url is not set "
+        "(besides loopback names and the address the request came in on); '*' allows any.",
+    )
+    callback_allow_hosts: Annotated[list[str], NoDecode] = Field(
+        default_factory=list,
+        description="Callback hosts (names, addresses or CIDR networks) allowed although private or "
+        "loopback, for on-premises use; other callbacks go to public addresses only.",
+    )
+
     # -- jobs
     database_url: str | None = Field(
         None, description="postgresql://… for a shared PostgreSQL job store; default: SQLite in data_dir."
@@ -79,7 +96,7 @@ class Settings(BaseSettings):
         description="Finished jobs (their record, files and edits) are removed this long after they ended.",
     )
 
-    @field_validator("data_roots", "api_keys", mode="before")
+    @field_validator("data_roots", "api_keys", "allowed_hosts", "callback_allow_hosts", mode="before")
     @classmethod
     def _lists(cls, value: Any) -> Any:
         return _split_list(value)

@@ -16,6 +16,8 @@ x-delineate: &delineate
     DELINEATE_DATA_DIR: /srv/delineate
     DELINEATE_DATA_ROOTS: /data
     DELINEATE_API_KEYS: ${DELINEATE_API_KEYS:?set DELINEATE_API_KEYS (comma-separated API keys)}
+    # the base of Location and links when clients reach the API by another name than localhost:
+    # DELINEATE_PUBLIC_URL: https://roads.example.org
   volumes:
     - jobs:/srv/delineate
     - ./data:/data:ro

@@ -13,6 +13,7 @@ from fastapi.security import APIKeyHeader
 from delineate.app.errors import PROBLEM_JSON, UnauthorizedError
 from delineate.app.jobs.backends import open_store
 from delineate.app.jobs.store import JobStore
+from delineate.app.jobs.urlguard import url_port
 from delineate.app.settings import Settings, get_settings
 
 API_KEY_HEADER = "X-API-Key"
@@ -79,9 +80,51 @@ IdempotencyKey = Annotated[
 ]
 
 
+_LOOPBACK_NAMES = frozenset({"localhost", "127.0.0.1", "::1"})
+
+
+def settings_of(request: Request) -> Settings:
+    """The settings of the request's app (respecting a test's dependency override)."""
+    factory = request.app.dependency_overrides.get(get_settings, get_settings)
+    settings: Settings = factory()
+    return settings
+
+
+def request_base(request: Request, settings: Settings) -> str | None:
+    """The base URL of links for `request`; None when its Host header is not allowed.
+
+    ``public_url`` when configured; else the request's own scheme and Host, if that host is a
+    loopback name, the address the request came in on, or one of ``allowed_hosts``.
+    """
+    if settings.public_url:
+        return settings.public_url.rstrip("/")
+    host = (request.url.hostname or "").lower().rstrip(".").strip("[]")
+    server = request.scope.get("server") or (None, None)
+    allowed = {h.lower().rstrip(".") for h in settings.allowed_hosts}
+    if "*" in allowed or host in allowed or host in _LOOPBACK_NAMES or (server[0] and host == server[0]):
+        return str(request.base_url).rstrip("/")
+    return None
+
+
 def base_url(request: Request) -> str:
-    """The service's base URL as the client sees it."""
-    return str(request.base_url).rstrip("/")
+    """The service's base URL as the client sees it (checked by the app's Host middleware)."""
+    checked = getattr(request.state, "base_url", None)
+    if isinstance(checked, str):
+        return checked
+    return request_base(request, settings_of(request)) or str(request.base_url).rstrip("/")
+
+
+def own_ports(request: Request, settings: Settings) -> set[int]:
+    """The ports this service answers on (the request's server socket and the public URL)."""
+    ports: set[int] = set()
+    server = request.scope.get("server")
+    if server and server[1]:
+        ports.add(int(server[1]))
+    if settings.public_url:
+        public = url_port(settings.public_url)
+        if public:
+            ports.add(public)
+    return ports
 
 
 PROBLEM_SCHEMA: dict[str, Any] = {

@@ -21,11 +21,12 @@ from fastapi import Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.responses import FileResponse, JSONResponse
 
-from delineate.app.api.deps import base_url
+from delineate.app.api.deps import base_url, own_ports
 from delineate.app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError, problem
 from delineate.app.jobs.documents import job_dir, results_document, status_info
 from delineate.app.jobs.inputs import check_inputs
 from delineate.app.jobs.store import ACTIVE, Job, JobStore
+from delineate.app.jobs.urlguard import CallbackRefused, check_callback_url
 from delineate.app.settings import Settings
 from delineate.schemas.processes import PROCESSES, Execute
 
@@ -78,6 +79,20 @@ def _check_outputs(process_id: str, body: Execute[Any]) -> None:
         raise BadRequestError("response 'raw' needs exactly one output in 'outputs'")
 
 
+def check_subscriber(body: Execute[Any], settings: Settings, ports: set[int]) -> None:
+    """Refuse callback URIs the service may not POST to (SSRF), naming the field and the reason."""
+    if body.subscriber is None:
+        return
+    for name in ("successUri", "inProgressUri", "failedUri"):
+        url = getattr(body.subscriber, name)
+        if url is None:
+            continue
+        try:
+            check_callback_url(str(url), allow_hosts=settings.callback_allow_hosts, own_ports=ports)
+        except CallbackRefused as err:
+            raise CallbackRefused(f"subscriber.{name}: {err}") from err
+
+
 async def execute(
     process_id: str,
     body: Execute[Any],
@@ -91,6 +106,7 @@ async def execute(
 ) -> Response:
     """Queue a job for `body` and answer as the module text says."""
     _check_outputs(process_id, body)
+    await run_in_threadpool(check_subscriber, body, settings, own_ports(request, settings))
     checked = await run_in_threadpool(check_inputs, body.inputs, settings=settings, owner=owner, store=store)
     base = base_url(request)
     doc = body.model_dump(mode="json", exclude_none=True)

@@ -10,11 +10,13 @@ writes them to the store and worker processes run them (``delineate.app.jobs``).
 
 from __future__ import annotations
 
-from fastapi import FastAPI
+from collections.abc import Awaitable, Callable
+
+from fastapi import FastAPI, Request, Response
 
 from delineate.app.api import capabilities, editing, jobs, processes, products, uploads, v1
-from delineate.app.api.deps import problems
-from delineate.app.errors import add_exception_handlers
+from delineate.app.api.deps import problems, request_base, settings_of
+from delineate.app.errors import add_exception_handlers, problem
 from delineate.app.viewer import add_viewer
 from delineate.core import __version__
 
@@ -29,6 +31,21 @@ def create_app() -> FastAPI:
         responses={**problems(500)},
     )
     add_exception_handlers(app)
+
+    @app.middleware("http")
+    async def _checked_host(request: Request, call_next: Callable[[Request], Awaitable[Response]]
+                            ) -> Response:
+        # links and Location are built on this base: a forged Host must not become one
+        base = request_base(request, settings_of(request))
+        if base is None:
+            return problem(
+                400,
+                f"the Host {request.url.hostname!r} is not one of this service's names "
+                "(an operator sets DELINEATE_PUBLIC_URL or DELINEATE_ALLOWED_HOSTS)",
+            )
+        request.state.base_url = base
+        return await call_next(request)
+
     routers = (
         capabilities.router,
         processes.router,

@@ -37,6 +37,7 @@ from delineate.app.jobs.backends import open_store
 from delineate.app.jobs.callbacks import CallbackSender, notify_failed
 from delineate.app.jobs.documents import remove_job_files, remove_upload_files
 from delineate.app.jobs.store import JobStore
+from delineate.app.jobs.urlguard import url_port
 from delineate.app.settings import Settings
 
 _PR_SET_PDEATHSIG = 1
@@ -209,8 +210,15 @@ class Supervisor:
             for _ in range(workers):
                 self._start_worker()
             self.log(f"{workers} worker process(es): {' '.join(map(str, self.worker_pids()))}")
+        ports = {self.port} if self.api else set()
+        public = url_port(self.settings.public_url) if self.settings.public_url else None
+        ports |= {public} if public else set()
         sender = CallbackSender(
-            store, attempts=self.settings.callback_attempts, backoff_s=self.settings.callback_backoff_s
+            store,
+            attempts=self.settings.callback_attempts,
+            backoff_s=self.settings.callback_backoff_s,
+            allow_hosts=self.settings.callback_allow_hosts,
+            own_ports=ports,
         )
         sender.start()
         last_sweep = 0.0

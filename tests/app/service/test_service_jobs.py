@@ -264,7 +264,9 @@ class _Hook(BaseHTTPRequestHandler):
         pass
 
 
-def test_callbacks_are_posted_and_retried(server, small):
+def test_callbacks_are_posted_and_retried(make_server, small):
+    # a loopback hook is an internal target, refused unless the operator allows it
+    server = make_server(keys=KEYS, workers=1, env={"DELINEATE_CALLBACK_ALLOW_HOSTS": "127.0.0.1"}).start()
     hook = HTTPServer(("127.0.0.1", 0), _Hook)
     threading.Thread(target=hook.serve_forever, daemon=True).start()
     url = f"http://127.0.0.1:{hook.server_port}"
