@@ -30,7 +30,7 @@ ElementId = Annotated[int, Field(ge=0, le=2**53, description="an edge_id or vert
 
 
 class _OnImage(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     image: Href | None = Field(None, description="The orthophoto (a path under a data root, or an upload).")
     job: str | None = Field(
@@ -71,7 +71,7 @@ class FollowRequest(_OnImage):
 
 
 class _Edit(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     base_version: BaseVersion = None
 
@@ -122,7 +122,7 @@ GraphEdit = Annotated[AddEdge | DeleteEdge | MoveVertex | Join | SplitEdge, Fiel
 class UndoRequest(BaseModel):
     """``POST /jobs/{id}/graph/undo`` (the body is optional)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     base_version: BaseVersion = None
 
@@ -130,7 +130,7 @@ class UndoRequest(BaseModel):
 class EvaluateRequest(BaseModel):
     """``POST /jobs/{id}/graph/evaluate`` (the body is optional)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     reference: Href | None = Field(None, description="Reference road lines (default: the job's reference).")
     dont_evaluate: Href | None = Field(None, description="Polygons left out of the evaluation.")

@@ -32,7 +32,7 @@ OperatingPoint = Literal["conservative", "balanced", "complete"]
 class Href(BaseModel):
     """A file by reference (OGC qualified input value ``{"href": ..., "type": ...}``)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     href: str = Field(
         min_length=1,
@@ -43,7 +43,8 @@ class Href(BaseModel):
 
 
 class _Inputs(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # NaN and ±Infinity (which Python's JSON reader accepts) are not numbers a process takes
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     def hrefs(self) -> list[tuple[str, Href]]:
         """Every file input as ``(name, href)`` (``images[2]`` for list items)."""
@@ -144,7 +145,7 @@ class EvaluationInputs(_Inputs):
 class OutputSpec(BaseModel):
     """How one output is returned."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     transmissionMode: Literal["value", "reference"] | None = Field(
         None, description="Inline value or a link (default: JSON inline, pictures by link)."
@@ -154,7 +155,7 @@ class OutputSpec(BaseModel):
 class Subscriber(BaseModel):
     """Completion callbacks (OGC ``subscriber``): POSTed, retried with back-off."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     successUri: HttpUrl | None = Field(None, description="Gets the results document.")
     inProgressUri: HttpUrl | None = Field(None, description="Gets the status when the job starts.")
@@ -167,7 +168,7 @@ I = TypeVar("I", bound=_Inputs)  # noqa: E741
 class Execute(BaseModel, Generic[I]):
     """An execute request (OGC API – Processes Part 1, ``execute.yaml``)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     inputs: I
     outputs: dict[str, OutputSpec] | None = Field(None, description="Outputs to return (default: all).")

@@ -190,7 +190,7 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
     Raises
     ------
     InvalidInputError
-        Fewer than two points, points off the image or on no-data.
+        Fewer than two points, points off the image or on no-data, or all on one pixel.
     """
     p = params or TraceParams()
     if len(points) < 2:
@@ -211,6 +211,11 @@ def trace(image: str, points: Sequence[Sequence[float]], *, crs: CRS | None = No
     ends = np.round(rc).astype(int)
     if not all(w.valid[r, c] for r, c in ends):
         raise InvalidInputError("a point lies where the image has no data")
+    keep = np.r_[True, np.any(ends[1:] != ends[:-1], axis=1)]  # a point repeated adds no leg
+    ends = ends[keep]
+    if len(ends) < 2:
+        raise InvalidInputError(
+            f"the points fall on one pixel ({w.resolution_m:g} m): give points apart along the road")
     best = None
     # both polarities, the cheaper path wins: the clicks alone can mislead (a click on a junction
     # with a wide light road, beside a narrow dark one); ties go to the polarity at the clicks

@@ -368,6 +368,9 @@ def history_of(client, job_id):
         ("/jobs/JOB/graph/edits", {"action": "move_vertex", "vertex_id": 999999, "to": [0, 0]}, 404),
         ("/jobs/JOB/graph/edits", {"action": "join", "a": "VERTEX", "b": "VERTEX"}, 422),  # to itself
         ("/jobs/JOB/graph/edits", {"action": "add_edge", "points": [[0, 0], [0, 0.0001]]}, 422),  # off image
+        ("/v1/trace", {"job": "JOB", "points": ["VXY", "VXY"]}, 422),  # one point twice
+        ("/jobs/JOB/graph/edits", {"action": "add_edge", "points": ["VXY", "VXY"]}, 422),
+        ("/jobs/JOB/graph/edits", {"action": "add_edge", "points": ["VXY", "VXY"], "trace": False}, 422),
         ("/jobs/no-such-job/graph/edits", {"action": "delete_edge", "edge_id": 1}, 404),
         ("/jobs/JOB/graph/evaluate", {"reference": {"href": "/etc/passwd"}}, 403),
         ("/jobs/JOB/graph/evaluate", {"nonsense": 1}, 422),
@@ -379,6 +382,9 @@ def test_bad_requests_are_problems(server, job, path, body, status):
         if '"VERTEX"' in text:  # a vertex the job's current graph has
             vertex = min(vertices(c.get(f"/jobs/{job}/graph").json()))
             text = text.replace('"VERTEX"', str(vertex))
+        if '"VXY"' in text:  # a point on the image (a vertex's)
+            (first, *_) = vertices(c.get(f"/jobs/{job}/graph").json()).values()
+            text = text.replace('"VXY"', json.dumps(first["geometry"]["coordinates"][:2]))
         sent = json.loads(text)
         is_problem(c.post(path.replace("JOB", job), json=sent), status)
 
