@@ -398,6 +398,11 @@ def write_geojson(
 
 
 def _geometry_json(geom: BaseGeometry, digits: int) -> dict[str, Any]:
+    if geom.geom_type in ("Polygon", "MultiPolygon"):
+        import shapely
+
+        # RFC 7946 §3.1.6: exterior rings counter-clockwise, holes clockwise
+        geom = shapely.orient_polygons(geom, exterior_cw=False)
     gj = dict(mapping(geom))
     if "geometries" in gj:
         gj["geometries"] = [_geometry_json(g, digits) for g in geom.geoms]

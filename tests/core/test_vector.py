@@ -185,3 +185,17 @@ def test_to_local_metric_does_not_modify_input(tmp_path):
     assert metric.crs == UTM18
     # 0.01° of longitude at 40.7°N is 845.1 m; on the central meridian UTM scales by 0.9996.
     assert metric.geometries[0].length == pytest.approx(845.1 * 0.9996, rel=1e-3)
+
+
+def test_polygons_are_written_with_rfc7946_ring_orientation(tmp_path):
+    # outer ring clockwise and hole counter-clockwise, as a ribbon outline may come out
+    outer = [(500000, 4000000), (500000, 4000100), (500100, 4000100), (500100, 4000000)]
+    hole = [(500040, 4000040), (500060, 4000040), (500060, 4000060), (500040, 4000060)]
+    poly = Polygon(outer, [hole])
+    assert not poly.exterior.is_ccw and poly.interiors[0].is_ccw
+    multi = shapely.MultiPolygon([poly, shapely.affinity.translate(poly, 300)])
+    path = write_geojson(tmp_path / "p.geojson", [Feature(poly, {}), Feature(multi, {})], crs=UTM18)
+    single, many = (f["geometry"] for f in json.loads(path.read_text())["features"])
+    for rings in [single["coordinates"], *many["coordinates"]]:
+        assert shapely.LinearRing(rings[0]).is_ccw  # RFC 7946 §3.1.6: exterior counter-clockwise
+        assert all(not shapely.LinearRing(r).is_ccw for r in rings[1:])  # holes clockwise
