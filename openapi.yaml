@@ -3287,8 +3287,11 @@ paths:
       tags:
       - Shortcuts
       summary: Road extraction, plain REST
-      description: '`curl -d ''{"image": "/data/a.tif"}'' …/v1/roads > roads.geojson`; `Prefer: respond-async`
-        for a job.'
+      description: '`curl --json ''{"image": "/data/a.tif"}'' …/v1/roads > roads.geojson`; `Prefer: respond-async`
+        for a job.
+
+
+        The body is JSON (`Content-Type: application/json`); a form body is answered 415.'
       operationId: roads_v1_roads_post
       security:
       - APIKeyHeader: []
@@ -4378,6 +4381,13 @@ components:
           minimum: 2.0
           title: Resolution
           default: 4.0
+        second_resolution:
+          anyOf:
+          - type: number
+            maximum: 8.0
+            minimum: 2.0
+          - type: 'null'
+          title: Second Resolution
         operating_point:
           type: string
           enum:

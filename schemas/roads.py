@@ -15,7 +15,7 @@ if TYPE_CHECKING:
 class RoadsRequest(BaseModel):
     """``POST /v1/roads``: the road-extraction inputs with files as plain strings."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     image: str = Field(
         min_length=1, max_length=4096, description="Path under a data root, or an upload href."
@@ -25,6 +25,7 @@ class RoadsRequest(BaseModel):
     dsm: str | None = Field(None, min_length=1, max_length=4096)
     reference: str | None = Field(None, min_length=1, max_length=4096)
     resolution: Resolution = 4.0
+    second_resolution: Resolution | None = None
     operating_point: OperatingPoint = "balanced"
 
     def to_inputs(self) -> RoadExtractionInputs:
@@ -40,6 +41,7 @@ class RoadsRequest(BaseModel):
             dsm=ref(self.dsm),
             reference=ref(self.reference),
             resolution=self.resolution,
+            second_resolution=self.second_resolution,
             operating_point=self.operating_point,
         )
 

@@ -27,7 +27,7 @@ from delineate.app.api.jobs import JobId, owned_job
 from delineate.app.errors import BadRequestError, ConflictError, NotFoundError
 from delineate.app.jobs import editing
 from delineate.app.jobs.documents import iso, job_dir
-from delineate.app.jobs.inputs import check_raster, check_vector, resolve_href
+from delineate.app.jobs.inputs import as_sent, check_raster, check_vector, resolve_href
 from delineate.app.jobs.store import Job, JobStore
 from delineate.app.settings import Settings
 from delineate.schemas.editing import (
@@ -90,14 +90,16 @@ def tool_image(body: TraceRequest | FollowRequest, settings: Settings, store: Jo
         return job_image(road_job(store, body.job, owner))
     assert body.image is not None
     path = resolve_href(body.image.href, roots=settings.data_roots, owner=owner, store=store)
-    check_raster(path, name="image", max_pixels=settings.max_pixels, need_crs=True)
+    with as_sent(path, body.image.href, settings.data_roots):
+        check_raster(path, name="image", max_pixels=settings.max_pixels, need_crs=True)
     return path
 
 
 def _vector(href: Href, name: str, settings: Settings, store: JobStore, owner: str, *, polygons: bool
             ) -> Path:
     path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
-    check_vector(path, name=name, max_bytes=settings.max_vector_bytes, polygons=polygons)
+    with as_sent(path, href.href, settings.data_roots):
+        check_vector(path, name=name, max_bytes=settings.max_vector_bytes, polygons=polygons)
     return path
 
 

@@ -10,6 +10,7 @@ writes them to the store and worker processes run them (``delineate.app.jobs``).
 
 from __future__ import annotations
 
+import re
 from collections.abc import Awaitable, Callable
 
 from fastapi import FastAPI, Request, Response
@@ -19,6 +20,25 @@ from delineate.app.api.deps import problems, request_base, settings_of
 from delineate.app.errors import add_exception_handlers, problem
 from delineate.app.viewer import add_viewer
 from delineate.core import __version__
+
+_JSON = re.compile(r"application/(?:[\w.+-]+\+)?json", re.IGNORECASE)
+#: paths whose POST body is not JSON
+_NOT_JSON = ("/uploads",)
+
+
+def _not_json(request: Request) -> str | None:
+    """The Content-Type of a request body that a JSON endpoint cannot take (None when fine).
+
+    A body without a Content-Type is refused too (FastAPI would not read it); an empty one
+    is no body.
+    """
+    if request.method not in ("POST", "PUT", "PATCH") or request.url.path.startswith(_NOT_JSON):
+        return None
+    ctype = request.headers.get("content-type", "").split(";", 1)[0].strip()
+    has_body = request.headers.get("content-length", "0") != "0" or "transfer-encoding" in request.headers
+    if not has_body or _JSON.fullmatch(ctype):
+        return None
+    return ctype or "none"
 
 
 def create_app() -> FastAPI:
@@ -44,6 +64,13 @@ def create_app() -> FastAPI:
                 "(an operator sets DELINEATE_PUBLIC_URL or DELINEATE_ALLOWED_HOSTS)",
             )
         request.state.base_url = base
+        ctype = _not_json(request)
+        if ctype is not None:
+            return problem(
+                415,
+                f"the body must be JSON with Content-Type: application/json, not {ctype} "
+                "(curl -d sends a form: add -H 'Content-Type: application/json', or use curl --json)",
+            )
         return await call_next(request)
 
     routers = (

@@ -3,7 +3,8 @@
 The body is parsed as it arrives (python-multipart's streaming parser) and
 the ``file`` part is written straight to ``DATA_DIR/uploads/ID/NAME``; past
 ``max_upload_bytes`` the request is answered 413 and the partial file is
-removed, so a refused upload leaves nothing behind.
+removed, so a refused upload leaves nothing behind; so is a body without its
+closing boundary (400), whose file may be cut short.
 """
 
 from __future__ import annotations
@@ -53,6 +54,7 @@ class _Receiver:
         self.filename = ""
         self.size = 0
         self.too_large = False
+        self.ended = False
 
     def callbacks(self) -> dict[str, Any]:
         return {
@@ -63,6 +65,7 @@ class _Receiver:
             "on_headers_finished": self.headers_done,
             "on_part_data": self.data,
             "on_part_end": self.part_end,
+            "on_end": self.end,
         }
 
     def part_begin(self) -> None:
@@ -97,6 +100,9 @@ class _Receiver:
 
     def part_end(self) -> None:
         self.close()
+
+    def end(self) -> None:
+        self.ended = True
 
     def close(self) -> None:
         if self.out is not None:
@@ -148,6 +154,8 @@ async def upload(request: Request, settings: SettingsDep, store: StoreDep, owner
             parser.write(chunk)
         parser.finalize()
         receiver.close()
+        if not receiver.ended:  # a body cut short: the file in it may be too
+            raise BadRequestError("the multipart body ends before its closing boundary; nothing was kept")
         if receiver.path is None:
             raise BadRequestError("no file in the request: send it in a form field named 'file'")
     except MultipartParseError as err:

@@ -39,7 +39,10 @@ async def roads(
     prefer: Prefer = None,
     idempotency_key: IdempotencyKey = None,
 ) -> Response:
-    """`curl -d '{"image": "/data/a.tif"}' …/v1/roads > roads.geojson`; `Prefer: respond-async` for a job."""
+    """`curl --json '{"image": "/data/a.tif"}' …/v1/roads > roads.geojson`; `Prefer: respond-async` for a job.
+
+    The body is JSON (`Content-Type: application/json`); a form body is answered 415.
+    """
     try:
         inputs = body.to_inputs()
     except ValidationError as err:

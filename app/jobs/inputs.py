@@ -22,13 +22,15 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlsplit
 
 from delineate.app.errors import BadRequestError, InputRefusedError
-from delineate.core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
+from delineate.core.errors import CoreError, CRSError, InvalidInputError, RasterIOError, ResourceLimitError
 from delineate.schemas.processes import GEOJSON, Href
 
 #: GDAL raster drivers an input may use: none of them reads other files or URLs.
@@ -105,8 +107,30 @@ def resolve_href(href: str, *, roots: list[Path], owner: str, store: Any) -> Pat
     raise InvalidInputError(f"{text}: no such file under the data roots")
 
 
+@contextmanager
+def as_sent(path: Path, href: str, roots: list[Path]) -> Iterator[None]:
+    """Re-raise a core error about `path` naming the file as the client did (`href`).
+
+    The server's own folders (where a relative href was found, what a link points to) are
+    not the client's business.
+    """
+    try:
+        yield
+    except CoreError as err:
+        text = str(err).replace(str(path), href)
+        for root in sorted({str(r) for r in roots} | {os.path.realpath(r) for r in roots}, key=len,
+                           reverse=True):
+            text = text.replace(root.rstrip("/") + "/", "")
+        raise type(err)(text) from None
+
+
 def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> int:
     """Open a raster's header and return its declared pixel count (see the module text)."""
+    return raster_header(path, name=name, max_pixels=max_pixels, need_crs=need_crs)[0]
+
+
+def raster_header(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> tuple[int, float | None]:
+    """A raster's declared pixel count and ground resolution in metres, once checked."""
     import rasterio
 
     from delineate.core.raster import inspect_raster
@@ -126,7 +150,28 @@ def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> i
     if need_crs and info.grid.crs is None:
         raise CRSError(f"{name}: the raster has no CRS")
     height, width = info.grid.shape
-    return int(height) * int(width)
+    return int(height) * int(width), info.ground_resolution_m
+
+
+def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
+    """Refuse a `resolution` (or `second_resolution`) the job could not read its images at.
+
+    Core reads an image at most ``MAX_UPSAMPLING`` times finer than its pixels; the
+    job would fail on it, so it is refused before the job is made (422).
+    """
+    from delineate.core.raster import MAX_UPSAMPLING
+
+    for field in ("resolution", "second_resolution"):
+        res = getattr(inputs, field, None)
+        if res is None:
+            continue
+        for label, src_m in image_m.items():
+            if res * MAX_UPSAMPLING < src_m:
+                raise InvalidInputError(
+                    f"{field}: {res:g} m is more than {MAX_UPSAMPLING:g}× finer than the {src_m:g} m "
+                    f"pixels of {label}; the road job needs imagery of at most "
+                    f"{MAX_UPSAMPLING * res:g} m pixels at this resolution"
+                )
 
 
 def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> None:
@@ -151,6 +196,7 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
     fields = type(inputs).model_fields
     pixels = 0
     uploads = []
+    image_m: dict[str, float] = {}
     for label, href in inputs.hrefs():
         assert isinstance(href, Href)
         field_name = label.split("[")[0]
@@ -159,16 +205,20 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
         path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
         if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
             uploads.append(str(path))
-        if extra.get("x-media-type") == GEOJSON:
-            check_vector(
-                path, name=label, max_bytes=settings.max_vector_bytes, polygons=bool(extra.get("x-polygons"))
-            )
-        else:
-            pixels += check_raster(
-                path, name=label, max_pixels=settings.max_pixels, need_crs=bool(extra.get("x-crs", True))
-            )
+        with as_sent(path, href.href, settings.data_roots):
+            if extra.get("x-media-type") == GEOJSON:
+                check_vector(path, name=label, max_bytes=settings.max_vector_bytes,
+                             polygons=bool(extra.get("x-polygons")))
+            else:
+                n, ground_m = raster_header(
+                    path, name=label, max_pixels=settings.max_pixels, need_crs=bool(extra.get("x-crs", True))
+                )
+                pixels += n
+                if field_name in ("image", "images") and ground_m:
+                    image_m[label] = ground_m
         if "[" in label:
             values[field_name][int(label.split("[")[1].rstrip("]"))] = str(path)
         else:
             values[field_name] = str(path)
+    check_resolutions(inputs, image_m)
     return CheckedInputs(values, pixels, tuple(uploads))

@@ -246,6 +246,8 @@ class JobStore(GraphVersionStore):
     ) -> tuple[Job, bool]:
         """Queue a job; ``(job, True)``, or ``(existing, False)`` for a known Idempotency-Key.
 
+        The key of a dismissed job is released: the request makes a new job.
+
         Raises
         ------
         ConflictError
@@ -260,8 +262,12 @@ class JobStore(GraphVersionStore):
                 rows = run(
                     "SELECT * FROM jobs WHERE owner = ? AND idempotency_key = ?", (owner, idempotency_key)
                 )
-                if rows:
-                    job = Job.from_row(rows[0])
+                job = Job.from_row(rows[0]) if rows else None
+                if job is not None and job.status == "dismissed":
+                    # a dismissed job is gone for its client: the key is free for a new one
+                    run("UPDATE jobs SET idempotency_key = NULL WHERE id = ? RETURNING id", (job.id,))
+                    job = None
+                if job is not None:
                     if job.request_hash != request_hash:
                         raise ConflictError("this Idempotency-Key was used with another request")
                     return job, False
