@@ -18,6 +18,10 @@ Files follow the contract of ``docs/architecture.md``:
   it back into the same graph (coordinates to 0.1 mm).
 * GeoPackage with two layers, ``edges`` and ``vertices``, in the native CRS,
   for QGIS users.
+* The same two layers as GeoJSON files of one geometry type each
+  (:meth:`RoadGraph.write_layer`), which GIS tools open as one layer and
+  ``ogr2ogr`` turns into a Shapefile or a CSV: no ``kind``, and list values
+  (``flags``, ``segs``, ``link``) as comma-separated text.
 """
 
 from __future__ import annotations
@@ -233,6 +237,19 @@ class RoadGraph:
                                            "degree": int(self.graph.degree(vid))}))
         return out
 
+    def layer_features(self, layer: str) -> list[Feature]:
+        """The features of one layer, ``edges`` or ``vertices``, with :func:`flat_properties`."""
+        kinds = {"edges": "road", "vertices": "vertex"}
+        if layer not in kinds:
+            raise InvalidInputError(f"a road graph has the layers edges and vertices, not {layer!r}")
+        return [Feature(f.geometry, flat_properties(f.properties)) for f in self.features()
+                if f.properties["kind"] == kinds[layer]]
+
+    def write_layer(self, path: str | os.PathLike[str], layer: str, *, overwrite: bool = False) -> Path:
+        """Write one layer (``edges`` or ``vertices``) as RFC 7946 GeoJSON of one geometry type."""
+        return write_geojson(path, self.layer_features(layer), crs=self.crs,
+                             members={"delineate": {**self.member(), "layer": layer}}, overwrite=overwrite)
+
     def _runs_from(self, geometry: LineString, a: int, b: int) -> bool:
         """Whether `geometry` starts at vertex `a` rather than at `b`."""
         start = np.asarray(geometry.coords[0][:2])
@@ -319,6 +336,24 @@ class RoadGraph:
         return out
 
 
+#: The GeoPackage version written (see :func:`_write_layer`).
+GPKG_VERSION = "1.2"
+
+
+def flat_properties(properties: Mapping[str, Any]) -> dict[str, Any]:
+    """What a Shapefile or a CSV can hold: no ``kind``, lists as comma-separated text, mappings as JSON."""
+    out: dict[str, Any] = {}
+    for key, value in properties.items():
+        if key == "kind":
+            continue
+        if isinstance(value, list | tuple):
+            value = ",".join(str(v) for v in value)
+        elif isinstance(value, Mapping):
+            value = json.dumps(jsonable(value), sort_keys=True)
+        out[key] = value
+    return out
+
+
 def _plain(value: Any) -> Any:
     if isinstance(value, list | tuple | dict):
         return json.dumps(value)
@@ -345,5 +380,8 @@ def _write_layer(path: Path, layer: str, feats: list[Feature], crs: str, geom_ty
         else:
             arr = np.array(["" if v is None else str(v) for v in values], dtype=object)
         columns.append(arr)
+    # GeoPackage 1.2: what GDAL 3.6 (Debian 12, QGIS 3.22 and later) reads and validates without a
+    # warning; GDAL's default of 1.4 has R-tree triggers GDAL 3.6 takes for missing ones
+    options = {} if append else {"VERSION": GPKG_VERSION}
     pyogrio.raw.write(path, wkb, columns, fields=names, geometry_type=geom_type + (" Z" if has_z else ""),
-                      crs=crs, driver="GPKG", layer=layer, append=append)
+                      crs=crs, driver="GPKG", layer=layer, append=append, dataset_options=options)

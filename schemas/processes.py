@@ -220,9 +220,17 @@ PROCESSES: dict[str, ProcessSpec] = {
             },
             outputs={
                 "roads": {
-                    "title": "Road graph",
+                    "title": "Roads",
                     "mediaType": GEOJSON,
-                    "description": "RFC 7946 GeoJSON: a LineString per edge, a Point per vertex.",
+                    "description": "The road graph's edges, RFC 7946 GeoJSON: a LineString per edge, list "
+                    "values as comma-separated text (a Shapefile or a CSV takes them). The graph with its "
+                    "vertices in one file: GET /jobs/{jobId}/graph.",
+                },
+                "vertices": {
+                    "title": "Road vertices",
+                    "mediaType": GEOJSON,
+                    "description": "The road graph's vertices (intersections and road ends): a Point each, "
+                    "with vertex_id and degree; the edges' from and to name them.",
                 },
                 "report": {
                     "title": "Report",

@@ -26,7 +26,7 @@ from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, pr
 from delineate.app.api.jobs import JobId, owned_job
 from delineate.app.errors import BadRequestError, ConflictError, NotFoundError
 from delineate.app.jobs import editing
-from delineate.app.jobs.documents import iso, job_dir
+from delineate.app.jobs.documents import GRAPH_FILE, iso, job_dir
 from delineate.app.jobs.inputs import as_sent, check_raster, check_vector, resolve_href
 from delineate.app.jobs.store import Job, JobStore
 from delineate.app.settings import Settings
@@ -107,8 +107,12 @@ def _vector(href: Href, name: str, settings: Settings, store: JobStore, owner: s
 
 
 def original_graph(job: Job, settings: Settings) -> str:
-    """Version 0: the job's road GeoJSON."""
-    return (job_dir(settings.data_dir, job.id) / job.results["roads"]["file"]).read_text()  # type: ignore[index]
+    """Version 0: the job's road graph GeoJSON (a job of an older version had it as its roads output)."""
+    folder = job_dir(settings.data_dir, job.id)
+    graph = folder / GRAPH_FILE
+    if not graph.is_file():
+        graph = folder / job.results["roads"]["file"]  # type: ignore[index]
+    return graph.read_text()
 
 
 def graph_at(store: JobStore, settings: Settings, job: Job, owner: str, version: int | None = None

@@ -13,6 +13,9 @@ from delineate.schemas.processes import INLINE_BY_DEFAULT, PROCESSES
 
 REL_RESULTS = "http://www.opengis.net/def/rel/ogc/1.0/results"
 
+#: The road job's topological graph (edges and vertices in one GeoJSON), beside its outputs.
+GRAPH_FILE = "graph.geojson"
+
 
 def iso(t: float | None) -> str | None:
     """An epoch time as RFC 3339 UTC text."""

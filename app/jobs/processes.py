@@ -13,6 +13,8 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import TYPE_CHECKING, Any
 
+from delineate.app.jobs.documents import GRAPH_FILE
+
 if TYPE_CHECKING:
     from delineate.app.jobs.worker import JobContext
 
@@ -39,14 +41,19 @@ def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
         dem_units=inputs.get("dem_units"),
         reference=inputs.get("reference"),
     )
-    names = {"roads": "roads.geojson", "report": "report.json", "overlay": "overlay.png"}
+    # the outputs are GIS layers (edges, vertices); the topological graph, both in one file, is
+    # kept beside them for the graph and editing endpoints (GRAPH_FILE)
+    names = {"roads": "roads.geojson", "vertices": "vertices.geojson", "report": "report.json",
+             "overlay": "overlay.png"}
     if job.refines:
         names["ribbons"] = "ribbons.geojson"
     out = ctx.outdir
-    files = RoadFiles(roads=out / names["roads"], report=out / names["report"],
+    files = RoadFiles(roads=out / GRAPH_FILE, report=out / names["report"],
                       overlay=out / names["overlay"], ribbons=out / names["ribbons"] if job.refines else None)
     result = run_road_job(job, files, workers=1, executor=ctx.executor, progress=ctx.progress)
     assert result.roads is not None and result.graph is not None
+    result.graph.write_layer(out / names["roads"], "edges", overwrite=True)
+    result.graph.write_layer(out / names["vertices"], "vertices", overwrite=True)
     # the viewer's display products, still within the stage of writing the outputs
     write_road_products(
         out, image, result.roads, result.graph, reference=inputs.get("reference"),

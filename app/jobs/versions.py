@@ -1,9 +1,10 @@
 """Edited versions of a road job's graph, per API key, in the job store.
 
-Version 0 of a graph is the job's own output (``roads.geojson``) and is never
-stored; every edit adds a row with the whole edited graph (its GeoJSON) and
-the edit that made it. Rows belong to a job *and* an owner: edits made with
-one API key are invisible to every other key.
+Version 0 of a graph is the job's own graph (``graph.geojson``: edges and
+vertices in one file) and is never stored; every edit adds a row with the
+whole edited graph (its GeoJSON) and the edit that made it. Rows belong to
+a job *and* an owner: edits made with one API key are invisible to every
+other key.
 
 Undo adds a version too (``action = "undo"``) whose graph is that of the
 version the undone one was made from. ``previous`` links a version to the

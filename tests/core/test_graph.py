@@ -8,7 +8,7 @@ import pytest
 from pyproj import CRS
 from shapely import LineString
 
-from delineate.core.errors import OutputExistsError, VectorIOError
+from delineate.core.errors import InvalidInputError, OutputExistsError, VectorIOError
 from delineate.core.graph import RoadGraph
 
 UTM = CRS.from_epsg(32618)
@@ -123,3 +123,45 @@ def test_geopackage_has_edges_and_vertices_layers(tmp_path):
     with pytest.raises(OutputExistsError):
         g.write_gpkg(path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g.gpkg"]
+
+
+def test_geopackage_is_version_1_2(tmp_path):
+    import sqlite3
+
+    path = _cross().write_gpkg(tmp_path / "g.gpkg")
+    with sqlite3.connect(path) as db:
+        application_id = db.execute("PRAGMA application_id").fetchone()[0]
+        user_version = db.execute("PRAGMA user_version").fetchone()[0]
+    assert application_id.to_bytes(4, "big") == b"GPKG" and user_version == 10200
+
+
+def test_layers_have_one_geometry_type_and_flat_properties(tmp_path):
+    g = _cross()
+    g.add_edge(0, 1, LineString([(420000, 4510000), (420050, 4510020), (420100, 4510000)]),
+               confidence=0.4, dubious=True, flags=["weak MASK support", "short dead end"], segs=[3, 7])
+    edges = json.loads(g.write_layer(tmp_path / "edges.geojson", "edges").read_text())
+    vertices = json.loads(g.write_layer(tmp_path / "vertices.geojson", "vertices").read_text())
+    assert {f["geometry"]["type"] for f in edges["features"]} == {"LineString"}
+    assert {f["geometry"]["type"] for f in vertices["features"]} == {"Point"}
+    assert len(edges["features"]) == g.n_edges and len(vertices["features"]) == g.n_vertices
+    assert edges["delineate"]["layer"] == "edges" and vertices["delineate"]["crs"] == "EPSG:32618"
+    flagged = next(f["properties"] for f in edges["features"] if f["properties"]["dubious"])
+    assert "kind" not in flagged
+    assert flagged["flags"] == "weak MASK support,short dead end" and flagged["segs"] == "3,7"
+    scalars = (str, int, float, bool, type(None))
+    assert all(isinstance(v, scalars) for f in edges["features"] for v in f["properties"].values())
+    assert set(vertices["features"][0]["properties"]) == {"vertex_id", "degree"}
+    # GDAL reads each as a layer of one geometry type and writes it as a Shapefile and a CSV
+    assert pyogrio.read_info(tmp_path / "edges.geojson")["geometry_type"] == "LineString"
+    assert pyogrio.read_info(tmp_path / "vertices.geojson")["geometry_type"] == "Point"
+    meta, _, wkb, fields = pyogrio.raw.read(tmp_path / "edges.geojson")
+    for driver, name, options in (("ESRI Shapefile", "edges.shp", {}),
+                                  ("CSV", "edges.csv", {"GEOMETRY": "AS_WKT"})):
+        pyogrio.raw.write(tmp_path / name, wkb, fields, fields=meta["fields"], geometry_type="LineString",
+                          crs=meta["crs"], driver=driver, layer_options=options)
+    shp = pyogrio.raw.read(tmp_path / "edges.shp")
+    assert len(shp[2]) == g.n_edges
+    assert "weak MASK support,short dead end" in set(shp[3][list(shp[0]["fields"]).index("flags")])
+    assert (tmp_path / "edges.csv").read_text().splitlines()[0].startswith("WKT,")
+    with pytest.raises(InvalidInputError, match="edges and vertices"):
+        g.layer_features("roads")

@@ -138,7 +138,7 @@
     viewer.ready = false;
     const [products, roads, report] = await Promise.all([
       getJSON(`jobs/${jobId}/products`).then((d) => d.products),
-      getJSON(`jobs/${jobId}/results/roads`),
+      getJSON(`jobs/${jobId}/graph`),  // the topological graph: edges and vertices
       getJSON(`jobs/${jobId}/results/report`).catch(() => null),
     ]);
     clearJob();
@@ -171,7 +171,7 @@
     view.control = L.control.layers(null, layers, { collapsed: false }).addTo(map);
     if (!bounds && layers["Road graph"].getLayers().length) bounds = layers["Road graph"].getBounds();
     if (bounds) map.fitBounds(bounds);
-    viewer.downloads = { geojson: `jobs/${jobId}/results/roads`,
+    viewer.downloads = { geojson: `jobs/${jobId}/graph?f=geojson`,
                       gpkg: products.gpkg ? `jobs/${jobId}/products/gpkg` : null };
     $("download-gpkg").disabled = !products.gpkg;
     $("job-title").textContent = jobId.slice(0, 8);

@@ -168,6 +168,14 @@ def finished_road_job(client: httpx.Client, scene: Path) -> str:
     return job_id
 
 
+def edges_layer(graph: dict[str, Any]) -> list[dict[str, Any]]:
+    """The features of a road-graph GeoJSON (the CLI's) as the service's ``roads`` output has them."""
+    from delineate.core.graph import flat_properties
+
+    return [{**f, "properties": flat_properties(f["properties"])} for f in graph["features"]
+            if f["properties"]["kind"] == "road"]
+
+
 def files_under(folder: Path) -> set[str]:
     """Every file below `folder` except the store's own (SQLite, WAL, locks, logs)."""
     skip = ("jobs.sqlite", "serve-")

@@ -90,7 +90,8 @@ def test_submit_command_waits_and_downloads(server, small, tmp_path):
     assert run.returncode == 0, run.stderr
     status = json.loads(run.stdout)
     assert status["status"] == "successful"
-    assert sorted(p.name for p in out.iterdir()) == ["overlay.png", "report.json", "roads.geojson"]
+    names = ["overlay.png", "report.json", "roads.geojson", "vertices.geojson"]
+    assert sorted(p.name for p in out.iterdir()) == names
     with server.client(KEYS[0]) as c:
         served = c.get(f"/jobs/{status['jobID']}/results").json()["roads"]
     assert json.loads((out / "roads.geojson").read_text())["features"] == served["features"]

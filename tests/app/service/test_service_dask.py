@@ -9,7 +9,7 @@ import subprocess
 import sys
 
 import pytest
-from servicekit import submit, wait_job
+from servicekit import edges_layer, submit, wait_job
 
 distributed = pytest.importorskip("distributed")
 
@@ -73,7 +73,7 @@ def test_jobs_run_on_the_cluster_and_fan_out_their_tiles(make_server, cluster, s
         ],
         check=True,
     )
-    assert roads["features"] == json.loads(cli.read_text())["features"]
+    assert roads["features"] == edges_layer(json.loads(cli.read_text()))
 
 
 def test_a_dead_dask_worker_fails_or_retries_its_job(make_server, cluster, large):

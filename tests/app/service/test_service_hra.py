@@ -24,7 +24,7 @@ def test_road_job_with_a_dem_adds_the_3d_refinement(server, small):
         assert status["status"] == "successful", status
         assert "3-D refinement" in [s["stage"] for s in status["stages"]]
         results = c.get(f"/jobs/{status['jobID']}/results").json()
-    assert set(results) == {"roads", "report", "overlay", "ribbons"}
-    roads = [f for f in results["roads"]["features"] if f["properties"]["kind"] == "road"]
+    assert set(results) == {"roads", "vertices", "report", "overlay", "ribbons"}
+    roads = results["roads"]["features"]
     assert roads and all(len(xyz) == 3 for f in roads for xyz in f["geometry"]["coordinates"])
     assert results["ribbons"]["type"] == "FeatureCollection"

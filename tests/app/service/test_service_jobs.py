@@ -16,7 +16,7 @@ from typing import ClassVar
 import httpx
 import pytest
 from conftest import KEYS
-from servicekit import eventually, files_under, submit, wait_job
+from servicekit import edges_layer, eventually, files_under, submit, wait_job
 
 ALPHA, BETA = KEYS
 
@@ -61,7 +61,7 @@ def test_road_job_async_matches_the_cli(server, small, tmp_path):
         assert [s["stage"] for s in status["stages"]][:2] == ["LD tiles", "linking"]
         assert all(s["progress"] == 100 for s in status["stages"])
         results = c.get(f"/jobs/{job_id}/results").json()
-        assert set(results) == {"roads", "report", "overlay"}
+        assert set(results) == {"roads", "vertices", "report", "overlay"}
         png = c.get(results["overlay"]["href"])
         assert png.headers["content-type"] == "image/png" and png.content[:4] == b"\x89PNG"
         report = results["report"]
@@ -69,8 +69,12 @@ def test_road_job_async_matches_the_cli(server, small, tmp_path):
     expected = cli_roads(
         small / "image.tif", tmp_path / "cli.geojson", "--resolution", "4", "--tile-px", "256"
     )
-    assert results["roads"]["features"] == expected["features"]
+    # the edges as a layer of their own (the vertices are another output)
+    assert results["roads"]["features"] == edges_layer(expected)
     assert results["roads"]["features"], "the scene has roads"
+    assert {f["geometry"]["type"] for f in results["vertices"]["features"]} == {"Point"}
+    assert len(results["vertices"]["features"]) == sum(
+        f["properties"]["kind"] == "vertex" for f in expected["features"])
 
 
 def test_road_job_at_complete_reports_its_unbounded_parameters_as_null(server, small):
@@ -290,7 +294,7 @@ def test_callbacks_are_posted_and_retried(make_server, small):
     paths = [p for p, _ in _Hook.calls]
     assert "/done" in paths and "/started" in paths
     done = next(b for p, b in _Hook.calls if p == "/done")
-    assert done["jobID"] == job_id and set(done["results"]) == {"roads", "report", "overlay"}
+    assert done["jobID"] == job_id and set(done["results"]) == {"roads", "vertices", "report", "overlay"}
     # the sender records a delivery after the hook has answered: wait for the store to say so
     def states():
         return {r["state"] for r in server.store().callbacks_of(job_id)}

@@ -76,7 +76,7 @@ def test_the_road_layer_holds_every_feature_of_the_job(chrome, viewer_server, su
     wait_job(viewer_server.client(KEYS[0]), submitted)
     open_job(chrome, submitted)
     with viewer_server.client(KEYS[0]) as client:
-        roads = client.get(f"/jobs/{submitted}/results/roads").json()
+        roads = client.get(f"/jobs/{submitted}/graph").json()
         products = client.get(f"/jobs/{submitted}/products").json()["products"]
         report = client.get(f"/jobs/{submitted}/results/report").json()
     drawn = chrome.execute_script("""
@@ -124,7 +124,7 @@ def test_downloads_of_geojson_and_geopackage(chrome, viewer_server, submitted, d
     gpkg = until(lambda: next(downloads.glob(f"roads-{short}.gpkg"), None), what="the GeoPackage download")
     until(lambda: not list(downloads.glob("*.crdownload")), what="the downloads to finish")
     with viewer_server.client(KEYS[0]) as client:
-        assert json.loads(gj.read_text()) == client.get(f"/jobs/{submitted}/results/roads").json()
+        assert json.loads(gj.read_text()) == client.get(f"/jobs/{submitted}/graph").json()
     assert gpkg.read_bytes().startswith(b"SQLite format 3")
 
 
