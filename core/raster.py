@@ -813,9 +813,12 @@ class RasterWriter:
         self._tmp = Path(tmp_name)
         profile: dict[str, Any] = {
             "driver": "GTiff", "width": self.grid.width, "height": self.grid.height,
-            "count": self.count, "dtype": self.dtype.name, "transform": self.grid.transform,
-            "BIGTIFF": "IF_SAFER",
+            "count": self.count, "dtype": self.dtype.name, "BIGTIFF": "IF_SAFER",
         }
+        # a grid in pixel space (no CRS, identity transform) gets no geotransform: GDAL's identity
+        # one has a positive y pixel size, which a GIS draws upside down
+        if self.grid.crs is not None or self.grid.transform != Affine.identity():
+            profile["transform"] = self.grid.transform
         if self.grid.crs is not None:
             profile["crs"] = _to_rasterio_crs(self.grid.crs)
         if self.compress.lower() != "none":

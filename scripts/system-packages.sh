@@ -4,9 +4,12 @@
 #   scripts/system-packages.sh --check  only say what is missing (exit 1 if anything is)
 # Chromium and its WebDriver drive the viewer tests; PostgreSQL is the second job store the
 # store tests run against (they start a throwaway server of their own on loopback); make and
-# Python's venv build the project's .venv. `make test` and .ci/run both call this script.
+# Python's venv build the project's .venv. GDAL 3.6 (Debian 12's) checks the GIS files as QGIS
+# reads them: gdal-bin's ogrinfo, ogr2ogr and gdalinfo, python3-gdal's validate_gpkg.py.
+# `make test` and .ci/run both call this script.
 set -euo pipefail
 
+GDAL_SAMPLES=/usr/lib/python3/dist-packages/osgeo_utils/samples
 python=${PYTHON:-$(command -v python3.11 2>/dev/null || command -v python3 2>/dev/null || true)}
 
 has_postgres() {
@@ -26,6 +29,8 @@ fi
 has_postgres || need+=(postgresql)
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+command -v ogr2ogr >/dev/null 2>&1 || need+=(gdal-bin)
+[ -f "$GDAL_SAMPLES/validate_gpkg.py" ] || need+=(python3-gdal)
 
 [ ${#need[@]} -eq 0 ] && exit 0
 if [ "${1:-}" = "--check" ]; then

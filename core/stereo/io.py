@@ -166,7 +166,8 @@ def write_disparity(path: str | os.PathLike[str], result: StereoResult, *, overw
     A path ending in ``.png`` gets a 16-bit PNG holding ``round(16 × d)``
     with 0 for unknown (disparities at or below 0 and above 4095 px cannot be
     stored and are written as 0); any other path a float32 GeoTIFF on the
-    left image's grid with NaN as nodata. The disparity ``d`` of a left
+    left image's grid with NaN as nodata (a left image without georeferencing
+    gives one without a geotransform: pixel space). The disparity ``d`` of a left
     pixel (x, y) puts its conjugate at ``x − d`` on the epipolar line (the
     same row for a rectified pair).
 

@@ -16,6 +16,7 @@ import pytest
 import rasterio
 from cliassert import assert_user_error
 from click.testing import CliRunner
+from rasterio.errors import NotGeoreferencedWarning
 
 from delineate.app.cli.main import cli
 from delineate.core.stereo.overlay import LABEL_COLOURS, load_model
@@ -60,7 +61,7 @@ def test_matches_disparity_and_overlay(tmp_path, pair):
     pts = np.array([[m["left"], m["right"]] for m in doc["matches"]])
     x, y = pts[:, 0, 0].astype(int), pts[:, 0, 1].astype(int)
     assert len(pts) >= 100 and np.abs(pts[:, 0, 0] - pts[:, 1, 0] - truth[y, x]).max() <= 2
-    with rasterio.open(disp) as src:
+    with pytest.warns(NotGeoreferencedWarning), rasterio.open(disp) as src:  # PNG views: pixel space
         d = src.read(1)
     assert (np.abs(d - truth) <= 2)[np.isfinite(d)].mean() > 0.97
     assert cv2.imread(str(pic)).shape[1] >= 1280

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import json
+import subprocess
 
 import cv2
 import numpy as np
 import pytest
 import rasterio
+from rasterio.errors import NotGeoreferencedWarning
 
 from delineate.core.errors import (
     EmptyInputError,
@@ -149,9 +151,13 @@ def test_bad_inputs(tmp_path, plane):
 def test_write_disparity_geotiff_and_png(tmp_path, layered):
     r = layered[3]
     tif = write_disparity(tmp_path / "d.tif", r)
-    with rasterio.open(tif) as src:
+    # PNG views: pixel space, so no geotransform (GDAL's identity one would show it upside down)
+    with pytest.warns(NotGeoreferencedWarning), rasterio.open(tif) as src:
         assert src.dtypes[0] == "float32" and np.isnan(src.nodata)
         np.testing.assert_array_equal(src.read(1), r.disparity)
+    info = json.loads(subprocess.run(["gdalinfo", "-json", str(tif)], capture_output=True, text=True,
+                                     check=True).stdout)
+    assert "geoTransform" not in info and info["size"] == [r.disparity.shape[1], r.disparity.shape[0]]
     png = write_disparity(tmp_path / "d.png", r)
     stored = cv2.imread(str(png), cv2.IMREAD_UNCHANGED)
     assert stored.dtype == np.uint16
