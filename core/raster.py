@@ -66,6 +66,7 @@ __all__ = [
     "inspect_raster",
     "local_utm_crs",
     "read_raster",
+    "rgb_order",
     "stretch_to_unit",
     "target_grid",
     "to_panchromatic",
@@ -693,7 +694,7 @@ def to_panchromatic(raster: Raster) -> Raster:
     if raster.count == 1:
         pan = data[0].copy()
     elif raster.count in (3, 4):
-        order = _rgb_order(names)
+        order = rgb_order(names)
         r, g, b = (data[i] for i in order)
         pan = (_LUMA[0] * r + _LUMA[1] * g + _LUMA[2] * b).astype(np.float32)
     else:
@@ -705,7 +706,8 @@ def to_panchromatic(raster: Raster) -> Raster:
                   overview_level=raster.overview_level, source=raster.source)
 
 
-def _rgb_order(names: Sequence[str]) -> tuple[int, int, int]:
+def rgb_order(names: Sequence[str]) -> tuple[int, int, int]:
+    """0-based indexes of the red, green and blue bands by their colour interpretation, else 0, 1, 2."""
     try:
         return (names.index("red"), names.index("green"), names.index("blue"))
     except ValueError:

@@ -8,11 +8,13 @@ exactly where the vector layers (lon/lat) are drawn.
 
 * :func:`web_grid` — the EPSG:3857 grid over a raster's extent, longest side
   at most ``max_side`` pixels and never finer than the raster itself;
-* :func:`image_picture` — an orthophoto on it, grey, transparent outside
-  its valid pixels;
+* :func:`image_picture` — an orthophoto on it, in colour when it has red,
+  green and blue bands (or grey: the panchromatic band the road job works
+  on), transparent outside its valid pixels;
 * :func:`mask_picture` — a 0/1 raster (the MASK) on it, one colour where
   set, transparent elsewhere (thin lines survive the downsampling);
-* :func:`picture_png` — the BGRA picture as PNG.
+* :func:`picture_png` — the BGRA picture as PNG, and :func:`world_file` the
+  world file (``.pgw``) that places it in EPSG:3857 for a GIS.
 
 Rasters are read through :func:`delineate.core.raster.read_raster` (overviews, bounded
 memory), so a 20,000² orthophoto costs a read of its coarsest fitting
@@ -30,10 +32,19 @@ from affine import Affine
 from pyproj import CRS, Transformer
 
 from delineate.core.errors import CRSError, InvalidParameterError
-from delineate.core.raster import Grid, inspect_raster, read_raster, stretch_to_unit, to_panchromatic
+from delineate.core.raster import (
+    Grid,
+    Raster,
+    inspect_raster,
+    read_raster,
+    rgb_order,
+    stretch_to_unit,
+    to_panchromatic,
+)
 from delineate.core.render import png_bytes
 
-__all__ = ["WEB_MERCATOR", "WebPicture", "image_picture", "mask_picture", "picture_png", "web_grid"]
+__all__ = ["WEB_MERCATOR", "WebPicture", "image_picture", "mask_picture", "picture_png", "web_grid",
+           "world_file"]
 
 WEB_MERCATOR = CRS.from_epsg(3857)
 _LONLAT = CRS.from_epsg(4326)
@@ -104,18 +115,34 @@ def _bounds_lonlat(grid: Grid) -> tuple[float, float, float, float]:
     return (float(west), float(south), float(east), float(north))
 
 
-def image_picture(path: str | os.PathLike[str], *, max_side: int = 2048) -> WebPicture:
-    """An orthophoto on its Web Mercator grid: grey (panchromatic, stretched), no-data transparent.
+def image_picture(path: str | os.PathLike[str], *, max_side: int = 2048, colour: bool = True) -> WebPicture:
+    """An orthophoto on its Web Mercator grid, no-data transparent.
+
+    With `colour`, an image of three or four bands (RGB, RGB+NIR) is shown
+    in red, green and blue: 8-bit values as they are, deeper ones stretched
+    by the three bands' joint 0.5–99.5 percentiles (so hues are kept).
+    Otherwise, and for one band, it is the panchromatic band the road job
+    works on, stretched.
 
     Raises
     ------
     RasterIOError, CRSError
         The image cannot be read or has no CRS.
     """
-    grid = web_grid(inspect_raster(path).grid, max_side=max_side)
-    raster = stretch_to_unit(to_panchromatic(read_raster(path, grid=grid)))
-    grey = np.clip(np.nan_to_num(raster.data[0]) * 255.0, 0, 255).astype(np.uint8)
+    info = inspect_raster(path)
+    grid = web_grid(info.grid, max_side=max_side)
+    raster = read_raster(path, grid=grid)
     alpha = np.where(raster.valid, 255, 0).astype(np.uint8)
+    if colour and raster.count in (3, 4):
+        order = list(rgb_order(raster.colorinterp or ("undefined",) * raster.count))
+        rgb = Raster(data=raster.data[order].astype(np.float32), grid=grid, valid=raster.valid,
+                     colorinterp=("red", "green", "blue"))
+        unit = (np.nan_to_num(rgb.data) / 255.0 if info.dtype == "uint8"
+                else np.nan_to_num(stretch_to_unit(rgb).data))
+        r, g, b = (np.clip(band * 255.0 + 0.5, 0, 255).astype(np.uint8) for band in unit)
+        return WebPicture(np.dstack([b, g, r, alpha]), grid, _bounds_lonlat(grid))
+    pan = stretch_to_unit(to_panchromatic(raster))
+    grey = np.clip(np.nan_to_num(pan.data[0]) * 255.0, 0, 255).astype(np.uint8)
     return WebPicture(np.dstack([grey, grey, grey, alpha]), grid, _bounds_lonlat(grid))
 
 
@@ -147,3 +174,15 @@ def mask_picture(path: str | os.PathLike[str], *, colour: tuple[int, int, int] =
 def picture_png(picture: WebPicture) -> bytes:
     """The picture as PNG with its alpha channel."""
     return png_bytes(picture.pixels)
+
+
+def world_file(picture: WebPicture) -> str:
+    """The ESRI world file of the picture, in EPSG:3857 metres.
+
+    Six lines: the pixel size in x, the two rotation terms, the pixel size in
+    y (negative: north-up), and the upper-left pixel's centre x and y. GDAL
+    and QGIS read it beside a PNG of the same name with the extension ``.pgw``.
+    """
+    t = picture.grid.transform
+    centre_x, centre_y = t * (0.5, 0.5)
+    return "".join(f"{v:.10f}\n" for v in (t.a, t.d, t.b, t.e, centre_x, centre_y))

@@ -1,9 +1,9 @@
 """``/jobs/{id}/products``: a finished road job's display products (what the viewer draws).
 
 The worker writes them beside the outputs (:mod:`delineate.app.jobs.products`): the
-orthophoto and the MASK warped to EPSG:3857 as PNG with their lon/lat
-bounds, the road-segs, reference and TP/FP/FN pieces as GeoJSON, and the
-graph as a GeoPackage. Jobs of other processes, and road jobs whose folder
+orthophoto (in colour), its panchromatic band and the MASK warped to EPSG:3857 as
+PNG with their lon/lat bounds and world files, the road-segs, reference and
+TP/FP/FN pieces as GeoJSON, and the graph as a GeoPackage. Jobs of other processes, and road jobs whose folder
 holds no products, have none (an empty list).
 """
 
@@ -65,7 +65,8 @@ def list_products(
     responses={
         200: {
             "description": "The file",
-            "content": {PNG: {}, GEOJSON: {}, GEOTIFF: {}, "application/geopackage+sqlite3": {}},
+            "content": {PNG: {}, GEOJSON: {}, GEOTIFF: {}, "application/geopackage+sqlite3": {},
+                        "text/plain": {}},
         },
         **problems(401, 404),
     },

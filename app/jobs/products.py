@@ -7,8 +7,12 @@ a form it can draw without GDAL:
 =============  ====================  ===========================================================
 name           file                  what
 =============  ====================  ===========================================================
-image          image.png             the orthophoto warped to EPSG:3857 (grey, RGBA), with bbox
+image          image.png             the orthophoto warped to EPSG:3857 (RGBA: in colour for an
+                                     RGB image), with bbox
+panchromatic   panchromatic.png      an RGB image's panchromatic band, what the road job works on
+                                     (grey, RGBA, EPSG:3857), with bbox
 mask           mask.png              the MASK warped to EPSG:3857 (coloured on transparent)
+NAME-world     NAME.pgw              the world file of each picture above (EPSG:3857), for a GIS
 mask-raster    mask.tif              the MASK on the LD grid (0/1 GeoTIFF), for GIS
 segs           segs.geojson          the road-segs (LD → SF), lon/lat
 gpkg           roads.gpkg            the road graph as a GeoPackage (``edges``, ``vertices``)
@@ -38,6 +42,8 @@ if TYPE_CHECKING:
 PRODUCTS_DIR = "products"
 MANIFEST = "products.json"
 GPKG = "application/geopackage+sqlite3"
+#: An ESRI world file (``.pgw``): six lines of text.
+WORLD_FILE = "text/plain"
 
 #: BGR colour of the MASK on the map (as in the LD debug pictures).
 MASK_COLOUR = (0, 190, 230)
@@ -90,9 +96,10 @@ def write_road_products(
     dict
         The manifest.
     """
+    from delineate.core.raster import inspect_raster
     from delineate.core.roads.outputs import seg_features, write_mask
     from delineate.core.vector import read_lines, write_geojson
-    from delineate.core.webmap import image_picture, mask_picture, picture_png
+    from delineate.core.webmap import WebPicture, image_picture, mask_picture, picture_png, world_file
 
     folder = products_dir(outdir)
     folder.mkdir(parents=True, exist_ok=True)
@@ -103,14 +110,19 @@ def write_road_products(
     def add(name: str, file: str, media_type: str, title: str, **extra: Any) -> None:
         manifest[name] = {"file": file, "mediaType": media_type, "title": title, **extra}
 
-    ortho = image_picture(image, max_side=max_side)
-    atomic_write_bytes(folder / "image.png", picture_png(ortho), overwrite=True)
-    add("image", "image.png", PNG, "the orthophoto in EPSG:3857", bbox=list(ortho.bounds_lonlat))
+    def picture(name: str, pic: WebPicture, title: str) -> None:
+        atomic_write_bytes(folder / f"{name}.png", picture_png(pic), overwrite=True)
+        add(name, f"{name}.png", PNG, f"{title} in EPSG:3857", bbox=list(pic.bounds_lonlat))
+        atomic_write_bytes(folder / f"{name}.pgw", world_file(pic).encode(), overwrite=True)
+        add(f"{name}-world", f"{name}.pgw", WORLD_FILE, f"the world file of {name}.png (EPSG:3857)")
+
+    picture("image", image_picture(image, max_side=max_side), "the orthophoto")
+    if len(inspect_raster(image).data_bands) in (3, 4):
+        picture("panchromatic", image_picture(image, max_side=max_side, colour=False),
+                "the panchromatic band the road job works on")
     write_mask(folder / "mask.tif", ld, overwrite=True)
     add("mask-raster", "mask.tif", GEOTIFF, "the MASK on the LD grid (0/1)")
-    mask = mask_picture(folder / "mask.tif", colour=MASK_COLOUR, max_side=max_side)
-    atomic_write_bytes(folder / "mask.png", picture_png(mask), overwrite=True)
-    add("mask", "mask.png", PNG, "the MASK in EPSG:3857", bbox=list(mask.bounds_lonlat))
+    picture("mask", mask_picture(folder / "mask.tif", colour=MASK_COLOUR, max_side=max_side), "the MASK")
     write_geojson(folder / "segs.geojson", seg_features(ld.segments, ld.params.resolution_m),
                   crs=ld.grid.crs, overwrite=True)
     add("segs", "segs.geojson", GEOJSON, "the road-segs (LD → SF)")

@@ -7,7 +7,7 @@ from pyproj import CRS, Transformer
 
 from delineate.core.errors import CRSError, InvalidParameterError
 from delineate.core.raster import Grid, write_raster
-from delineate.core.webmap import WEB_MERCATOR, image_picture, mask_picture, picture_png, web_grid
+from delineate.core.webmap import WEB_MERCATOR, image_picture, mask_picture, picture_png, web_grid, world_file
 
 UTM = CRS.from_epsg(32618)
 X0, Y0 = 420_000.0, 4_510_000.0
@@ -98,3 +98,47 @@ def test_picture_png_keeps_the_alpha_channel(tmp_path):
     pic = image_picture(tmp_path / "ortho.tif")
     back = cv2.imdecode(np.frombuffer(picture_png(pic), np.uint8), cv2.IMREAD_UNCHANGED)
     assert back.shape == pic.pixels.shape and (back == pic.pixels).all()
+
+
+def test_an_rgb_image_is_shown_in_colour_and_its_panchromatic_band_in_grey(tmp_path):
+    src = _grid(100)
+    rgb = np.zeros((3, *src.shape), np.uint8)
+    rgb[:, :, :50] = np.array([200, 40, 30], np.uint8)[:, None, None]   # red field on the west
+    rgb[:, :, 50:] = np.array([30, 90, 200], np.uint8)[:, None, None]   # blue water on the east
+    write_raster(tmp_path / "ortho.tif", rgb, src, colorinterp=("red", "green", "blue"))
+    pic = image_picture(tmp_path / "ortho.tif")
+    row = pic.grid.height // 2
+    west_bgr, east_bgr = pic.pixels[row, 5, :3], pic.pixels[row, -5, :3]
+    # 8-bit colour as it is (BGR order), not stretched
+    assert np.abs(west_bgr.astype(int) - [30, 40, 200]).max() <= 2
+    assert np.abs(east_bgr.astype(int) - [200, 90, 30]).max() <= 2
+    grey = image_picture(tmp_path / "ortho.tif", colour=False).pixels
+    assert (grey[:, :, 0] == grey[:, :, 1]).all() and (grey[:, :, 1] == grey[:, :, 2]).all()
+
+
+def test_a_16_bit_rgb_image_is_stretched_with_its_hues_kept(tmp_path):
+    src = _grid(64)
+    rgb = np.zeros((3, *src.shape), np.uint16)
+    rgb[:, :, :32] = np.array([1800, 600, 300], np.uint16)[:, None, None]
+    rgb[:, :, 32:] = np.array([300, 600, 1800], np.uint16)[:, None, None]
+    write_raster(tmp_path / "ortho.tif", rgb, src, colorinterp=("red", "green", "blue"))
+    pix = image_picture(tmp_path / "ortho.tif").pixels.astype(int)
+    row = pix.shape[0] // 2
+    b, g, r = pix[row, 3, :3]
+    assert r > 240 and b < 15 and b < g < r  # red stays red: one stretch for the three bands
+    b, g, r = pix[row, -3, :3]
+    assert b > 240 and r < 15 and r < g < b
+
+
+def test_the_world_file_places_the_png_as_gdal_reads_it(tmp_path):
+    import json
+    import subprocess
+
+    src = _grid(80)
+    write_raster(tmp_path / "ortho.tif", np.full(src.shape, 100, np.uint8), src)
+    pic = image_picture(tmp_path / "ortho.tif")
+    (tmp_path / "image.png").write_bytes(picture_png(pic))
+    (tmp_path / "image.pgw").write_text(world_file(pic))
+    info = json.loads(subprocess.run(["gdalinfo", "-json", str(tmp_path / "image.png")],
+                                     capture_output=True, text=True, check=True).stdout)
+    np.testing.assert_allclose(info["geoTransform"], pic.grid.transform.to_gdal(), rtol=0, atol=1e-6)

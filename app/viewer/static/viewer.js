@@ -145,11 +145,13 @@
     state.current = jobId;
     const layers = {};
     let bounds = null;
-    for (const name of ["image", "mask"]) {
+    // the orthophoto as the user knows it (in colour), the grey band the road job saw, the MASK
+    const pictures = { image: "Orthophoto", panchromatic: "Panchromatic (LD input)", mask: "MASK" };
+    for (const [name, title] of Object.entries(pictures)) {
       if (!products[name]) continue;
       bounds = bounds || bboxBounds(products[name].bbox);
-      const opts = name === "image" ? { opacity: 1 } : { opacity: 0.9 };
-      layers[name === "image" ? "Orthophoto" : "MASK"] = L.imageOverlay(
+      const opts = name === "mask" ? { opacity: 0.9 } : { opacity: 1 };
+      layers[title] = L.imageOverlay(
         await blobURL(`jobs/${jobId}/products/${name}`), bboxBounds(products[name].bbox), opts);
     }
     if (products.segs) layers["Road-segs"] = linesLayer(await getJSON(products.segs.href), "#00a0ff", 2);

@@ -25,7 +25,8 @@ def test_a_road_job_lists_its_products_with_the_pictures_bounds(server, small, r
         r = client.get(f"/jobs/{road_job}/products")
         assert r.status_code == 200, r.text
         products = r.json()["products"]
-        assert set(products) == {"image", "mask", "mask-raster", "segs", "gpkg", "reference", "evaluation"}
+        assert set(products) == {"image", "image-world", "mask", "mask-world", "mask-raster", "segs", "gpkg",
+                             "reference", "evaluation"}  # a grey image has no separate panchromatic band
         assert products["image"]["type"] == "image/png" and products["segs"]["type"] == "application/geo+json"
         west, south, east, north = products["image"]["bbox"]
         info = inspect_raster(small / "image.tif")
