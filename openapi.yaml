@@ -1,4 +1,4 @@
-openapi: 3.1.0
+openapi: 3.0.3
 info:
   title: Delineate
   description: Road networks from orthophotos and elevation models, and certified stereo correspondences,
@@ -250,7 +250,7 @@ paths:
           anyOf:
           - type: string
             maxLength: 1000
-          - type: 'null'
+          - nullable: true
           description: '`respond-async` for an asynchronous job'
           title: Prefer
         description: '`respond-async` for an asynchronous job'
@@ -262,7 +262,7 @@ paths:
           - type: string
             minLength: 1
             maxLength: 200
-          - type: 'null'
+          - nullable: true
           description: Resubmitting with the same key returns the same job
           title: Idempotency-Key
         description: Resubmitting with the same key returns the same job
@@ -500,7 +500,7 @@ paths:
           anyOf:
           - type: string
             maxLength: 1000
-          - type: 'null'
+          - nullable: true
           description: '`respond-async` for an asynchronous job'
           title: Prefer
         description: '`respond-async` for an asynchronous job'
@@ -512,7 +512,7 @@ paths:
           - type: string
             minLength: 1
             maxLength: 200
-          - type: 'null'
+          - nullable: true
           description: Resubmitting with the same key returns the same job
           title: Idempotency-Key
         description: Resubmitting with the same key returns the same job
@@ -750,7 +750,7 @@ paths:
           anyOf:
           - type: string
             maxLength: 1000
-          - type: 'null'
+          - nullable: true
           description: '`respond-async` for an asynchronous job'
           title: Prefer
         description: '`respond-async` for an asynchronous job'
@@ -762,7 +762,7 @@ paths:
           - type: string
             minLength: 1
             maxLength: 200
-          - type: 'null'
+          - nullable: true
           description: Resubmitting with the same key returns the same job
           title: Idempotency-Key
         description: Resubmitting with the same key returns the same job
@@ -1049,7 +1049,7 @@ paths:
       tags:
       - Jobs
       summary: The caller's jobs
-      description: A page of the caller's jobs, newest first, with next/prev links.
+      description: A page of the caller's jobs, newest first, with next/prev links (OGC job-list filters).
       operationId: list_jobs_jobs_get
       security:
       - APIKeyHeader: []
@@ -1082,6 +1082,54 @@ paths:
           default: []
           title: Processid
         description: only jobs of these processes
+      - name: type
+        in: query
+        required: false
+        schema:
+          type: array
+          items:
+            type: string
+          description: only jobs of these types (all are `process`)
+          default: []
+          title: Type
+        description: only jobs of these types (all are `process`)
+      - name: datetime
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: string
+            maxLength: 100
+          - nullable: true
+          description: only jobs created at this RFC 3339 instant or in this interval (`start/end`, `..`
+            for an open end)
+          title: Datetime
+        description: only jobs created at this RFC 3339 instant or in this interval (`start/end`, `..`
+          for an open end)
+      - name: minDuration
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            maximum: 1000000000
+            minimum: 0
+          - nullable: true
+          description: only jobs that ran at least this many seconds
+          title: Minduration
+        description: only jobs that ran at least this many seconds
+      - name: maxDuration
+        in: query
+        required: false
+        schema:
+          anyOf:
+          - type: integer
+            maximum: 1000000000
+            minimum: 0
+          - nullable: true
+          description: only jobs that ran at most this many seconds
+          title: Maxduration
+        description: only jobs that ran at most this many seconds
       - name: limit
         in: query
         required: false
@@ -1109,6 +1157,26 @@ paths:
                 $ref: '#/components/schemas/JobList'
         '500':
           description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '400':
+          description: Bad request
           content:
             application/problem+json:
               schema:
@@ -1669,6 +1737,7 @@ paths:
             application/geo+json: {}
             image/tiff; application=geotiff: {}
             application/geopackage+sqlite3: {}
+            text/plain: {}
         '500':
           description: Server error
           content:
@@ -1755,33 +1824,14 @@ paths:
           content:
             application/geo+json:
               schema:
-                $defs:
-                  LineGeometry:
-                    properties:
-                      type:
-                        type: string
-                        const: LineString
-                        title: Type
-                      coordinates:
-                        items:
-                          items:
-                            type: number
-                          type: array
-                        type: array
-                        title: Coordinates
-                    type: object
-                    required:
-                    - type
-                    - coordinates
-                    title: LineGeometry
-                    description: A GeoJSON LineString (lon/lat).
                 properties:
                   type:
                     type: string
-                    const: Feature
                     title: Type
+                    enum:
+                    - Feature
                   geometry:
-                    $ref: '#/$defs/LineGeometry'
+                    $ref: '#/components/schemas/LineGeometry'
                   properties:
                     additionalProperties: true
                     type: object
@@ -1976,33 +2026,14 @@ paths:
           content:
             application/geo+json:
               schema:
-                $defs:
-                  LineGeometry:
-                    properties:
-                      type:
-                        type: string
-                        const: LineString
-                        title: Type
-                      coordinates:
-                        items:
-                          items:
-                            type: number
-                          type: array
-                        type: array
-                        title: Coordinates
-                    type: object
-                    required:
-                    - type
-                    - coordinates
-                    title: LineGeometry
-                    description: A GeoJSON LineString (lon/lat).
                 properties:
                   type:
                     type: string
-                    const: Feature
                     title: Type
+                    enum:
+                    - Feature
                   geometry:
-                    $ref: '#/$defs/LineGeometry'
+                    $ref: '#/components/schemas/LineGeometry'
                   properties:
                     additionalProperties: true
                     type: object
@@ -2205,7 +2236,7 @@ paths:
           - type: integer
             maximum: 1000000000
             minimum: 0
-          - type: 'null'
+          - nullable: true
           description: 'default: current'
           title: Version
         description: 'default: current'
@@ -2651,7 +2682,7 @@ paths:
             schema:
               anyOf:
               - $ref: '#/components/schemas/UndoRequest'
-              - type: 'null'
+              - nullable: true
               title: Body
       responses:
         '201':
@@ -2798,7 +2829,7 @@ paths:
             schema:
               anyOf:
               - $ref: '#/components/schemas/EvaluateRequest'
-              - type: 'null'
+              - nullable: true
               title: Body
       responses:
         '200':
@@ -3303,7 +3334,7 @@ paths:
           anyOf:
           - type: string
             maxLength: 1000
-          - type: 'null'
+          - nullable: true
           description: '`respond-async` for an asynchronous job'
           title: Prefer
         description: '`respond-async` for an asynchronous job'
@@ -3315,7 +3346,7 @@ paths:
           - type: string
             minLength: 1
             maxLength: 200
-          - type: 'null'
+          - nullable: true
           description: Resubmitting with the same key returns the same job
           title: Idempotency-Key
         description: Resubmitting with the same key returns the same job
@@ -3334,10 +3365,11 @@ paths:
                 description: The road graph as RFC 7946 GeoJSON with the ``delineate`` foreign member.
                 properties:
                   type:
-                    const: FeatureCollection
                     default: FeatureCollection
                     title: Type
                     type: string
+                    enum:
+                    - FeatureCollection
                   features:
                     items:
                       additionalProperties: true
@@ -3527,26 +3559,28 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
         action:
           type: string
-          const: add_edge
           title: Action
+          enum:
+          - add_edge
         points:
           items:
-            prefixItems:
-            - type: number
-              maximum: 180.0
-              minimum: -180.0
-            - type: number
-              maximum: 90.0
-              minimum: -90.0
             type: array
             maxItems: 2
             minItems: 2
             description: '[lon, lat] in WGS 84'
+            items:
+              anyOf:
+              - type: number
+                maximum: 180.0
+                minimum: -180.0
+              - type: number
+                maximum: 90.0
+                minimum: -90.0
           type: array
           maxItems: 200
           minItems: 2
@@ -3583,13 +3617,14 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
         action:
           type: string
-          const: delete_edge
           title: Action
+          enum:
+          - delete_edge
         edge_id:
           type: integer
           maximum: 9007199254740992.0
@@ -3623,35 +3658,37 @@ components:
         reference:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: 'Reference road lines (default: the job''s reference).'
         dont_evaluate:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: Polygons left out of the evaluation.
         version:
           anyOf:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Version
           description: 'Default: the current version.'
         tolerance:
           type: number
           maximum: 1000.0
-          exclusiveMinimum: 0.0
+          exclusiveMinimum: true
           title: Tolerance
           description: Buffer half-width in metres.
           default: 8.0
+          minimum: 0.0
         apls_snap:
           type: number
           maximum: 1000.0
-          exclusiveMinimum: 0.0
+          exclusiveMinimum: true
           title: Apls Snap
           description: APLS control-point snap distance, metres.
           default: 4.0
+          minimum: 0.0
       additionalProperties: false
       type: object
       title: EvaluateRequest
@@ -3659,34 +3696,38 @@ components:
     EvaluationInputs:
       properties:
         derived:
-          $ref: '#/components/schemas/Href'
           description: Derived road lines.
           x-media-type: application/geo+json
+          allOf:
+          - $ref: '#/components/schemas/Href'
         reference:
-          $ref: '#/components/schemas/Href'
           description: Reference road lines.
           x-media-type: application/geo+json
+          allOf:
+          - $ref: '#/components/schemas/Href'
         dont_evaluate:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: Polygons left out of the evaluation.
           x-media-type: application/geo+json
           x-polygons: true
         tolerance:
           type: number
           maximum: 1000.0
-          exclusiveMinimum: 0.0
+          exclusiveMinimum: true
           title: Tolerance
           description: Buffer half-width in metres.
           default: 8.0
+          minimum: 0.0
         apls_snap:
           type: number
           maximum: 1000.0
-          exclusiveMinimum: 0.0
+          exclusiveMinimum: true
           title: Apls Snap
           description: APLS control-point snap distance, metres.
           default: 4.0
+          minimum: 0.0
       additionalProperties: false
       type: object
       required:
@@ -3703,7 +3744,7 @@ components:
           - additionalProperties:
               $ref: '#/components/schemas/OutputSpec'
             type: object
-          - type: 'null'
+          - nullable: true
           title: Outputs
           description: 'Outputs to return (default: all).'
         response:
@@ -3717,7 +3758,7 @@ components:
         subscriber:
           anyOf:
           - $ref: '#/components/schemas/Subscriber'
-          - type: 'null'
+          - nullable: true
       additionalProperties: false
       type: object
       required:
@@ -3732,7 +3773,7 @@ components:
           - additionalProperties:
               $ref: '#/components/schemas/OutputSpec'
             type: object
-          - type: 'null'
+          - nullable: true
           title: Outputs
           description: 'Outputs to return (default: all).'
         response:
@@ -3746,7 +3787,7 @@ components:
         subscriber:
           anyOf:
           - $ref: '#/components/schemas/Subscriber'
-          - type: 'null'
+          - nullable: true
       additionalProperties: false
       type: object
       required:
@@ -3761,7 +3802,7 @@ components:
           - additionalProperties:
               $ref: '#/components/schemas/OutputSpec'
             type: object
-          - type: 'null'
+          - nullable: true
           title: Outputs
           description: 'Outputs to return (default: all).'
         response:
@@ -3775,7 +3816,7 @@ components:
         subscriber:
           anyOf:
           - $ref: '#/components/schemas/Subscriber'
-          - type: 'null'
+          - nullable: true
       additionalProperties: false
       type: object
       required:
@@ -3786,43 +3827,45 @@ components:
         image:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: The orthophoto (a path under a data root, or an upload).
         job:
           anyOf:
           - type: string
             maxLength: 64
             minLength: 1
-          - type: 'null'
+          - nullable: true
           title: Job
           description: 'A finished road-extraction job: its input image.'
         seed:
-          prefixItems:
-          - type: number
-            maximum: 180.0
-            minimum: -180.0
-          - type: number
-            maximum: 90.0
-            minimum: -90.0
           type: array
           maxItems: 2
           minItems: 2
           title: Seed
           description: A point on the road.
-        towards:
-          anyOf:
-          - prefixItems:
+          items:
+            anyOf:
             - type: number
               maximum: 180.0
               minimum: -180.0
             - type: number
               maximum: 90.0
               minimum: -90.0
-            type: array
+        towards:
+          anyOf:
+          - type: array
             maxItems: 2
             minItems: 2
             description: '[lon, lat] in WGS 84'
-          - type: 'null'
+            items:
+              anyOf:
+              - type: number
+                maximum: 180.0
+                minimum: -180.0
+              - type: number
+                maximum: 90.0
+                minimum: -90.0
+          - nullable: true
           title: Towards
           description: A point ahead along the road (gives the direction).
         direction_deg:
@@ -3830,7 +3873,7 @@ components:
           - type: number
             maximum: 360.0
             minimum: -360.0
-          - type: 'null'
+          - nullable: true
           title: Direction Deg
           description: Or the direction as an azimuth, degrees clockwise from north.
         max_length:
@@ -3883,7 +3926,7 @@ components:
           anyOf:
           - type: string
             maxLength: 200
-          - type: 'null'
+          - nullable: true
           title: Type
           description: Media type (informative).
       additionalProperties: false
@@ -3908,7 +3951,8 @@ components:
           anyOf:
           - type: integer
           - type: string
-            const: unbounded
+            enum:
+            - unbounded
           title: Maxoccurs
           default: 1
         schema:
@@ -3951,13 +3995,14 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
         action:
           type: string
-          const: join
           title: Action
+          enum:
+          - join
         a:
           type: integer
           maximum: 9007199254740992.0
@@ -4011,23 +4056,23 @@ components:
         rel:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Rel
         type:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Type
         title:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Title
       type: object
       required:
       - href
       title: Link
-      description: A web link (OGC ``link.yaml``).
+      description: A web link (OGC ``link.yaml``); members without a value are left out, not ``null``.
     MoveVertex:
       properties:
         base_version:
@@ -4035,13 +4080,14 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
         action:
           type: string
-          const: move_vertex
           title: Action
+          enum:
+          - move_vertex
         vertex_id:
           type: integer
           maximum: 9007199254740992.0
@@ -4049,18 +4095,19 @@ components:
           title: Vertex Id
           description: an edge_id or vertex_id of the graph
         to:
-          prefixItems:
-          - type: number
-            maximum: 180.0
-            minimum: -180.0
-          - type: number
-            maximum: 90.0
-            minimum: -90.0
           type: array
           maxItems: 2
           minItems: 2
           title: To
           description: '[lon, lat] in WGS 84'
+          items:
+            anyOf:
+            - type: number
+              maximum: 180.0
+              minimum: -180.0
+            - type: number
+              maximum: 90.0
+              minimum: -90.0
       additionalProperties: false
       type: object
       required:
@@ -4088,6 +4135,31 @@ components:
       - schema
       title: OutputDescription
       description: One output of a process (OGC ``outputDescription.yaml``).
+    OutputFormat:
+      properties:
+        mediaType:
+          anyOf:
+          - type: string
+            maxLength: 200
+          - nullable: true
+          title: Mediatype
+        encoding:
+          anyOf:
+          - type: string
+            maxLength: 100
+          - nullable: true
+          title: Encoding
+        schema:
+          anyOf:
+          - type: string
+          - additionalProperties: true
+            type: object
+          - nullable: true
+          title: Schema
+      additionalProperties: false
+      type: object
+      title: OutputFormat
+      description: The format asked of an output (OGC ``format.yaml``); each output has one media type.
     OutputSpec:
       properties:
         transmissionMode:
@@ -4096,9 +4168,15 @@ components:
             enum:
             - value
             - reference
-          - type: 'null'
+          - nullable: true
           title: Transmissionmode
-          description: 'Inline value or a link (default: JSON inline, pictures by link).'
+          description: 'Inline value (a picture as base64) or a link (default: JSON inline, pictures by
+            link).'
+        format:
+          anyOf:
+          - $ref: '#/components/schemas/OutputFormat'
+          - nullable: true
+          description: The output's media type (it has one).
       additionalProperties: false
       type: object
       title: OutputSpec
@@ -4241,7 +4319,7 @@ components:
             type: array
             maxItems: 4
             minItems: 4
-          - type: 'null'
+          - nullable: true
           title: Bbox
           description: west, south, east, north (degrees) of a picture
       type: object
@@ -4266,9 +4344,10 @@ components:
     RoadExtractionInputs:
       properties:
         image:
-          $ref: '#/components/schemas/Href'
           description: The orthophoto (GeoTIFF/COG with a CRS, 1–4 bands).
           x-media-type: image/tiff; application=geotiff
+          allOf:
+          - $ref: '#/components/schemas/Href'
         images:
           items:
             $ref: '#/components/schemas/Href'
@@ -4280,19 +4359,19 @@ components:
         dem:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: 'Digital elevation model: adds the 3-D refinement (HRA).'
           x-media-type: image/tiff; application=geotiff
         dsm:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: Digital surface model (canopy and buildings; needs dem).
           x-media-type: image/tiff; application=geotiff
         reference:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: 'Reference road lines: the report gets the scores.'
           x-media-type: application/geo+json
         resolution:
@@ -4321,7 +4400,7 @@ components:
           - type: number
             maximum: 8.0
             minimum: 2.0
-          - type: 'null'
+          - nullable: true
           title: Second Resolution
           description: Also delineate at this resolution (conservative) and superimpose.
         dem_units:
@@ -4331,7 +4410,7 @@ components:
             - m
             - ft
             - us-ft
-          - type: 'null'
+          - nullable: true
           title: Dem Units
           description: Vertical unit of the DEM and DSM (needs dem); default from their CRS.
       additionalProperties: false
@@ -4359,21 +4438,21 @@ components:
           - type: string
             maxLength: 4096
             minLength: 1
-          - type: 'null'
+          - nullable: true
           title: Dem
         dsm:
           anyOf:
           - type: string
             maxLength: 4096
             minLength: 1
-          - type: 'null'
+          - nullable: true
           title: Dsm
         reference:
           anyOf:
           - type: string
             maxLength: 4096
             minLength: 1
-          - type: 'null'
+          - nullable: true
           title: Reference
         resolution:
           type: number
@@ -4386,7 +4465,7 @@ components:
           - type: number
             maximum: 8.0
             minimum: 2.0
-          - type: 'null'
+          - nullable: true
           title: Second Resolution
         operating_point:
           type: string
@@ -4409,13 +4488,14 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
         action:
           type: string
-          const: split_edge
           title: Action
+          enum:
+          - split_edge
         edge_id:
           type: integer
           maximum: 9007199254740992.0
@@ -4423,18 +4503,19 @@ components:
           title: Edge Id
           description: an edge_id or vertex_id of the graph
         at:
-          prefixItems:
-          - type: number
-            maximum: 180.0
-            minimum: -180.0
-          - type: number
-            maximum: 90.0
-            minimum: -90.0
           type: array
           maxItems: 2
           minItems: 2
           title: At
           description: '[lon, lat] in WGS 84'
+          items:
+            anyOf:
+            - type: number
+              maximum: 180.0
+              minimum: -180.0
+            - type: number
+              maximum: 90.0
+              minimum: -90.0
       additionalProperties: false
       type: object
       required:
@@ -4473,9 +4554,10 @@ components:
           title: Processid
         type:
           type: string
-          const: process
           title: Type
           default: process
+          enum:
+          - process
         status:
           type: string
           enum:
@@ -4488,34 +4570,34 @@ components:
         message:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Message
         created:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Created
         started:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Started
         finished:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Finished
         updated:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Updated
         progress:
           anyOf:
           - type: integer
             maximum: 100.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Progress
         attempts:
           type: integer
@@ -4541,15 +4623,17 @@ components:
     StereoMatchingInputs:
       properties:
         left:
-          $ref: '#/components/schemas/Href'
           description: Left image of the pair (a CRS is not needed).
           x-crs: false
           x-media-type: image/tiff; application=geotiff
+          allOf:
+          - $ref: '#/components/schemas/Href'
         right:
-          $ref: '#/components/schemas/Href'
           description: Right image of the pair.
           x-crs: false
           x-media-type: image/tiff; application=geotiff
+          allOf:
+          - $ref: '#/components/schemas/Href'
         fundamental:
           anyOf:
           - items:
@@ -4557,7 +4641,7 @@ components:
             type: array
             maxItems: 9
             minItems: 9
-          - type: 'null'
+          - nullable: true
           title: Fundamental
           description: Fundamental matrix, row by row (9 numbers; x_rightᵀ F x_left = 0). When absent
             the pair is taken as rectified (conjugates on the same row) and F is estimated from the matches.
@@ -4581,7 +4665,7 @@ components:
             maxLength: 2083
             minLength: 1
             format: uri
-          - type: 'null'
+          - nullable: true
           title: Successuri
           description: Gets the results document.
         inProgressUri:
@@ -4590,7 +4674,7 @@ components:
             maxLength: 2083
             minLength: 1
             format: uri
-          - type: 'null'
+          - nullable: true
           title: Inprogressuri
           description: Gets the status when the job starts.
         failedUri:
@@ -4599,7 +4683,7 @@ components:
             maxLength: 2083
             minLength: 1
             format: uri
-          - type: 'null'
+          - nullable: true
           title: Faileduri
           description: Gets the status when the job fails.
       additionalProperties: false
@@ -4611,29 +4695,30 @@ components:
         image:
           anyOf:
           - $ref: '#/components/schemas/Href'
-          - type: 'null'
+          - nullable: true
           description: The orthophoto (a path under a data root, or an upload).
         job:
           anyOf:
           - type: string
             maxLength: 64
             minLength: 1
-          - type: 'null'
+          - nullable: true
           title: Job
           description: 'A finished road-extraction job: its input image.'
         points:
           items:
-            prefixItems:
-            - type: number
-              maximum: 180.0
-              minimum: -180.0
-            - type: number
-              maximum: 90.0
-              minimum: -90.0
             type: array
             maxItems: 2
             minItems: 2
             description: '[lon, lat] in WGS 84'
+            items:
+              anyOf:
+              - type: number
+                maximum: 180.0
+                minimum: -180.0
+              - type: number
+                maximum: 90.0
+                minimum: -90.0
           type: array
           maxItems: 100
           minItems: 2
@@ -4644,7 +4729,7 @@ components:
           - type: number
             maximum: 100.0
             minimum: 0.1
-          - type: 'null'
+          - nullable: true
           title: Resolution
           description: 'Trace at this ground resolution, metres (default: the image''s).'
       additionalProperties: false
@@ -4660,7 +4745,7 @@ components:
           - type: integer
             maximum: 1000000000.0
             minimum: 0.0
-          - type: 'null'
+          - nullable: true
           title: Base Version
           description: The version this edit was made on; 409 when the graph has moved on since.
       additionalProperties: false
@@ -4731,7 +4816,7 @@ components:
         created:
           anyOf:
           - type: string
-          - type: 'null'
+          - nullable: true
           title: Created
         edges:
           type: integer
@@ -4748,6 +4833,26 @@ components:
       - edges
       title: VersionInfo
       description: One version of a job's graph.
+    LineGeometry:
+      properties:
+        type:
+          type: string
+          title: Type
+          enum:
+          - LineString
+        coordinates:
+          items:
+            items:
+              type: number
+            type: array
+          type: array
+          title: Coordinates
+      type: object
+      required:
+      - type
+      - coordinates
+      title: LineGeometry
+      description: A GeoJSON LineString (lon/lat).
   securitySchemes:
     APIKeyHeader:
       type: apiKey

@@ -59,6 +59,11 @@ class Settings(BaseSettings):
         description="Host names a request may name in its Host header when public_url is not set "
         "(besides loopback names and the address the request came in on); '*' allows any.",
     )
+    cors_origins: Annotated[list[str], NoDecode] = Field(
+        default_factory=lambda: ["*"],
+        description="Origins whose web pages may call the API (CORS; the key goes in X-API-Key, no "
+        "cookies are used); '*' any, an empty list none.",
+    )
     callback_allow_hosts: Annotated[list[str], NoDecode] = Field(
         default_factory=list,
         description="Callback hosts (names, addresses or CIDR networks) allowed although private or "
@@ -81,11 +86,8 @@ class Settings(BaseSettings):
     )
     poll_s: float = Field(0.2, gt=0, le=10, description="How often an idle worker looks for a job.")
     cancel_grace_s: float = Field(10.0, gt=0, description="Time a stopped job gets before its worker exits.")
-    sync_max_pixels: int = Field(
-        4_000_000, ge=0, description="Largest image (declared pixels) run synchronously."
-    )
     sync_timeout_s: float = Field(
-        120.0, gt=0, description="A synchronous request waits this long, then answers 201."
+        600.0, gt=0, description="A synchronous execution waits this long for its job, then answers 201."
     )
     tile_px: int = Field(1024, ge=128, le=8192, multiple_of=8, description="LD tile size of a job.")
     callback_attempts: int = Field(6, ge=1, le=20, description="Deliveries tried per callback.")
@@ -96,7 +98,8 @@ class Settings(BaseSettings):
         description="Finished jobs (their record, files and edits) are removed this long after they ended.",
     )
 
-    @field_validator("data_roots", "api_keys", "allowed_hosts", "callback_allow_hosts", mode="before")
+    @field_validator("data_roots", "api_keys", "allowed_hosts", "cors_origins", "callback_allow_hosts",
+                     mode="before")
     @classmethod
     def _lists(cls, value: Any) -> Any:
         return _split_list(value)

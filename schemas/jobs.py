@@ -11,13 +11,17 @@ JOB_STATUSES: tuple[str, ...] = ("accepted", "running", "successful", "failed", 
 FINISHED: frozenset[str] = frozenset({"successful", "failed", "dismissed"})
 
 
+def _is_none(value: object) -> bool:
+    return value is None
+
+
 class Link(BaseModel):
-    """A web link (OGC ``link.yaml``)."""
+    """A web link (OGC ``link.yaml``); members without a value are left out, not ``null``."""
 
     href: str
-    rel: str | None = None
-    type: str | None = None
-    title: str | None = None
+    rel: str | None = Field(None, exclude_if=_is_none)
+    type: str | None = Field(None, exclude_if=_is_none)
+    title: str | None = Field(None, exclude_if=_is_none)
 
 
 class LandingPage(BaseModel):

@@ -42,9 +42,30 @@ class Href(BaseModel):
     type: str | None = Field(None, max_length=200, description="Media type (informative).")
 
 
+#: The members of an OGC qualified input value, ``{"value": ..., "mediaType": ...}``.
+QUALIFIED_VALUE_KEYS = frozenset({"value", "mediaType", "encoding", "schema"})
+
+
+def unwrap_qualified(value: Any) -> Any:
+    """A literal input given as an OGC qualified value (``{"value": 4}``) as the value itself."""
+    if isinstance(value, dict) and "value" in value and set(value) <= QUALIFIED_VALUE_KEYS:
+        return value["value"]
+    return value
+
+
 class _Inputs(BaseModel):
     # NaN and ±Infinity (which Python's JSON reader accepts) are not numbers a process takes
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _qualified_values(cls, data: Any) -> Any:
+        # OGC API – Processes lets a literal input be a bare value or {"value": ..., "mediaType": ...}
+        if not isinstance(data, dict):
+            return data
+        files = {name for name, field in cls.model_fields.items()
+                 if isinstance(field.json_schema_extra, dict) and "x-media-type" in field.json_schema_extra}
+        return {key: value if key in files else unwrap_qualified(value) for key, value in data.items()}
 
     def hrefs(self) -> list[tuple[str, Href]]:
         """Every file input as ``(name, href)`` (``images[2]`` for list items)."""
@@ -142,14 +163,26 @@ class EvaluationInputs(_Inputs):
     apls_snap: float = Field(4.0, gt=0, le=1000, description="APLS control-point snap distance, metres.")
 
 
-class OutputSpec(BaseModel):
-    """How one output is returned."""
+class OutputFormat(BaseModel):
+    """The format asked of an output (OGC ``format.yaml``); each output has one media type."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
+    mediaType: str | None = Field(None, max_length=200)
+    encoding: str | None = Field(None, max_length=100)
+    schema_: str | dict[str, Any] | None = Field(None, alias="schema")
+
+
+class OutputSpec(BaseModel):
+    """How one output is returned."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
+
     transmissionMode: Literal["value", "reference"] | None = Field(
-        None, description="Inline value or a link (default: JSON inline, pictures by link)."
+        None, description="Inline value (a picture as base64) or a link (default: JSON inline, pictures "
+        "by link)."
     )
+    format: OutputFormat | None = Field(None, description="The output's media type (it has one).")
 
 
 class Subscriber(BaseModel):

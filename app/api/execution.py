@@ -2,10 +2,13 @@
 
 Every input file is resolved and checked *before* the job is created, so a
 bad input is answered with its 4xx and leaves neither a job nor a file. The
-job runs in a worker process, never here: a synchronous request waits for it
-(polling the store) up to ``sync_timeout_s`` and answers 201 with the job's
-Location if it is not done by then; a large input (``sync_max_pixels``) or
-``Prefer: respond-async`` is answered 201 at once.
+job runs in a worker process, never here. ``Prefer: respond-async`` is
+answered 201 at once with the job's Location and ``Preference-Applied:
+respond-async``; without it the execution is synchronous, as OGC API –
+Processes asks of a process that offers both modes
+(/req/core/job-creation-default-execution-mode): the request waits for the
+job (polling the store) and answers with its results, or, for a job still
+running after ``sync_timeout_s``, 201 with its Location.
 """
 
 from __future__ import annotations
@@ -77,6 +80,20 @@ def _check_outputs(process_id: str, body: Execute[Any]) -> None:
         raise BadRequestError(f"unknown output(s) {', '.join(unknown)}; {process_id} has {', '.join(known)}")
     if body.response == "raw" and len(body.outputs or {}) != 1:
         raise BadRequestError("response 'raw' needs exactly one output in 'outputs'")
+    for name, spec in (body.outputs or {}).items():
+        asked = spec.format.mediaType if spec.format is not None else None
+        media_type = known[name]["mediaType"]
+        if asked is not None and not _same_media_type(asked, media_type):
+            raise BadRequestError(f"output {name} is only available as {media_type}, not {asked}")
+
+
+def _same_media_type(asked: str, offered: str) -> bool:
+    """Whether a requested media type names the offered one (the bare type, or it with its parameters)."""
+    def words(text: str) -> list[str]:
+        return [part.strip().lower().replace(" ", "") for part in text.split(";")]
+
+    asked_words, offered_words = words(asked), words(offered)
+    return asked_words[0] == offered_words[0] and set(asked_words[1:]) <= set(offered_words[1:])
 
 
 def check_subscriber(body: Execute[Any], settings: Settings, ports: set[int]) -> None:
@@ -129,8 +146,8 @@ async def execute(
         idempotency_key=idempotency_key,
         request_hash=digest,
     )
-    if wants_async(prefer) or checked.pixels > settings.sync_max_pixels:
-        return accepted(job, base, applied=wants_async(prefer))
+    if wants_async(prefer):
+        return accepted(job, base, applied=True)
     deadline = time.monotonic() + settings.sync_timeout_s
     delay = 0.02
     while job.status in ACTIVE and time.monotonic() < deadline:

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import datetime as dt
 from typing import Annotated, Any
+from urllib.parse import quote
 
 from fastapi import APIRouter, Path, Query, Request, Response
 from fastapi.concurrency import run_in_threadpool
@@ -10,7 +12,7 @@ from fastapi.responses import FileResponse
 
 from delineate.app.api.deps import OwnerDep, SettingsDep, StoreDep, base_url, problems
 from delineate.app.api.execution import finished_response
-from delineate.app.errors import NoSuchJobError, ResultNotReadyError
+from delineate.app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError
 from delineate.app.jobs.documents import job_dir, remove_job_files, status_info
 from delineate.app.jobs.store import Job, JobStore
 from delineate.schemas.jobs import JOB_STATUSES, JobList, JobStatus, StatusInfo
@@ -29,30 +31,73 @@ def owned_job(store: JobStore, job_id: str, owner: str) -> Job:
     return job
 
 
-@router.get("/jobs", summary="The caller's jobs", response_model=JobList, responses=problems(401))
+def _instant(text: str, *, end: bool) -> float | None:
+    """Epoch seconds of an RFC 3339 date-time (a date alone: its first or, for an end, last second)."""
+    if text in ("", ".."):
+        return None
+    try:
+        if len(text) == 10:  # a date
+            day = dt.datetime.fromisoformat(text).replace(tzinfo=dt.UTC)
+            return (day + dt.timedelta(days=1)).timestamp() - 1e-6 if end else day.timestamp()
+        moment = dt.datetime.fromisoformat(text.replace("z", "Z"))
+    except ValueError:
+        raise BadRequestError(f"datetime: {text!r} is not an RFC 3339 date-time, a date or '..'") from None
+    if moment.tzinfo is None:
+        raise BadRequestError(f"datetime: {text!r} has no time zone (add Z or an offset)")
+    return moment.timestamp()
+
+
+def _interval(text: str) -> tuple[float | None, float | None]:
+    """The bounds (epoch seconds) of a ``datetime`` filter: an instant, or ``start/end``."""
+    if "/" not in text:
+        at = _instant(text, end=False)
+        if at is None:
+            raise BadRequestError("datetime: '..' needs a '/' and another end")
+        return (at, _instant(text, end=True)) if len(text) == 10 else (at, at)
+    start_text, _, end_text = text.partition("/")
+    start, end = _instant(start_text, end=False), _instant(end_text, end=True)
+    if start is None and end is None:
+        raise BadRequestError("datetime: an interval needs at least one end that is not '..'")
+    if start is not None and end is not None and start > end:
+        raise BadRequestError(f"datetime: the interval {text!r} ends before it starts")
+    return start, end
+
+
+@router.get("/jobs", summary="The caller's jobs", response_model=JobList, responses=problems(400, 401))
 def list_jobs(
     request: Request,
     store: StoreDep,
     owner: OwnerDep,
     status: Annotated[list[JobStatus], Query(description="only jobs in these states")] = [],  # noqa: B006
     processID: Annotated[list[str], Query(description="only jobs of these processes")] = [],  # noqa: B006
+    type: Annotated[list[str], Query(description="only jobs of these types (all are `process`)")] = [],  # noqa: B006
+    datetime: Annotated[str | None, Query(
+        max_length=100, description="only jobs created at this RFC 3339 instant or in this interval "
+        "(`start/end`, `..` for an open end)")] = None,
+    minDuration: Annotated[int | None, Query(ge=0, le=10**9, description="only jobs that ran at least this "
+                                             "many seconds")] = None,
+    maxDuration: Annotated[int | None, Query(ge=0, le=10**9, description="only jobs that ran at most this "
+                                             "many seconds")] = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 50,
     offset: Annotated[int, Query(ge=0, le=1_000_000_000)] = 0,
 ) -> dict[str, Any]:
-    """A page of the caller's jobs, newest first, with next/prev links."""
+    """A page of the caller's jobs, newest first, with next/prev links (OGC job-list filters)."""
     # dismissed jobs are gone, unless asked for
     shown: list[str] = list(status) or [s for s in JOB_STATUSES if s != "dismissed"]
-    jobs, total = store.list_jobs(owner=owner, status=shown, process=processID, limit=limit, offset=offset)
+    created = _interval(datetime) if datetime is not None else (None, None)
+    jobs: list[Job] = []
+    total = 0
+    if not type or "process" in type:  # every job here is of type "process": another type has none
+        jobs, total = store.list_jobs(owner=owner, status=shown, process=processID, created=created,
+                                      duration_s=(minDuration, maxDuration), limit=limit, offset=offset)
     base = base_url(request)
+    filters = [*(f"status={s}" for s in status), *(f"processID={quote(p)}" for p in processID),
+               *(f"type={quote(t)}" for t in type), *([f"datetime={quote(datetime)}"] if datetime else []),
+               *([f"minDuration={minDuration}"] if minDuration is not None else []),
+               *([f"maxDuration={maxDuration}"] if maxDuration is not None else [])]
 
     def page(at: int) -> str:
-        query = [
-            f"limit={limit}",
-            f"offset={at}",
-            *(f"status={s}" for s in status),
-            *(f"processID={p}" for p in processID),
-        ]
-        return f"{base}/jobs?{'&'.join(query)}"
+        return f"{base}/jobs?{'&'.join([f'limit={limit}', f'offset={at}', *filters])}"
 
     links = [{"href": page(offset), "rel": "self", "type": "application/json"}]
     if offset + limit < total:

@@ -12,12 +12,16 @@ from __future__ import annotations
 
 import re
 from collections.abc import Awaitable, Callable
+from typing import Any
 
 from fastapi import FastAPI, Request, Response
+from fastapi.middleware.cors import CORSMiddleware
 
 from delineate.app.api import capabilities, editing, jobs, processes, products, uploads, v1
-from delineate.app.api.deps import problems, request_base, settings_of
+from delineate.app.api.deps import API_KEY_HEADER, problems, request_base, settings_of
+from delineate.app.api.oas30 import OPENAPI_VERSION, as_openapi_30
 from delineate.app.errors import add_exception_handlers, problem
+from delineate.app.settings import get_settings
 from delineate.app.viewer import add_viewer
 from delineate.core import __version__
 
@@ -51,6 +55,15 @@ def create_app() -> FastAPI:
         responses={**problems(500)},
     )
     add_exception_handlers(app)
+    openapi_31 = app.openapi
+
+    def openapi_30() -> dict[str, Any]:
+        # the conformance class oas30: the definition is OpenAPI 3.0 (FastAPI writes 3.1)
+        if app.openapi_schema is None or app.openapi_schema.get("openapi") != OPENAPI_VERSION:
+            app.openapi_schema = as_openapi_30(openapi_31())
+        return app.openapi_schema
+
+    app.openapi = openapi_30  # type: ignore[method-assign]
 
     @app.middleware("http")
     async def _checked_host(request: Request, call_next: Callable[[Request], Awaitable[Response]]
@@ -72,6 +85,18 @@ def create_app() -> FastAPI:
                 "(curl -d sends a form: add -H 'Content-Type: application/json', or use curl --json)",
             )
         return await call_next(request)
+
+    # outermost: preflights are answered here, and every answer (a problem too) carries the headers
+    origins = get_settings().cors_origins
+    if origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=origins,
+            allow_methods=["GET", "POST", "PUT", "DELETE", "OPTIONS"],
+            allow_headers=["Content-Type", API_KEY_HEADER, "Prefer", "Idempotency-Key"],
+            expose_headers=["Location", "Preference-Applied", "Content-Disposition", "X-Graph-Version"],
+            max_age=600,
+        )
 
     routers = (
         capabilities.router,

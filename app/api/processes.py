@@ -52,23 +52,24 @@ def summary(spec: ProcessSpec, base: str) -> dict[str, Any]:
 
 
 def _file_schema(media_type: str) -> dict[str, Any]:
-    return {
-        "type": "object",
-        "required": ["href"],
-        "properties": {
-            "href": {"type": "string", "description": "a path under a data root, or an upload's href"},
-            "type": {"type": "string", "const": media_type},
-        },
-        "contentMediaType": media_type,
-    }
+    """The schema of a file input's value (OGC: what the value is, not how it is passed).
+
+    A client passes it by reference, ``{"href": ..., "type": ...}``: a path under a data
+    root or an upload's href.
+    """
+    if media_type == GEOJSON:
+        return {"type": "object", "contentMediaType": media_type}
+    return {"type": "string", "contentEncoding": "binary", "contentMediaType": media_type}
 
 
 def _plain(schema: dict[str, Any]) -> dict[str, Any]:
-    """A field schema without pydantic's `null` branch and title."""
+    """A field schema without pydantic's `null` branch, title and a default of null."""
     options = [s for s in schema.get("anyOf", []) if s.get("type") != "null"]
     out = dict(options[0]) if len(options) == 1 else dict(schema)
     out.pop("title", None)
     out.update({key: schema[key] for key in ("default", "description") if key in schema})
+    if out.get("default", 0) is None:
+        del out["default"]
     return out
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import base64
 import json
 import shutil
 from datetime import UTC, datetime
@@ -40,7 +41,8 @@ def remove_upload_files(upload: Upload) -> None:
 def status_info(job: Job, base_url: str) -> dict[str, Any]:
     """The job's ``statusInfo`` document with its links."""
     href = f"{base_url}/jobs/{job.id}"
-    links = [{"href": href, "rel": "self", "type": "application/json", "title": "this status"}]
+    links = [{"href": href, "rel": rel, "type": "application/json", "title": "the job's status"}
+             for rel in ("self", "status", "monitor")]  # status: RFC 8631; monitor: RFC 5989
     if job.status == "successful":
         links.append(
             {
@@ -82,13 +84,22 @@ def wanted_outputs(job: Job) -> list[str]:
 def results_document(
     job: Job, base_url: str, data_dir: str | Path, *, links_only: bool = False
 ) -> dict[str, Any]:
-    """The results: JSON outputs inline (unless asked by reference), the others as links."""
+    """The results: JSON outputs inline (unless asked by reference), the others as links.
+
+    A picture asked with ``transmissionMode: value`` is inline too, as an OGC qualified value:
+    ``{"value": base64 text, "encoding": "base64", "mediaType": ...}``.
+    """
     doc: dict[str, Any] = {}
     for name in wanted_outputs(job):
         entry = (job.results or {})[name]
         media_type = entry["mediaType"]
-        if not links_only and _mode(job, name, media_type) == "value" and media_type in INLINE_BY_DEFAULT:
-            doc[name] = json.loads((job_dir(data_dir, job.id) / entry["file"]).read_text())
+        inline = not links_only and _mode(job, name, media_type) == "value"
+        path = job_dir(data_dir, job.id) / entry["file"]
+        if inline and media_type in INLINE_BY_DEFAULT:
+            doc[name] = json.loads(path.read_text())
+        elif inline:
+            doc[name] = {"value": base64.b64encode(path.read_bytes()).decode("ascii"), "encoding": "base64",
+                         "mediaType": media_type}
         else:
             doc[name] = {
                 "href": f"{base_url}/jobs/{job.id}/results/{name}",

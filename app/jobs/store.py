@@ -312,11 +312,19 @@ class JobStore(GraphVersionStore):
         owner: str | None = None,
         status: Sequence[str] = (),
         process: Sequence[str] = (),
+        created: tuple[float | None, float | None] = (None, None),
+        duration_s: tuple[float | None, float | None] = (None, None),
         limit: int = 100,
         offset: int = 0,
     ) -> tuple[list[Job], int]:
-        """A page of jobs, newest first, and how many match in all."""
-        where, params = ["1 = 1"], []
+        """A page of jobs, newest first, and how many match in all.
+
+        `created` bounds the creation time (epoch seconds, both ends included, None open);
+        `duration_s` the run time in seconds, finished (or now) minus started: a job that
+        has not started has none and is left out when either bound is given.
+        """
+        where: list[str] = ["1 = 1"]
+        params: list[Any] = []
         if owner is not None:
             where.append("owner = ?")
             params.append(owner)
@@ -324,6 +332,14 @@ class JobStore(GraphVersionStore):
             if values:
                 where.append(f"{column} IN ({', '.join('?' * len(values))})")
                 params.extend(values)
+        for op, bound in zip((">=", "<="), created, strict=True):
+            if bound is not None:
+                where.append(f"created {op} ?")
+                params.append(bound)
+        for op, bound in zip((">=", "<="), duration_s, strict=True):
+            if bound is not None:
+                where.append(f"started IS NOT NULL AND COALESCE(finished, ?) - started {op} ?")
+                params.extend([time.time(), bound])
         cond = " AND ".join(where)
         with self._tx() as run:
             total = run(f"SELECT COUNT(*) AS n FROM jobs WHERE {cond}", params)[0]["n"]
