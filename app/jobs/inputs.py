@@ -202,7 +202,10 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
         field_name = label.split("[")[0]
         extra = fields[field_name].json_schema_extra or {}
         assert isinstance(extra, dict)
-        path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
+        try:
+            path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
+        except (BadRequestError, InputRefusedError) as err:
+            raise type(err)(f"{label}: {err}") from err
         if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
             uploads.append(str(path))
         with as_sent(path, href.href, settings.data_roots):
