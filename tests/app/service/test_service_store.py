@@ -132,6 +132,26 @@ def test_list_filters_pages_and_owners(store):
     assert store.list_jobs(process=["evaluation"])[1] == 0
 
 
+def test_list_filters_by_creation_time_and_duration(store):
+    first, _ = new(store, digest="1")
+    time.sleep(0.05)
+    second, _ = new(store, digest="2")
+    by_time = {j.id for j in store.list_jobs(created=(second.created, None))[0]}
+    assert by_time == {second.id}
+    assert {j.id for j in store.list_jobs(created=(None, first.created))[0]} == {first.id}
+    assert store.list_jobs(created=(first.created, second.created))[1] == 2
+    # neither has started: no duration, so a duration bound leaves both out
+    assert store.list_jobs(duration_s=(0, None))[1] == 0
+    claimed = store.claim("w", lease_s=30)
+    assert claimed is not None
+    time.sleep(0.05)
+    store.finish(claimed.id, "w", status="successful", message="done", results={}, callbacks=[])
+    done, n = store.list_jobs(duration_s=(0, 60))
+    assert n == 1 and done[0].id == claimed.id
+    assert store.list_jobs(duration_s=(60, None))[1] == 0
+    assert store.list_jobs(duration_s=(None, 0.01))[1] == 0  # it ran about 0.05 s
+
+
 def test_callbacks_back_off_then_give_up(store):
     job, _ = new(store)
     store.add_callbacks(job.id, [("http://cb/x", {"a": 1})])
