@@ -1216,11 +1216,25 @@ paths:
                   detail:
                     type: string
         '422':
-          description: Validation Error
+          description: Unprocessable input
           content:
-            application/json:
+            application/problem+json:
               schema:
-                $ref: '#/components/schemas/HTTPValidationError'
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
   /jobs/{jobId}:
     get:
       tags:
@@ -3918,10 +3932,11 @@ components:
       properties:
         href:
           type: string
-          maxLength: 4096
+          maxLength: 67108864
           minLength: 1
           title: Href
-          description: A path or file:// URL under a data root, or an upload's href.
+          description: 'A path or file:// URL under a data root, an upload''s href, or the file itself
+            as a data: URL (RFC 2397, base64).'
         type:
           anyOf:
           - type: string

@@ -9,9 +9,11 @@ one of the server's data roots, or the ``href`` an upload returned.
 
 from __future__ import annotations
 
+import base64
+import json
 from typing import Annotated, Any, Generic, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, HttpUrl, model_validator
+from pydantic import BaseModel, ConfigDict, Field, HttpUrl, field_validator, model_validator
 
 from delineate.core.stages import Stage
 
@@ -29,6 +31,14 @@ PNG = "image/png"
 OperatingPoint = Literal["conservative", "balanced", "complete"]
 
 
+#: The members of an OGC qualified input value, ``{"value": ..., "mediaType": ...}``.
+QUALIFIED_VALUE_KEYS = frozenset({"value", "mediaType", "encoding", "schema"})
+#: Longest href that is not a ``data:`` URL (an inline file, see :func:`inline_file`).
+MAX_HREF_CHARS = 4096
+#: Longest ``data:`` URL: an inline file of up to about 48 MiB (base64).
+MAX_DATA_URL_CHARS = 64 * 1024**2
+
+
 class Href(BaseModel):
     """A file by reference (OGC qualified input value ``{"href": ..., "type": ...}``)."""
 
@@ -36,14 +46,38 @@ class Href(BaseModel):
 
     href: str = Field(
         min_length=1,
-        max_length=4096,
-        description="A path or file:// URL under a data root, or an upload's href.",
+        max_length=MAX_DATA_URL_CHARS,
+        description="A path or file:// URL under a data root, an upload's href, or the file itself as a "
+        "data: URL (RFC 2397, base64).",
     )
     type: str | None = Field(None, max_length=200, description="Media type (informative).")
 
+    @field_validator("href")
+    @classmethod
+    def _not_too_long(cls, value: str) -> str:
+        if len(value) > MAX_HREF_CHARS and not value.startswith("data:"):
+            raise ValueError(f"an href has at most {MAX_HREF_CHARS} characters")
+        return value
 
-#: The members of an OGC qualified input value, ``{"value": ..., "mediaType": ...}``.
-QUALIFIED_VALUE_KEYS = frozenset({"value", "mediaType", "encoding", "schema"})
+
+def inline_file(value: Any) -> Any:
+    """A file input given inline, as an href that holds it; anything else unchanged.
+
+    OGC's inline form ``{"value": ..., "mediaType": ..., "encoding": ...}`` becomes a base64
+    ``data:`` URL (a JSON value, GeoJSON, is encoded as its text first).
+    """
+    if not (isinstance(value, dict) and "value" in value and set(value) <= QUALIFIED_VALUE_KEYS):
+        return value
+    data, media_type = value["value"], value.get("mediaType")
+    if not isinstance(media_type, str) or not media_type or any(c in media_type for c in ",\r\n"):
+        raise ValueError("a file given inline needs its mediaType")
+    if isinstance(data, dict | list):
+        text = base64.b64encode(json.dumps(data, allow_nan=False).encode()).decode("ascii")
+    elif isinstance(data, str) and value.get("encoding", "base64") in ("base64", "binary"):
+        text = "".join(data.split())
+    else:
+        raise ValueError("a file given inline is base64 text (encoding base64) or a JSON value")
+    return {"href": f"data:{media_type};base64,{text}", "type": media_type}
 
 
 def unwrap_qualified(value: Any) -> Any:
@@ -63,9 +97,18 @@ class _Inputs(BaseModel):
         # OGC API – Processes lets a literal input be a bare value or {"value": ..., "mediaType": ...}
         if not isinstance(data, dict):
             return data
+        # and a file by reference ({"href": ...}) or inline ({"value": ..., "mediaType": ...})
         files = {name for name, field in cls.model_fields.items()
                  if isinstance(field.json_schema_extra, dict) and "x-media-type" in field.json_schema_extra}
-        return {key: value if key in files else unwrap_qualified(value) for key, value in data.items()}
+
+        def one(key: str, value: Any) -> Any:
+            if key not in files:
+                return unwrap_qualified(value)
+            if isinstance(value, list):
+                return [inline_file(v) for v in value]
+            return inline_file(value)
+
+        return {key: one(key, value) for key, value in data.items()}
 
     def hrefs(self) -> list[tuple[str, Href]]:
         """Every file input as ``(name, href)`` (``images[2]`` for list items)."""

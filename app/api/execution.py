@@ -27,7 +27,7 @@ from fastapi.responses import FileResponse, JSONResponse
 from delineate.app.api.deps import base_url, own_ports
 from delineate.app.errors import BadRequestError, NoSuchJobError, ResultNotReadyError, problem
 from delineate.app.jobs.documents import job_dir, results_document, status_info
-from delineate.app.jobs.inputs import check_inputs
+from delineate.app.jobs.inputs import check_inputs, forget_inline
 from delineate.app.jobs.store import ACTIVE, Job, JobStore
 from delineate.app.jobs.urlguard import CallbackRefused, check_callback_url
 from delineate.app.settings import Settings
@@ -134,18 +134,24 @@ async def execute(
         "base_url": base,
     }
     digest = hashlib.sha256(json.dumps([process_id, doc], sort_keys=True).encode()).hexdigest()
-    job, _ = await run_in_threadpool(
-        store.create,
-        process=process_id,
-        owner=owner,
-        inputs=checked.values,
-        options=options,
-        max_attempts=settings.max_attempts,
-        timeout_s=settings.job_timeout_s,
-        max_queue=settings.max_queue,
-        idempotency_key=idempotency_key,
-        request_hash=digest,
-    )
+    try:
+        job, created = await run_in_threadpool(
+            store.create,
+            process=process_id,
+            owner=owner,
+            inputs=checked.values,
+            options=options,
+            max_attempts=settings.max_attempts,
+            timeout_s=settings.job_timeout_s,
+            max_queue=settings.max_queue,
+            idempotency_key=idempotency_key,
+            request_hash=digest,
+        )
+    except BaseException:
+        await run_in_threadpool(forget_inline, checked, store)
+        raise
+    if not created:  # a replayed request: its job has the files of the first one
+        await run_in_threadpool(forget_inline, checked, store)
     if wants_async(prefer):
         return accepted(job, base, applied=True)
     deadline = time.monotonic() + settings.sync_timeout_s

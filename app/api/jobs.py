@@ -63,7 +63,7 @@ def _interval(text: str) -> tuple[float | None, float | None]:
     return start, end
 
 
-@router.get("/jobs", summary="The caller's jobs", response_model=JobList, responses=problems(400, 401))
+@router.get("/jobs", summary="The caller's jobs", response_model=JobList, responses=problems(400, 401, 422))
 def list_jobs(
     request: Request,
     store: StoreDep,

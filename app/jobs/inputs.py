@@ -6,7 +6,10 @@ An ``href`` is one of
   roots (``DELINEATE_DATA_ROOTS``); relative paths are looked up under each
   root in turn. The path is resolved with every link followed, so ``..`` and
   symbolic links that point out of the roots are refused (403);
-* the ``href`` of an upload of the same API key (``http(s)://…/uploads/ID``).
+* the ``href`` of an upload of the same API key (``http(s)://…/uploads/ID``);
+* the file itself, as a base64 ``data:`` URL (what an OGC inline value,
+  ``{"value": ..., "mediaType": ...}``, becomes in the inputs model): it is
+  kept as an upload of the key (:func:`store_inline`) and checked as one.
 
 Other URLs (remote ``http``, ``ftp``, ``s3``, GDAL's ``/vsi…`` paths) are
 refused (400): the service never fetches anything.
@@ -20,8 +23,13 @@ and hold lines (or polygons, for ``dont_evaluate``).
 
 from __future__ import annotations
 
+import base64
+import binascii
 import os
 import re
+import shutil
+import time
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -30,6 +38,7 @@ from typing import Any
 from urllib.parse import unquote, urlsplit
 
 from delineate.app.errors import BadRequestError, InputRefusedError
+from delineate.app.jobs.store import Upload
 from delineate.core.errors import CoreError, CRSError, InvalidInputError, RasterIOError, ResourceLimitError
 from delineate.schemas.processes import GEOJSON, Href
 
@@ -46,6 +55,8 @@ class CheckedInputs:
     values: dict[str, Any]
     pixels: int
     uploads: tuple[str, ...] = ()
+    #: the uploads made of inline files (:func:`store_inline`)
+    inline: tuple[Upload, ...] = ()
 
 
 def _under(path: Path, roots: list[Path]) -> bool:
@@ -85,8 +96,9 @@ def resolve_href(href: str, *, roots: list[Path], owner: str, store: Any) -> Pat
             raise BadRequestError(f"{text}: file URLs must be local (file:///path)")
         text = unquote(parts.path)
     elif scheme and not (len(scheme) == 1 and os.name == "nt"):
+        shown = text if len(text) <= 100 else text[:60] + "…"
         raise BadRequestError(
-            f"{text}: the URL scheme {scheme!r} is not accepted; give a path under a "
+            f"{shown}: the URL scheme {scheme!r} is not accepted; give a path under a "
             "data root, or an upload's href"
         )
     if text.startswith("/vsi"):
@@ -190,8 +202,62 @@ def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> No
         read_lines(path)
 
 
+#: File suffixes of inline inputs by media type (GDAL and the vector readers go by them).
+_INLINE_SUFFIXES = {"image/tiff": ".tif", "image/png": ".png", "image/jpeg": ".jpg",
+                    "application/geo+json": ".geojson", "application/json": ".geojson"}
+
+
+def store_inline(href: str, *, label: str, settings: Any, owner: str, store: Any) -> Upload:
+    """Keep an inline file (a base64 ``data:`` URL) as an upload of `owner` and return it.
+
+    Raises
+    ------
+    BadRequestError
+        Not a base64 data: URL, or not base64 text (400).
+    ResourceLimitError
+        Larger than ``max_upload_bytes`` once decoded (413).
+    """
+    head, comma, text = href.partition(",")
+    media_type, _, encoding = head.removeprefix("data:").rpartition(";")
+    if not comma or encoding != "base64":
+        raise BadRequestError(f"{label}: an inline file is a base64 data: URL (data:TYPE;base64,...)")
+    if len(text) * 3 // 4 > settings.max_upload_bytes:
+        raise ResourceLimitError(
+            f"{label}: the inline file is above the limit of {settings.max_upload_bytes} bytes")
+    try:
+        data = base64.b64decode(text, validate=True)
+    except (binascii.Error, ValueError):
+        raise BadRequestError(f"{label}: the inline file's value is not base64 text") from None
+    upload_id = uuid.uuid4().hex
+    suffix = _INLINE_SUFFIXES.get(media_type.split(";")[0].strip().lower(), ".bin")
+    path = Path(settings.data_dir) / "uploads" / upload_id / f"{label.replace('[', '-').rstrip(']')}{suffix}"
+    path.parent.mkdir(parents=True)
+    path.write_bytes(data)
+    record = Upload(upload_id, owner, path.name, str(path), len(data), time.time())
+    try:
+        store.add_upload(record)
+    except BaseException:
+        shutil.rmtree(path.parent, ignore_errors=True)
+        raise
+    return record
+
+
 def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> CheckedInputs:
-    """Resolve and check every file input of a process's inputs model."""
+    """Resolve and check every file input of a process's inputs model.
+
+    An inline file (a ``data:`` URL) is kept as an upload of the owner first, and removed
+    again when an input is refused.
+    """
+    inline: list[Upload] = []
+    try:
+        return _check_inputs(inputs, settings=settings, owner=owner, store=store, inline=inline)
+    except BaseException:
+        forget_inline(CheckedInputs({}, 0, inline=tuple(inline)), store)
+        raise
+
+
+def _check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any,
+                  inline: list[Upload]) -> CheckedInputs:
     values = inputs.model_dump(mode="json")
     fields = type(inputs).model_fields
     pixels = 0
@@ -202,13 +268,20 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
         field_name = label.split("[")[0]
         extra = fields[field_name].json_schema_extra or {}
         assert isinstance(extra, dict)
-        try:
-            path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
-        except (BadRequestError, InputRefusedError) as err:
-            raise type(err)(f"{label}: {err}") from err
-        if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
+        sent = href.href
+        if sent.startswith("data:"):
+            record = store_inline(sent, label=label, settings=settings, owner=owner, store=store)
+            inline.append(record)
+            path, sent = Path(record.path), f"the inline {label} ({record.size} bytes)"
             uploads.append(str(path))
-        with as_sent(path, href.href, settings.data_roots):
+        else:
+            try:
+                path = resolve_href(sent, roots=settings.data_roots, owner=owner, store=store)
+            except (BadRequestError, InputRefusedError) as err:
+                raise type(err)(f"{label}: {err}") from err
+            if _UPLOAD_PATH.fullmatch(urlsplit(sent).path or ""):
+                uploads.append(str(path))
+        with as_sent(path, sent, settings.data_roots):
             if extra.get("x-media-type") == GEOJSON:
                 check_vector(path, name=label, max_bytes=settings.max_vector_bytes,
                              polygons=bool(extra.get("x-polygons")))
@@ -224,4 +297,11 @@ def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> Check
         else:
             values[field_name] = str(path)
     check_resolutions(inputs, image_m)
-    return CheckedInputs(values, pixels, tuple(uploads))
+    return CheckedInputs(values, pixels, tuple(uploads), tuple(inline))
+
+
+def forget_inline(checked: CheckedInputs, store: Any) -> None:
+    """Remove the uploads made of a request's inline files (its job was not created)."""
+    for record in checked.inline:
+        store.delete_upload(record.id)
+        shutil.rmtree(Path(record.path).parent, ignore_errors=True)

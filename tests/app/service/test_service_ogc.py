@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import base64
+import json
 from pathlib import Path
 from typing import Any
 
 from conftest import KEYS
-from servicekit import wait_job
+from servicekit import files_under, wait_job
 
 ALPHA = KEYS[0]
 
@@ -221,3 +222,33 @@ def test_the_job_list_filters_by_type_creation_time_and_duration(server, small):
         for bad in ("yesterday", "2026-01-01T00:00:00", "../..", "2026-02-01/2026-01-01"):
             r = c.get("/jobs", params={"datetime": bad})
             assert r.status_code == 400 and r.headers["content-type"] == "application/problem+json", bad
+
+
+def test_file_inputs_given_inline_as_qualified_values(server, small):
+    """A file input's value inline: a JSON object, or base64 text with its mediaType."""
+    reference = json.loads((small / "reference.geojson").read_text())
+    geojson = "application/geo+json"
+    with server.client(ALPHA) as c:
+        as_object = {"derived": {"value": reference, "mediaType": geojson},
+                     "reference": {"href": str(small / "reference.geojson")}}
+        r = c.post("/processes/evaluation/execution", json={"inputs": as_object})
+        assert r.status_code == 200, r.text
+        assert r.json()["report"]["completeness"] == 1.0
+        image = base64.b64encode((small / "image.tif").read_bytes()).decode()
+        as_base64 = {"image": {"value": image, "mediaType": "image/tiff; application=geotiff",
+                               "encoding": "base64"}, "resolution": {"value": 4}}
+        r = c.post("/processes/road-extraction/execution",
+                   json={"inputs": as_base64, "outputs": {"roads": {}}})
+        assert r.status_code == 200, r.text
+        assert {f["geometry"]["type"] for f in r.json()["roads"]["features"]} == {"LineString"}
+        # refused inline files leave nothing behind
+        before = files_under(server.data_dir)
+        for bad, status, words in (
+            ({"value": "not base64!", "mediaType": geojson}, 400, "not base64"),
+            ({"value": {"type": "FeatureCollection", "features": []}, "mediaType": geojson}, 422, "derived"),
+            ({"value": reference}, 422, "mediaType"),
+        ):
+            r = c.post("/processes/evaluation/execution", json={"inputs": {**as_object, "derived": bad}})
+            assert r.status_code == status and words in r.json()["detail"], (bad, r.text)
+            assert "data:" not in r.json()["detail"]
+        assert files_under(server.data_dir) == before
