@@ -66,6 +66,7 @@ __all__ = [
     "inspect_raster",
     "local_utm_crs",
     "read_raster",
+    "rgb_order",
     "stretch_to_unit",
     "target_grid",
     "to_panchromatic",
@@ -693,7 +694,7 @@ def to_panchromatic(raster: Raster) -> Raster:
     if raster.count == 1:
         pan = data[0].copy()
     elif raster.count in (3, 4):
-        order = _rgb_order(names)
+        order = rgb_order(names)
         r, g, b = (data[i] for i in order)
         pan = (_LUMA[0] * r + _LUMA[1] * g + _LUMA[2] * b).astype(np.float32)
     else:
@@ -705,7 +706,8 @@ def to_panchromatic(raster: Raster) -> Raster:
                   overview_level=raster.overview_level, source=raster.source)
 
 
-def _rgb_order(names: Sequence[str]) -> tuple[int, int, int]:
+def rgb_order(names: Sequence[str]) -> tuple[int, int, int]:
+    """0-based indexes of the red, green and blue bands by their colour interpretation, else 0, 1, 2."""
     try:
         return (names.index("red"), names.index("green"), names.index("blue"))
     except ValueError:
@@ -813,9 +815,12 @@ class RasterWriter:
         self._tmp = Path(tmp_name)
         profile: dict[str, Any] = {
             "driver": "GTiff", "width": self.grid.width, "height": self.grid.height,
-            "count": self.count, "dtype": self.dtype.name, "transform": self.grid.transform,
-            "BIGTIFF": "IF_SAFER",
+            "count": self.count, "dtype": self.dtype.name, "BIGTIFF": "IF_SAFER",
         }
+        # a grid in pixel space (no CRS, identity transform) gets no geotransform: GDAL's identity
+        # one has a positive y pixel size, which a GIS draws upside down
+        if self.grid.crs is not None or self.grid.transform != Affine.identity():
+            profile["transform"] = self.grid.transform
         if self.grid.crs is not None:
             profile["crs"] = _to_rasterio_crs(self.grid.crs)
         if self.compress.lower() != "none":

@@ -9,9 +9,11 @@ one of the server's data roots, or the ``href`` an upload returned.
 
 from __future__ import annotations
 
+import base64
+import json
 from typing import Annotated, Any, Generic, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, HttpUrl, model_validator
+from pydantic import BaseModel, ConfigDict, Field, HttpUrl, field_validator, model_validator
 
 from delineate.core.stages import Stage
 
@@ -31,21 +33,84 @@ OperatingPoint = Literal["conservative", "balanced", "complete"]
 Detector = Literal["auto", "learned", "classic"]
 
 
+#: The members of an OGC qualified input value, ``{"value": ..., "mediaType": ...}``.
+QUALIFIED_VALUE_KEYS = frozenset({"value", "mediaType", "encoding", "schema"})
+#: Longest href that is not a ``data:`` URL (an inline file, see :func:`inline_file`).
+MAX_HREF_CHARS = 4096
+#: Longest ``data:`` URL: an inline file of up to about 48 MiB (base64).
+MAX_DATA_URL_CHARS = 64 * 1024**2
+
+
 class Href(BaseModel):
     """A file by reference (OGC qualified input value ``{"href": ..., "type": ...}``)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     href: str = Field(
         min_length=1,
-        max_length=4096,
-        description="A path or file:// URL under a data root, or an upload's href.",
+        max_length=MAX_DATA_URL_CHARS,
+        description="A path or file:// URL under a data root, an upload's href, or the file itself as a "
+        "data: URL (RFC 2397, base64).",
     )
     type: str | None = Field(None, max_length=200, description="Media type (informative).")
 
+    @field_validator("href")
+    @classmethod
+    def _not_too_long(cls, value: str) -> str:
+        if len(value) > MAX_HREF_CHARS and not value.startswith("data:"):
+            raise ValueError(f"an href has at most {MAX_HREF_CHARS} characters")
+        return value
+
+
+def inline_file(value: Any) -> Any:
+    """A file input given inline, as an href that holds it; anything else unchanged.
+
+    OGC's inline form ``{"value": ..., "mediaType": ..., "encoding": ...}`` becomes a base64
+    ``data:`` URL (a JSON value, GeoJSON, is encoded as its text first).
+    """
+    if not (isinstance(value, dict) and "value" in value and set(value) <= QUALIFIED_VALUE_KEYS):
+        return value
+    data, media_type = value["value"], value.get("mediaType")
+    if not isinstance(media_type, str) or not media_type or any(c in media_type for c in ",\r\n"):
+        raise ValueError("a file given inline needs its mediaType")
+    if isinstance(data, dict | list):
+        text = base64.b64encode(json.dumps(data, allow_nan=False).encode()).decode("ascii")
+    elif isinstance(data, str) and value.get("encoding", "base64") in ("base64", "binary"):
+        text = "".join(data.split())
+    else:
+        raise ValueError("a file given inline is base64 text (encoding base64) or a JSON value")
+    return {"href": f"data:{media_type};base64,{text}", "type": media_type}
+
+
+def unwrap_qualified(value: Any) -> Any:
+    """A literal input given as an OGC qualified value (``{"value": 4}``) as the value itself."""
+    if isinstance(value, dict) and "value" in value and set(value) <= QUALIFIED_VALUE_KEYS:
+        return value["value"]
+    return value
+
 
 class _Inputs(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    # NaN and ±Infinity (which Python's JSON reader accepts) are not numbers a process takes
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _qualified_values(cls, data: Any) -> Any:
+        # OGC API – Processes lets a literal input be a bare value or {"value": ..., "mediaType": ...}
+        if not isinstance(data, dict):
+            return data
+        # and a file by reference ({"href": ...}) or inline ({"value": ..., "mediaType": ...})
+        files = {name for name, field in cls.model_fields.items()
+                 if isinstance(field.json_schema_extra, dict) and "x-media-type" in field.json_schema_extra}
+
+        def one(key: str, value: Any) -> Any:
+            if key not in files:
+                return unwrap_qualified(value)
+            if isinstance(value, list):
+                return [inline_file(v) for v in value]
+            return inline_file(value)
+
+        return {key: one(key, value) for key, value in data.items()}
 
     def hrefs(self) -> list[tuple[str, Href]]:
         """Every file input as ``(name, href)`` (``images[2]`` for list items)."""
@@ -154,20 +219,32 @@ class EvaluationInputs(_Inputs):
     apls_snap: float = Field(4.0, gt=0, le=1000, description="APLS control-point snap distance, metres.")
 
 
+class OutputFormat(BaseModel):
+    """The format asked of an output (OGC ``format.yaml``); each output has one media type."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    mediaType: str | None = Field(None, max_length=200)
+    encoding: str | None = Field(None, max_length=100)
+    schema_: str | dict[str, Any] | None = Field(None, alias="schema")
+
+
 class OutputSpec(BaseModel):
     """How one output is returned."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False, populate_by_name=True)
 
     transmissionMode: Literal["value", "reference"] | None = Field(
-        None, description="Inline value or a link (default: JSON inline, pictures by link)."
+        None, description="Inline value (a picture as base64) or a link (default: JSON inline, pictures "
+        "by link)."
     )
+    format: OutputFormat | None = Field(None, description="The output's media type (it has one).")
 
 
 class Subscriber(BaseModel):
     """Completion callbacks (OGC ``subscriber``): POSTed, retried with back-off."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     successUri: HttpUrl | None = Field(None, description="Gets the results document.")
     inProgressUri: HttpUrl | None = Field(None, description="Gets the status when the job starts.")
@@ -180,7 +257,7 @@ I = TypeVar("I", bound=_Inputs)  # noqa: E741
 class Execute(BaseModel, Generic[I]):
     """An execute request (OGC API – Processes Part 1, ``execute.yaml``)."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     inputs: I
     outputs: dict[str, OutputSpec] | None = Field(None, description="Outputs to return (default: all).")
@@ -232,9 +309,17 @@ PROCESSES: dict[str, ProcessSpec] = {
             },
             outputs={
                 "roads": {
-                    "title": "Road graph",
+                    "title": "Roads",
                     "mediaType": GEOJSON,
-                    "description": "RFC 7946 GeoJSON: a LineString per edge, a Point per vertex.",
+                    "description": "The road graph's edges, RFC 7946 GeoJSON: a LineString per edge, list "
+                    "values as comma-separated text (a Shapefile or a CSV takes them). The graph with its "
+                    "vertices in one file: GET /jobs/{jobId}/graph.",
+                },
+                "vertices": {
+                    "title": "Road vertices",
+                    "mediaType": GEOJSON,
+                    "description": "The road graph's vertices (intersections and road ends): a Point each, "
+                    "with vertex_id and degree; the edges' from and to name them.",
                 },
                 "report": {
                     "title": "Report",

@@ -17,7 +17,7 @@ if TYPE_CHECKING:
 class RoadsRequest(BaseModel):
     """``POST /v1/roads``: the road-extraction inputs with files as plain strings."""
 
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     image: str = Field(
         min_length=1, max_length=4096, description="Path under a data root, or an upload href."
@@ -27,6 +27,7 @@ class RoadsRequest(BaseModel):
     dsm: str | None = Field(None, min_length=1, max_length=4096)
     reference: str | None = Field(None, min_length=1, max_length=4096)
     resolution: Resolution | None = None
+    second_resolution: Resolution | None = None
     operating_point: OperatingPoint = "balanced"
     detector: str = Field("auto", min_length=1, max_length=4096,
                           description="auto, learned, classic, or a model file (data root or upload).")
@@ -44,6 +45,7 @@ class RoadsRequest(BaseModel):
             dsm=ref(self.dsm),
             reference=ref(self.reference),
             resolution=self.resolution,
+            second_resolution=self.second_resolution,
             operating_point=self.operating_point,
             detector=self.detector if self.detector in DETECTORS else Href(href=self.detector),
         )

@@ -6,7 +6,10 @@ An ``href`` is one of
   roots (``DELINEATE_DATA_ROOTS``); relative paths are looked up under each
   root in turn. The path is resolved with every link followed, so ``..`` and
   symbolic links that point out of the roots are refused (403);
-* the ``href`` of an upload of the same API key (``http(s)://…/uploads/ID``).
+* the ``href`` of an upload of the same API key (``http(s)://…/uploads/ID``);
+* the file itself, as a base64 ``data:`` URL (what an OGC inline value,
+  ``{"value": ..., "mediaType": ...}``, becomes in the inputs model): it is
+  kept as an upload of the key (:func:`store_inline`) and checked as one.
 
 Other URLs (remote ``http``, ``ftp``, ``s3``, GDAL's ``/vsi…`` paths) are
 refused (400): the service never fetches anything.
@@ -20,15 +23,23 @@ and hold lines (or polygons, for ``dont_evaluate``).
 
 from __future__ import annotations
 
+import base64
+import binascii
 import os
 import re
+import shutil
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 from urllib.parse import unquote, urlsplit
 
 from delineate.app.errors import BadRequestError, InputRefusedError
-from delineate.core.errors import CRSError, InvalidInputError, RasterIOError, ResourceLimitError
+from delineate.app.jobs.store import Upload
+from delineate.core.errors import CoreError, CRSError, InvalidInputError, RasterIOError, ResourceLimitError
 from delineate.schemas.processes import GEOJSON, ONNX, Href
 
 #: GDAL raster drivers an input may use: none of them reads other files or URLs.
@@ -44,6 +55,8 @@ class CheckedInputs:
     values: dict[str, Any]
     pixels: int
     uploads: tuple[str, ...] = ()
+    #: the uploads made of inline files (:func:`store_inline`)
+    inline: tuple[Upload, ...] = ()
 
 
 def _under(path: Path, roots: list[Path]) -> bool:
@@ -83,8 +96,9 @@ def resolve_href(href: str, *, roots: list[Path], owner: str, store: Any) -> Pat
             raise BadRequestError(f"{text}: file URLs must be local (file:///path)")
         text = unquote(parts.path)
     elif scheme and not (len(scheme) == 1 and os.name == "nt"):
+        shown = text if len(text) <= 100 else text[:60] + "…"
         raise BadRequestError(
-            f"{text}: the URL scheme {scheme!r} is not accepted; give a path under a "
+            f"{shown}: the URL scheme {scheme!r} is not accepted; give a path under a "
             "data root, or an upload's href"
         )
     if text.startswith("/vsi"):
@@ -105,8 +119,30 @@ def resolve_href(href: str, *, roots: list[Path], owner: str, store: Any) -> Pat
     raise InvalidInputError(f"{text}: no such file under the data roots")
 
 
+@contextmanager
+def as_sent(path: Path, href: str, roots: list[Path]) -> Iterator[None]:
+    """Re-raise a core error about `path` naming the file as the client did (`href`).
+
+    The server's own folders (where a relative href was found, what a link points to) are
+    not the client's business.
+    """
+    try:
+        yield
+    except CoreError as err:
+        text = str(err).replace(str(path), href)
+        for root in sorted({str(r) for r in roots} | {os.path.realpath(r) for r in roots}, key=len,
+                           reverse=True):
+            text = text.replace(root.rstrip("/") + "/", "")
+        raise type(err)(text) from None
+
+
 def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> int:
     """Open a raster's header and return its declared pixel count (see the module text)."""
+    return raster_header(path, name=name, max_pixels=max_pixels, need_crs=need_crs)[0]
+
+
+def raster_header(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> tuple[int, float | None]:
+    """A raster's declared pixel count and ground resolution in metres, once checked."""
     import rasterio
 
     from delineate.core.raster import inspect_raster
@@ -126,7 +162,35 @@ def check_raster(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> i
     if need_crs and info.grid.crs is None:
         raise CRSError(f"{name}: the raster has no CRS")
     height, width = info.grid.shape
-    return int(height) * int(width)
+    return int(height) * int(width), info.ground_resolution_m
+
+
+def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
+    """Refuse a `resolution` (or `second_resolution`) the job could not read its images at.
+
+    Core reads an image at most ``MAX_UPSAMPLING`` times finer than its pixels; the
+    job would fail on it, so it is refused before the job is made (422). Without a
+    `resolution` the job's default for the detector and the image is checked.
+    """
+    from delineate.core.raster import MAX_UPSAMPLING
+    from delineate.core.roads.job import CLASSIC_LD_RESOLUTION_M, LEARNED_FINEST_IMAGE_M, LEARNED_LD_RESOLUTION_M
+
+    detector = getattr(inputs, "detector", "classic")
+    for field in ("resolution", "second_resolution"):
+        for label, src_m in image_m.items():
+            res = getattr(inputs, field, None)
+            if res is None and field == "resolution" and hasattr(inputs, "resolution"):
+                # the job's default: the classic detector's on coarse images under auto
+                coarse = detector == "classic" or (detector == "auto" and src_m > LEARNED_FINEST_IMAGE_M)
+                res = CLASSIC_LD_RESOLUTION_M if coarse else LEARNED_LD_RESOLUTION_M
+            if res is None:
+                continue
+            if res * MAX_UPSAMPLING < src_m:
+                raise InvalidInputError(
+                    f"{field}: {res:g} m is more than {MAX_UPSAMPLING:g}× finer than the {src_m:g} m "
+                    f"pixels of {label}; the road job needs imagery of at most "
+                    f"{MAX_UPSAMPLING * res:g} m pixels at this resolution"
+                )
 
 
 def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> None:
@@ -155,32 +219,108 @@ def check_model(path: Path, *, name: str) -> None:
         raise InvalidInputError(f"{name}: {str(err).replace(str(path), path.name)}") from err
 
 
+#: File suffixes of inline inputs by media type (GDAL and the vector readers go by them).
+_INLINE_SUFFIXES = {"image/tiff": ".tif", "image/png": ".png", "image/jpeg": ".jpg",
+                    "application/geo+json": ".geojson", "application/json": ".geojson"}
+
+
+def store_inline(href: str, *, label: str, settings: Any, owner: str, store: Any) -> Upload:
+    """Keep an inline file (a base64 ``data:`` URL) as an upload of `owner` and return it.
+
+    Raises
+    ------
+    BadRequestError
+        Not a base64 data: URL, or not base64 text (400).
+    ResourceLimitError
+        Larger than ``max_upload_bytes`` once decoded (413).
+    """
+    head, comma, text = href.partition(",")
+    media_type, _, encoding = head.removeprefix("data:").rpartition(";")
+    if not comma or encoding != "base64":
+        raise BadRequestError(f"{label}: an inline file is a base64 data: URL (data:TYPE;base64,...)")
+    if len(text) * 3 // 4 > settings.max_upload_bytes:
+        raise ResourceLimitError(
+            f"{label}: the inline file is above the limit of {settings.max_upload_bytes} bytes")
+    try:
+        data = base64.b64decode(text, validate=True)
+    except (binascii.Error, ValueError):
+        raise BadRequestError(f"{label}: the inline file's value is not base64 text") from None
+    upload_id = uuid.uuid4().hex
+    suffix = _INLINE_SUFFIXES.get(media_type.split(";")[0].strip().lower(), ".bin")
+    path = Path(settings.data_dir) / "uploads" / upload_id / f"{label.replace('[', '-').rstrip(']')}{suffix}"
+    path.parent.mkdir(parents=True)
+    path.write_bytes(data)
+    record = Upload(upload_id, owner, path.name, str(path), len(data), time.time())
+    try:
+        store.add_upload(record)
+    except BaseException:
+        shutil.rmtree(path.parent, ignore_errors=True)
+        raise
+    return record
+
+
 def check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any) -> CheckedInputs:
-    """Resolve and check every file input of a process's inputs model."""
+    """Resolve and check every file input of a process's inputs model.
+
+    An inline file (a ``data:`` URL) is kept as an upload of the owner first, and removed
+    again when an input is refused.
+    """
+    inline: list[Upload] = []
+    try:
+        return _check_inputs(inputs, settings=settings, owner=owner, store=store, inline=inline)
+    except BaseException:
+        forget_inline(CheckedInputs({}, 0, inline=tuple(inline)), store)
+        raise
+
+
+def _check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any,
+                  inline: list[Upload]) -> CheckedInputs:
     values = inputs.model_dump(mode="json")
     fields = type(inputs).model_fields
     pixels = 0
     uploads = []
+    image_m: dict[str, float] = {}
     for label, href in inputs.hrefs():
         assert isinstance(href, Href)
         field_name = label.split("[")[0]
         extra = fields[field_name].json_schema_extra or {}
         assert isinstance(extra, dict)
-        path = resolve_href(href.href, roots=settings.data_roots, owner=owner, store=store)
-        if _UPLOAD_PATH.fullmatch(urlsplit(href.href).path or ""):
+        sent = href.href
+        if sent.startswith("data:"):
+            record = store_inline(sent, label=label, settings=settings, owner=owner, store=store)
+            inline.append(record)
+            path, sent = Path(record.path), f"the inline {label} ({record.size} bytes)"
             uploads.append(str(path))
-        if extra.get("x-media-type") == ONNX:
-            check_model(path, name=label)
-        elif extra.get("x-media-type") == GEOJSON:
-            check_vector(
-                path, name=label, max_bytes=settings.max_vector_bytes, polygons=bool(extra.get("x-polygons"))
-            )
         else:
-            pixels += check_raster(
-                path, name=label, max_pixels=settings.max_pixels, need_crs=bool(extra.get("x-crs", True))
-            )
+            try:
+                path = resolve_href(sent, roots=settings.data_roots, owner=owner, store=store)
+            except (BadRequestError, InputRefusedError) as err:
+                raise type(err)(f"{label}: {err}") from err
+            if _UPLOAD_PATH.fullmatch(urlsplit(sent).path or ""):
+                uploads.append(str(path))
+        with as_sent(path, sent, settings.data_roots):
+            if extra.get("x-media-type") == ONNX:
+                check_model(path, name=label)
+            elif extra.get("x-media-type") == GEOJSON:
+                check_vector(path, name=label, max_bytes=settings.max_vector_bytes,
+                             polygons=bool(extra.get("x-polygons")))
+            else:
+                n, ground_m = raster_header(
+                    path, name=label, max_pixels=settings.max_pixels, need_crs=bool(extra.get("x-crs", True))
+                )
+                pixels += n
+                if field_name in ("image", "images") and ground_m:
+                    image_m[label] = ground_m
         if "[" in label:
             values[field_name][int(label.split("[")[1].rstrip("]"))] = str(path)
         else:
             values[field_name] = str(path)
-    return CheckedInputs(values, pixels, tuple(uploads))
+    check_resolutions(inputs, image_m)
+    return CheckedInputs(values, pixels, tuple(uploads), tuple(inline))
+
+
+def forget_inline(checked: CheckedInputs, store: Any) -> None:
+    """Remove the uploads made of a request's inline files (its job was not created)."""
+    for record in checked.inline:
+        store.delete_upload(record.id)
+        shutil.rmtree(Path(record.path).parent, ignore_errors=True)

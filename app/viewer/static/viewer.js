@@ -138,18 +138,20 @@
     viewer.ready = false;
     const [products, roads, report] = await Promise.all([
       getJSON(`jobs/${jobId}/products`).then((d) => d.products),
-      getJSON(`jobs/${jobId}/results/roads`),
+      getJSON(`jobs/${jobId}/graph`),  // the topological graph: edges and vertices
       getJSON(`jobs/${jobId}/results/report`).catch(() => null),
     ]);
     clearJob();
     state.current = jobId;
     const layers = {};
     let bounds = null;
-    for (const name of ["image", "mask"]) {
+    // the orthophoto as the user knows it (in colour), the grey band the road job saw, the MASK
+    const pictures = { image: "Orthophoto", panchromatic: "Panchromatic (LD input)", mask: "MASK" };
+    for (const [name, title] of Object.entries(pictures)) {
       if (!products[name]) continue;
       bounds = bounds || bboxBounds(products[name].bbox);
-      const opts = name === "image" ? { opacity: 1 } : { opacity: 0.9 };
-      layers[name === "image" ? "Orthophoto" : "MASK"] = L.imageOverlay(
+      const opts = name === "mask" ? { opacity: 0.9 } : { opacity: 1 };
+      layers[title] = L.imageOverlay(
         await blobURL(`jobs/${jobId}/products/${name}`), bboxBounds(products[name].bbox), opts);
     }
     if (products.segs) layers["Road-segs"] = linesLayer(await getJSON(products.segs.href), "#00a0ff", 2);
@@ -171,7 +173,7 @@
     view.control = L.control.layers(null, layers, { collapsed: false }).addTo(map);
     if (!bounds && layers["Road graph"].getLayers().length) bounds = layers["Road graph"].getBounds();
     if (bounds) map.fitBounds(bounds);
-    viewer.downloads = { geojson: `jobs/${jobId}/results/roads`,
+    viewer.downloads = { geojson: `jobs/${jobId}/graph?f=geojson`,
                       gpkg: products.gpkg ? `jobs/${jobId}/products/gpkg` : null };
     $("download-gpkg").disabled = !products.gpkg;
     $("job-title").textContent = jobId.slice(0, 8);
