@@ -279,6 +279,12 @@ PROCESSES: dict[str, ProcessSpec] = {
             stages={Stage.EVALUATION: (2, 90), Stage.WRITING: (90, 100)},
             outputs={
                 "report": {"title": "Report", "mediaType": JSON, "description": "The evaluation report."},
+                "pieces": {
+                    "title": "TP/FP/FN pieces",
+                    "mediaType": GEOJSON,
+                    "description": "The matched and unmatched pieces: lines with class (TP, FP, FN), side and "
+                    "length_m.",
+                },
                 "overlay": {
                     "title": "Overlay picture",
                     "mediaType": PNG,

@@ -101,8 +101,13 @@ def run_evaluation(inputs: dict[str, Any], ctx: JobContext) -> dict[str, str]:
     files = {"report": "report.json"}
     if report.match is not None:
         from delineate.core.evaluation.overlay import overlay_png, render_overlay
+        from delineate.core.vector import write_geojson
 
-        png = overlay_png(render_overlay(report.match.pieces(), crs=report.inputs.metric_crs, report=report))
+        pieces = report.match.pieces()
+        assert report.inputs.metric_crs is not None
+        write_geojson(ctx.outdir / "pieces.geojson", pieces.features(), crs=report.inputs.metric_crs)
+        files["pieces"] = "pieces.geojson"
+        png = overlay_png(render_overlay(pieces, crs=report.inputs.metric_crs, report=report))
         atomic_write_bytes(ctx.outdir / "overlay.png", png)
         files["overlay"] = "overlay.png"
     ctx.progress(Stage.WRITING, 1, 1)
