@@ -1,0 +1,8 @@
+"""Delineate's QGIS plugin: a Processing provider whose algorithms run on a Delineate server or locally."""
+
+
+def classFactory(iface):  # noqa: N802 (QGIS's name)
+    """The plugin instance QGIS asks for."""
+    from .plugin import DelineatePlugin
+
+    return DelineatePlugin(iface)
