@@ -5,6 +5,8 @@
 #   make bench  run every benchmark (one at a time) into bench/results/NAME.json, then
 #               make benchmarks-doc; `make bench-ld` (any NAME of BENCHES) runs one, ARGS="..."
 #               passes it options
+#   make qgis-plugin  build/delineate_qgis-VERSION.zip, the QGIS plugin for "Install from ZIP"
+#   make qgis-styles  rewrite the plugin's QML styles with QGIS's own Python (qgis_plugin/make_styles.py)
 #   make benchmarks-doc  write docs/benchmarks.md and the README's accuracy table from
 #               bench/results/*.json (bench/report.py)
 
@@ -14,7 +16,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 OUT    ?= out
 
-.PHONY: demo test system lint typecheck pytest openapi bench benchmarks-doc clean venv
+.PHONY: demo test system lint typecheck pytest openapi bench benchmarks-doc clean venv qgis-plugin qgis-styles
 
 # bench/results/NAME.json comes from bench/NAME.py; accuracy_heldout is bench/accuracy.py on the
 # ten rural scenes the rules were never tuned on. Each is written to a temporary file and moved
@@ -65,6 +67,12 @@ bench-accuracy_heldout: $(STAMP)
 
 bench-%: $(STAMP)
 	@PYTHON=$(BIN)/python bash scripts/bench.sh $* $* $(ARGS)
+
+qgis-plugin:
+	$(PYTHON) qgis_plugin/package.py build
+
+qgis-styles:
+	QT_QPA_PLATFORM=offscreen /usr/bin/python3 qgis_plugin/make_styles.py
 
 benchmarks-doc: $(STAMP)
 	$(BIN)/python bench/report.py

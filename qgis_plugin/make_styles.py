@@ -31,45 +31,73 @@ CONFIDENCE_COLOUR = (
 DUBIOUS_DASHED = "CASE WHEN \"dubious\" THEN 'dash' ELSE 'solid' END"
 DEGREE_COLOURS = {1: "#ff8c00", 2: "#a0a0a0", 3: "#0050c8"}
 CROSSING = "#a000a0"
-CLASS_COLOURS = {"tp": ("#00aa00", "TP: derived, matched"), "fp": ("#e10000", "FP: derived, not in reference"),
-                 "fn": ("#0046e1", "FN: reference, missed")}
+CLASS_COLOURS = {
+    "tp": ("#00aa00", "TP: derived, matched"),
+    "fp": ("#e10000", "FP: derived, not in reference"),
+    "fn": ("#0046e1", "FN: reference, missed"),
+}
 
 
 def edges() -> QgsVectorLayer:
-    layer = QgsVectorLayer("LineString?crs=EPSG:4326&field=confidence:double&field=dubious:boolean", "edges",
-                           "memory")
+    """Edges: stroke colour by confidence (red → yellow → green), dubious ones dashed."""
+    layer = QgsVectorLayer(
+        "LineString?crs=EPSG:4326&field=confidence:double&field=dubious:boolean", "edges", "memory"
+    )
     symbol = QgsLineSymbol.createSimple({"line_width": "0.8", "capstyle": "round"})
     sl = symbol.symbolLayer(0)
-    sl.setDataDefinedProperty(QgsSymbolLayer.PropertyStrokeColor, QgsProperty.fromExpression(CONFIDENCE_COLOUR))
+    sl.setDataDefinedProperty(
+        QgsSymbolLayer.PropertyStrokeColor, QgsProperty.fromExpression(CONFIDENCE_COLOUR)
+    )
     sl.setDataDefinedProperty(QgsSymbolLayer.PropertyStrokeStyle, QgsProperty.fromExpression(DUBIOUS_DASHED))
     layer.setRenderer(QgsSingleSymbolRenderer(symbol))
     return layer
 
 
 def vertices() -> QgsVectorLayer:
+    """Vertices by degree: dead end, 2, T-junction, crossing."""
     layer = QgsVectorLayer("Point?crs=EPSG:4326&field=degree:integer", "vertices", "memory")
     categories = []
     for degree, colour in DEGREE_COLOURS.items():
-        symbol = QgsMarkerSymbol.createSimple({"name": "circle", "color": colour, "size": "2",
-                                              "outline_color": "#333333", "outline_width": "0.2"})
+        symbol = QgsMarkerSymbol.createSimple(
+            {
+                "name": "circle",
+                "color": colour,
+                "size": "2",
+                "outline_color": "#333333",
+                "outline_width": "0.2",
+            }
+        )
         label = {1: "dead end", 2: "degree 2", 3: "T-junction"}[degree]
         categories.append(QgsRendererCategory(degree, symbol, label))
-    other = QgsMarkerSymbol.createSimple({"name": "circle", "color": CROSSING, "size": "2.4",
-                                         "outline_color": "#333333", "outline_width": "0.2"})
+    other = QgsMarkerSymbol.createSimple(
+        {
+            "name": "circle",
+            "color": CROSSING,
+            "size": "2.4",
+            "outline_color": "#333333",
+            "outline_width": "0.2",
+        }
+    )
     categories.append(QgsRendererCategory(None, other, "crossing (4 and more)"))
     layer.setRenderer(QgsCategorizedSymbolRenderer("degree", categories))
     return layer
 
 
 def pieces() -> QgsVectorLayer:
+    """Evaluation pieces by class: TP green, FP red, FN blue."""
     layer = QgsVectorLayer("LineString?crs=EPSG:4326&field=class:string", "pieces", "memory")
-    categories = [QgsRendererCategory(cls, QgsLineSymbol.createSimple({"line_color": colour, "line_width": "0.8"}),
-                                      label) for cls, (colour, label) in CLASS_COLOURS.items()]
+    categories = [
+        QgsRendererCategory(
+            cls, QgsLineSymbol.createSimple({"line_color": colour, "line_width": "0.8"}), label
+        )
+        for cls, (colour, label) in CLASS_COLOURS.items()
+    ]
     layer.setRenderer(QgsCategorizedSymbolRenderer("class", categories))
     return layer
 
 
 def main(outdir: str) -> None:
+    """Write edges.qml, vertices.qml and pieces.qml into `outdir`."""
     app = QgsApplication([], False)
     app.initQgis()
     for name, make in (("edges", edges), ("vertices", vertices), ("pieces", pieces)):
@@ -80,4 +108,8 @@ def main(outdir: str) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "delineate_qgis", "styles"))
+    main(
+        sys.argv[1]
+        if len(sys.argv) > 1
+        else os.path.join(os.path.dirname(__file__), "delineate_qgis", "styles")
+    )

@@ -4,7 +4,8 @@
 #   scripts/system-packages.sh --check  only say what is missing (exit 1 if anything is)
 # Chromium and its WebDriver drive the viewer tests; PostgreSQL is the second job store the
 # store tests run against (they start a throwaway server of their own on loopback); make and
-# Python's venv build the project's .venv. `make test` and .ci/run both call this script.
+# Python's venv build the project's .venv; QGIS (qgis_process) and its Python bindings run the
+# QGIS plugin's headless tests (tests/qgis_plugin/). `make test` and .ci/run both call this script.
 set -euo pipefail
 
 python=${PYTHON:-$(command -v python3.11 2>/dev/null || command -v python3 2>/dev/null || true)}
@@ -26,6 +27,8 @@ fi
 has_postgres || need+=(postgresql)
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
+command -v qgis_process >/dev/null 2>&1 || need+=(qgis)
+/usr/bin/python3 -c 'import qgis.core' >/dev/null 2>&1 || need+=(python3-qgis)
 
 [ ${#need[@]} -eq 0 ] && exit 0
 if [ "${1:-}" = "--check" ]; then

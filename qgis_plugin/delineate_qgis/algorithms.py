@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any
+from typing import Any, ClassVar
 
 from qgis.core import (
     Qgis,
@@ -38,7 +38,6 @@ from qgis.core import (
     QgsProcessingParameterNumber,
     QgsProcessingParameterRasterLayer,
     QgsProcessingParameterString,
-
     QgsSettings,
     QgsVectorFileWriter,
     QgsWkbTypes,
@@ -70,7 +69,7 @@ class StyleLayer(QgsProcessingLayerPostProcessorInterface):
         super().__init__()
         self.qml = qml
 
-    def postProcessLayer(self, layer: Any, context: Any, feedback: Any) -> None:  # noqa: N802
+    def postProcessLayer(self, layer: Any, context: Any, feedback: Any) -> None:
         """Load the style onto the layer just loaded."""
         message, ok = layer.loadNamedStyle(self.qml)
         if not ok and feedback is not None:
@@ -98,8 +97,14 @@ class Backend:
     def describe(self, process: str) -> dict[str, Any]:
         return self.client.describe(process) if self.client is not None else local.describe(process)
 
-    def run(self, process: str, inputs: dict[str, Any], files: dict[str, str], outputs: tuple[str, ...],
-            feedback: Any) -> dict[str, bytes]:
+    def run(
+        self,
+        process: str,
+        inputs: dict[str, Any],
+        files: dict[str, str],
+        outputs: tuple[str, ...],
+        feedback: Any,
+    ) -> dict[str, bytes]:
         if self.client is not None:
             return self.client.run(process, inputs, files, outputs, feedback)
         return local.run(process, inputs, files, outputs, feedback)
@@ -111,11 +116,15 @@ class Backend:
         if resolution is not None:
             body["resolution"] = resolution
         try:
-            return dict(self.client.json("POST", "/v1/trace", {**body, "image": {"href": os.path.abspath(image)}}))
+            return dict(
+                self.client.json("POST", "/v1/trace", {**body, "image": {"href": os.path.abspath(image)}})
+            )
         except DelineateError as err:
             if " 403 " not in f" {err} ":
                 raise
-            return dict(self.client.json("POST", "/v1/trace", {**body, "image": {"href": self.client.upload(image)}}))
+            return dict(
+                self.client.json("POST", "/v1/trace", {**body, "image": {"href": self.client.upload(image)}})
+            )
 
 
 class DelineateAlgorithm(QgsProcessingAlgorithm):
@@ -127,16 +136,16 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
     _title = ""
     _help = ""
 
-    def createInstance(self) -> DelineateAlgorithm:  # noqa: N802
+    def createInstance(self) -> DelineateAlgorithm:
         return type(self)()
 
     def name(self) -> str:
         return self._name
 
-    def displayName(self) -> str:  # noqa: N802
+    def displayName(self) -> str:
         return tr(self._title)
 
-    def shortHelpString(self) -> str:  # noqa: N802
+    def shortHelpString(self) -> str:
         return tr(self._help) + tr(
             "<p>Runs on the Delineate server given (its API key from the authentication configuration: the "
             "key as the password of a Basic configuration); with no server, here, when the delineate package "
@@ -145,24 +154,35 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
 
     def add_server_parameters(self) -> None:
         default = QgsSettings().value(SETTINGS_SERVER, os.environ.get("DELINEATE_SERVER", "")) or ""
-        self.addParameter(QgsProcessingParameterString(
-            self.SERVER, tr("Delineate server URL (empty: run here)"), defaultValue=str(default), optional=True))
-        self.addParameter(QgsProcessingParameterAuthConfig(
-            self.AUTHCFG, tr("API key (authentication configuration)"), optional=True))
+        self.addParameter(
+            QgsProcessingParameterString(
+                self.SERVER,
+                tr("Delineate server URL (empty: run here)"),
+                defaultValue=str(default),
+                optional=True,
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterAuthConfig(
+                self.AUTHCFG, tr("API key (authentication configuration)"), optional=True
+            )
+        )
 
     def backend(self, parameters: dict[str, Any], context: QgsProcessingContext) -> Backend:
         server = (self.parameterAsString(parameters, self.SERVER, context) or "").strip()
         if not server:
             if not local.available():
                 raise DelineateError(
-                    "no Delineate server URL given, and the delineate package is not importable in QGIS's Python"
+                    "no Delineate server URL given, and the delineate package is not importable in "
+                    "QGIS's Python"
                 )
             return Backend(None)
         key = api_key_from_authcfg(self.parameterAsString(parameters, self.AUTHCFG, context) or "")
         return Backend(Client(server, key))
 
-    def processAlgorithm(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
-                         ) -> dict[str, Any]:  # noqa: N802
+    def processAlgorithm(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         try:
             return self.work(parameters, context, feedback)
         except DelineateError as err:
@@ -177,9 +197,12 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
             QgsMessageLog.logMessage(traceback.format_exc(), LOG_TAG, Qgis.Critical)
             raise QgsProcessingException(
                 f"{self.displayName()} failed: {type(err).__name__}: {' '.join(str(err).split())} "
-                f"(details in the {LOG_TAG} log)") from None
+                f"(details in the {LOG_TAG} log)"
+            ) from None
 
-    def work(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any) -> dict[str, Any]:
+    def work(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         raise NotImplementedError
 
     # ------------------------------------------------------------------ inputs and outputs
@@ -190,7 +213,9 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
             return None
         path = layer.source().split("|")[0]
         if not os.path.isfile(path):
-            raise DelineateError(f"{name}: the raster layer {layer.name()!r} is not a file ({layer.source()})")
+            raise DelineateError(
+                f"{name}: the raster layer {layer.name()!r} is not a file ({layer.source()})"
+            )
         return path
 
     def vector_file(self, parameters: dict[str, Any], name: str, context: QgsProcessingContext) -> str | None:
@@ -204,8 +229,9 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
         options = QgsVectorFileWriter.SaveVectorOptions()
         options.driverName = "GeoJSON"
         options.fileEncoding = "UTF-8"
-        writer = QgsVectorFileWriter.create(path, source.fields(), source.wkbType(), WGS84,
-                                            context.transformContext(), options)
+        writer = QgsVectorFileWriter.create(
+            path, source.fields(), source.wkbType(), WGS84, context.transformContext(), options
+        )
         if writer.hasError():
             raise DelineateError(f"{name}: cannot write {path}: {writer.errorMessage()}")
         transform = QgsCoordinateTransform(source.sourceCrs(), WGS84, context.transformContext())
@@ -219,8 +245,16 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
         del writer
         return path
 
-    def sink(self, parameters: dict[str, Any], name: str, context: QgsProcessingContext, fields: QgsFields,
-             wkb_type: int, crs: QgsCoordinateReferenceSystem, features: list[QgsFeature]) -> str:
+    def sink(
+        self,
+        parameters: dict[str, Any],
+        name: str,
+        context: QgsProcessingContext,
+        fields: QgsFields,
+        wkb_type: int,
+        crs: QgsCoordinateReferenceSystem,
+        features: list[QgsFeature],
+    ) -> str:
         sink, dest_id = self.parameterAsSink(parameters, name, context, fields, wkb_type, crs)
         if sink is None:
             raise DelineateError(f"{name}: cannot create the output layer")
@@ -254,34 +288,66 @@ class ExtractRoads(DelineateAlgorithm):
     RESOLUTION, OPERATING_POINT, DETECTOR = "RESOLUTION", "OPERATING_POINT", "DETECTOR"
     EDGES, VERTICES, REPORT = "EDGES", "VERTICES", "REPORT"
     _name, _title = "extractroads", "Extract roads"
-    _help = ("<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
-             "the road graph GeoJSON: confidence, dubious, flags, width, ...) and vertices (with their degree). "
-             "A DEM (and DSM) adds the 3-D refinement. Progress follows the job's; cancelling dismisses it.</p>")
+    _help = (
+        "<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
+        "the road graph GeoJSON: confidence, dubious, flags, width, ...) and vertices (with their degree). "
+        "A DEM (and DSM) adds the 3-D refinement. Progress follows the job's; cancelling dismisses it.</p>"
+    )
 
-    def initAlgorithm(self, config: Any = None) -> None:  # noqa: N802
+    def initAlgorithm(self, config: Any = None) -> None:
         self.addParameter(QgsProcessingParameterRasterLayer(self.INPUT, tr("Orthophoto")))
-        self.addParameter(QgsProcessingParameterRasterLayer(self.DEM, tr("DEM (3-D refinement)"), optional=True))
-        self.addParameter(QgsProcessingParameterRasterLayer(self.DSM, tr("DSM (needs the DEM)"), optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
-            self.RESOLUTION, tr("Line-finding resolution (m per pixel)"), QgsProcessingParameterNumber.Double,
-            defaultValue=4.0, minValue=2.0, maxValue=8.0))
-        self.addParameter(QgsProcessingParameterEnum(
-            self.OPERATING_POINT, tr("Operating point"), options=list(OPERATING_POINTS), defaultValue=1))
-        self.addParameter(QgsProcessingParameterString(
-            self.DETECTOR, tr("Detector (as the server's road-extraction declares it; empty: its default)"),
-            optional=True))
+        self.addParameter(
+            QgsProcessingParameterRasterLayer(self.DEM, tr("DEM (3-D refinement)"), optional=True)
+        )
+        self.addParameter(
+            QgsProcessingParameterRasterLayer(self.DSM, tr("DSM (needs the DEM)"), optional=True)
+        )
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.RESOLUTION,
+                tr("Line-finding resolution (m per pixel)"),
+                QgsProcessingParameterNumber.Double,
+                defaultValue=4.0,
+                minValue=2.0,
+                maxValue=8.0,
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterEnum(
+                self.OPERATING_POINT, tr("Operating point"), options=list(OPERATING_POINTS), defaultValue=1
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterString(
+                self.DETECTOR,
+                tr("Detector (as the server's road-extraction declares it; empty: its default)"),
+                optional=True,
+            )
+        )
         self.add_server_parameters()
-        self.addParameter(QgsProcessingParameterFeatureSink(
-            self.EDGES, tr("Road edges"), QgsProcessing.TypeVectorLine))
-        self.addParameter(QgsProcessingParameterFeatureSink(
-            self.VERTICES, tr("Road vertices"), QgsProcessing.TypeVectorPoint))
-        self.addParameter(QgsProcessingParameterFileDestination(
-            self.REPORT, tr("Report (JSON)"), fileFilter="JSON (*.json)", optional=True,
-            createByDefault=False))
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(self.EDGES, tr("Road edges"), QgsProcessing.TypeVectorLine)
+        )
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(
+                self.VERTICES, tr("Road vertices"), QgsProcessing.TypeVectorPoint
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterFileDestination(
+                self.REPORT,
+                tr("Report (JSON)"),
+                fileFilter="JSON (*.json)",
+                optional=True,
+                createByDefault=False,
+            )
+        )
         self.addOutput(QgsProcessingOutputNumber("EDGE_COUNT", tr("Edges")))
         self.addOutput(QgsProcessingOutputNumber("VERTEX_COUNT", tr("Vertices")))
 
-    def work(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any) -> dict[str, Any]:
+    def work(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         backend = self.backend(parameters, context)
         files = {"image": self.raster_file(parameters, self.INPUT, context)}
         for key, name in ((self.DEM, "dem"), (self.DSM, "dsm")):
@@ -290,21 +356,25 @@ class ExtractRoads(DelineateAlgorithm):
                 files[name] = path
         inputs: dict[str, Any] = {
             "resolution": self.parameterAsDouble(parameters, self.RESOLUTION, context),
-            "operating_point": OPERATING_POINTS[self.parameterAsEnum(parameters, self.OPERATING_POINT, context)],
+            "operating_point": OPERATING_POINTS[
+                self.parameterAsEnum(parameters, self.OPERATING_POINT, context)
+            ],
         }
         detector = (self.parameterAsString(parameters, self.DETECTOR, context) or "").strip()
         if detector:
             declared = backend.describe("road-extraction").get("inputs", {})
             if "detector" not in declared:
                 raise DelineateError(
-                    f"the road extraction of {backend.where()} has no detector input: leave the detector empty"
+                    f"the road extraction of {backend.where()} has no detector input: "
+                    "leave the detector empty"
                 )
             allowed = (declared["detector"].get("schema") or {}).get("enum")
             if allowed and detector not in allowed:
                 raise DelineateError(f"detector {detector!r} is not one of {', '.join(map(str, allowed))}")
             inputs["detector"] = detector
-        got = backend.run("road-extraction", inputs, {k: v for k, v in files.items() if v}, ("roads", "report"),
-                          feedback)
+        got = backend.run(
+            "road-extraction", inputs, {k: v for k, v in files.items() if v}, ("roads", "report"), feedback
+        )
         if "roads" not in got:
             raise DelineateError("the road job has no road graph")
         doc = _geojson(got["roads"], "road graph")
@@ -317,14 +387,32 @@ class ExtractRoads(DelineateAlgorithm):
         if feedback.isCanceled():
             raise DelineateError("cancelled")
         # everything has arrived: only now are the layers made
-        out_edges = self.sink(parameters, self.EDGES, context, edge_fields,
-                              layers.wkb_type_of(edges, QgsWkbTypes.LineString), WGS84, edge_features)
-        out_vertices = self.sink(parameters, self.VERTICES, context, vertex_fields,
-                                 layers.wkb_type_of(vertices, QgsWkbTypes.Point), WGS84, vertex_features)
+        out_edges = self.sink(
+            parameters,
+            self.EDGES,
+            context,
+            edge_fields,
+            layers.wkb_type_of(edges, QgsWkbTypes.LineString),
+            WGS84,
+            edge_features,
+        )
+        out_vertices = self.sink(
+            parameters,
+            self.VERTICES,
+            context,
+            vertex_fields,
+            layers.wkb_type_of(vertices, QgsWkbTypes.Point),
+            WGS84,
+            vertex_features,
+        )
         style_output(context, out_edges, "edges.qml")
         style_output(context, out_vertices, "vertices.qml")
-        results: dict[str, Any] = {self.EDGES: out_edges, self.VERTICES: out_vertices,
-                                   "EDGE_COUNT": len(edges), "VERTEX_COUNT": len(vertices)}
+        results: dict[str, Any] = {
+            self.EDGES: out_edges,
+            self.VERTICES: out_vertices,
+            "EDGE_COUNT": len(edges),
+            "VERTEX_COUNT": len(vertices),
+        }
         report_path = self.parameterAsFileOutput(parameters, self.REPORT, context)
         if report_path and "report" in got:
             with open(report_path, "wb") as fh:
@@ -339,7 +427,7 @@ class EvaluateRoads(DelineateAlgorithm):
 
     DERIVED, REFERENCE, DONT_EVALUATE = "DERIVED", "REFERENCE", "DONT_EVALUATE"
     TOLERANCE, APLS_SNAP, PIECES, REPORT = "TOLERANCE", "APLS_SNAP", "PIECES", "REPORT"
-    FIGURES = {
+    FIGURES: ClassVar[dict[str, tuple[str, tuple[str, ...]]]] = {
         "COMPLETENESS": ("Completeness", ("completeness",)),
         "CORRECTNESS": ("Correctness", ("correctness",)),
         "QUALITY": ("Quality", ("quality",)),
@@ -349,48 +437,92 @@ class EvaluateRoads(DelineateAlgorithm):
         "OFFSET_RMS_M": ("Centre-line offset RMS (m)", ("centerline_offset_m", "rms")),
     }
     _name, _title = "evaluateroads", "Evaluate roads"
-    _help = ("<p>Scores derived road lines against reference ones by the buffer method (completeness, "
-             "correctness, quality), APLS, junctions and centre-line offset; the matched (TP), false (FP) and "
-             "missed (FN) pieces as a layer. Polygons of a don't-evaluate layer are left out on both sides.</p>")
+    _help = (
+        "<p>Scores derived road lines against reference ones by the buffer method (completeness, "
+        "correctness, quality), APLS, junctions and centre-line offset; the matched (TP), false (FP) and "
+        "missed (FN) pieces as a layer. Polygons of a don't-evaluate layer are left out on both sides.</p>"
+    )
 
-    def initAlgorithm(self, config: Any = None) -> None:  # noqa: N802
+    def initAlgorithm(self, config: Any = None) -> None:
         line = [QgsProcessing.TypeVectorLine]
         self.addParameter(QgsProcessingParameterFeatureSource(self.DERIVED, tr("Derived roads"), line))
         self.addParameter(QgsProcessingParameterFeatureSource(self.REFERENCE, tr("Reference roads"), line))
-        self.addParameter(QgsProcessingParameterFeatureSource(
-            self.DONT_EVALUATE, tr("Don't-evaluate regions"), [QgsProcessing.TypeVectorPolygon], optional=True))
-        self.addParameter(QgsProcessingParameterNumber(
-            self.TOLERANCE, tr("Tolerance (m)"), QgsProcessingParameterNumber.Double, defaultValue=8.0,
-            minValue=0.001, maxValue=1000.0))
-        self.addParameter(QgsProcessingParameterNumber(
-            self.APLS_SNAP, tr("APLS snap distance (m)"), QgsProcessingParameterNumber.Double, defaultValue=4.0,
-            minValue=0.001, maxValue=1000.0))
+        self.addParameter(
+            QgsProcessingParameterFeatureSource(
+                self.DONT_EVALUATE,
+                tr("Don't-evaluate regions"),
+                [QgsProcessing.TypeVectorPolygon],
+                optional=True,
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.TOLERANCE,
+                tr("Tolerance (m)"),
+                QgsProcessingParameterNumber.Double,
+                defaultValue=8.0,
+                minValue=0.001,
+                maxValue=1000.0,
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.APLS_SNAP,
+                tr("APLS snap distance (m)"),
+                QgsProcessingParameterNumber.Double,
+                defaultValue=4.0,
+                minValue=0.001,
+                maxValue=1000.0,
+            )
+        )
         self.add_server_parameters()
-        self.addParameter(QgsProcessingParameterFeatureSink(
-            self.PIECES, tr("TP/FP/FN pieces"), QgsProcessing.TypeVectorLine))
-        self.addParameter(QgsProcessingParameterFileDestination(
-            self.REPORT, tr("Report (JSON)"), fileFilter="JSON (*.json)", optional=True,
-            createByDefault=False))
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(
+                self.PIECES, tr("TP/FP/FN pieces"), QgsProcessing.TypeVectorLine
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterFileDestination(
+                self.REPORT,
+                tr("Report (JSON)"),
+                fileFilter="JSON (*.json)",
+                optional=True,
+                createByDefault=False,
+            )
+        )
         for key, (title, _) in self.FIGURES.items():
             self.addOutput(QgsProcessingOutputNumber(key, tr(title)))
 
-    def work(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any) -> dict[str, Any]:
+    def work(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         backend = self.backend(parameters, context)
-        files = {"derived": self.vector_file(parameters, self.DERIVED, context),
-                 "reference": self.vector_file(parameters, self.REFERENCE, context)}
+        files = {
+            "derived": self.vector_file(parameters, self.DERIVED, context),
+            "reference": self.vector_file(parameters, self.REFERENCE, context),
+        }
         dont = self.vector_file(parameters, self.DONT_EVALUATE, context)
         if dont is not None:
             files["dont_evaluate"] = dont
-        inputs = {"tolerance": self.parameterAsDouble(parameters, self.TOLERANCE, context),
-                  "apls_snap": self.parameterAsDouble(parameters, self.APLS_SNAP, context)}
-        got = backend.run("evaluation", inputs, {k: v for k, v in files.items() if v}, ("report", "pieces"),
-                          feedback)
+        inputs = {
+            "tolerance": self.parameterAsDouble(parameters, self.TOLERANCE, context),
+            "apls_snap": self.parameterAsDouble(parameters, self.APLS_SNAP, context),
+        }
+        got = backend.run(
+            "evaluation", inputs, {k: v for k, v in files.items() if v}, ("report", "pieces"), feedback
+        )
         report = _geojson(got.get("report", b"{}"), "evaluation report")
         pieces = _geojson(got["pieces"], "pieces").get("features", []) if "pieces" in got else []
         fields = layers.fields_of(pieces, first=("class", "side", "length_m"))
-        out = self.sink(parameters, self.PIECES, context, fields,
-                        layers.wkb_type_of(pieces, QgsWkbTypes.LineString), WGS84,
-                        layers.features_of(pieces, fields))
+        out = self.sink(
+            parameters,
+            self.PIECES,
+            context,
+            fields,
+            layers.wkb_type_of(pieces, QgsWkbTypes.LineString),
+            WGS84,
+            layers.features_of(pieces, fields),
+        )
         style_output(context, out, "pieces.qml")
         results: dict[str, Any] = {self.PIECES: out}
         for key, (title, path) in self.FIGURES.items():
@@ -410,21 +542,36 @@ class TraceRoad(DelineateAlgorithm):
 
     INPUT, POINTS, RESOLUTION, OUTPUT = "INPUT", "POINTS", "RESOLUTION", "OUTPUT"
     _name, _title = "traceroad", "Trace road"
-    _help = ("<p>The least-cost road on the image through the points of a point layer, in the order of their "
-             "features (the clicks in order): the traced line with its length, cost and support.</p>")
+    _help = (
+        "<p>The least-cost road on the image through the points of a point layer, in the order of their "
+        "features (the clicks in order): the traced line with its length, cost and support.</p>"
+    )
 
-    def initAlgorithm(self, config: Any = None) -> None:  # noqa: N802
+    def initAlgorithm(self, config: Any = None) -> None:
         self.addParameter(QgsProcessingParameterRasterLayer(self.INPUT, tr("Orthophoto")))
-        self.addParameter(QgsProcessingParameterFeatureSource(
-            self.POINTS, tr("Points along the road (in order)"), [QgsProcessing.TypeVectorPoint]))
-        self.addParameter(QgsProcessingParameterNumber(
-            self.RESOLUTION, tr("Trace resolution (m; empty: the image's)"), QgsProcessingParameterNumber.Double,
-            optional=True, minValue=0.1, maxValue=100.0))
+        self.addParameter(
+            QgsProcessingParameterFeatureSource(
+                self.POINTS, tr("Points along the road (in order)"), [QgsProcessing.TypeVectorPoint]
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.RESOLUTION,
+                tr("Trace resolution (m; empty: the image's)"),
+                QgsProcessingParameterNumber.Double,
+                optional=True,
+                minValue=0.1,
+                maxValue=100.0,
+            )
+        )
         self.add_server_parameters()
-        self.addParameter(QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Traced road"),
-                                                            QgsProcessing.TypeVectorLine))
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Traced road"), QgsProcessing.TypeVectorLine)
+        )
 
-    def work(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any) -> dict[str, Any]:
+    def work(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         backend = self.backend(parameters, context)
         image = self.raster_file(parameters, self.INPUT, context)
         source = self.parameterAsSource(parameters, self.POINTS, context)
@@ -440,14 +587,21 @@ class TraceRoad(DelineateAlgorithm):
         if len(points) < 2:
             raise DelineateError(f"tracing needs two or more points, the point layer has {len(points)}")
         resolution = parameters.get(self.RESOLUTION)
-        resolution = None if resolution in (None, "") else self.parameterAsDouble(parameters, self.RESOLUTION,
-                                                                                   context)
+        resolution = (
+            None if resolution in (None, "") else self.parameterAsDouble(parameters, self.RESOLUTION, context)
+        )
         assert image is not None
         feature = backend.trace(image, points, resolution)
         fields = layers.fields_of([feature])
-        out = self.sink(parameters, self.OUTPUT, context, fields,
-                        layers.wkb_type_of([feature], QgsWkbTypes.LineString), WGS84,
-                        layers.features_of([feature], fields))
+        out = self.sink(
+            parameters,
+            self.OUTPUT,
+            context,
+            fields,
+            layers.wkb_type_of([feature], QgsWkbTypes.LineString),
+            WGS84,
+            layers.features_of([feature], fields),
+        )
         return {self.OUTPUT: out}
 
 
@@ -456,46 +610,64 @@ class StereoMatches(DelineateAlgorithm):
 
     LEFT, RIGHT, OUTPUT = "LEFT", "RIGHT", "OUTPUT"
     _name, _title = "stereomatches", "Stereo matches"
-    _help = ("<p>Certified stereo correspondences between two images. Each match is a point at its left "
-             "position (the centre of the left pixel, on the left image's grid), with the left and right pixel "
-             "positions, the certainty and the label as attributes.</p>")
+    _help = (
+        "<p>Certified stereo correspondences between two images. Each match is a point at its left "
+        "position (the centre of the left pixel, on the left image's grid), with the left and right pixel "
+        "positions, the certainty and the label as attributes.</p>"
+    )
 
-    def initAlgorithm(self, config: Any = None) -> None:  # noqa: N802
+    def initAlgorithm(self, config: Any = None) -> None:
         self.addParameter(QgsProcessingParameterRasterLayer(self.LEFT, tr("Left image")))
         self.addParameter(QgsProcessingParameterRasterLayer(self.RIGHT, tr("Right image")))
         self.add_server_parameters()
-        self.addParameter(QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Matches"),
-                                                            QgsProcessing.TypeVectorPoint))
+        self.addParameter(
+            QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Matches"), QgsProcessing.TypeVectorPoint)
+        )
 
-    def work(self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any) -> dict[str, Any]:
+    def work(
+        self, parameters: dict[str, Any], context: QgsProcessingContext, feedback: Any
+    ) -> dict[str, Any]:
         backend = self.backend(parameters, context)
         left_layer = self.parameterAsRasterLayer(parameters, self.LEFT, context)
-        files = {"left": self.raster_file(parameters, self.LEFT, context),
-                 "right": self.raster_file(parameters, self.RIGHT, context)}
-        got = backend.run("stereo-matching", {"dense": False}, {k: v for k, v in files.items() if v},
-                          ("matches",), feedback)
+        files = {
+            "left": self.raster_file(parameters, self.LEFT, context),
+            "right": self.raster_file(parameters, self.RIGHT, context),
+        }
+        got = backend.run(
+            "stereo-matching", {"dense": False}, {k: v for k, v in files.items() if v}, ("matches",), feedback
+        )
         matches = _geojson(got.get("matches", b"{}"), "matches").get("matches") or []
         extent = left_layer.extent()
         xres = extent.width() / left_layer.width()
         yres = extent.height() / left_layer.height()
         fields = QgsFields()
-        for name, kind in (("left_x", QVariant.Double), ("left_y", QVariant.Double),
-                           ("right_x", QVariant.Double), ("right_y", QVariant.Double),
-                           ("certainty", QVariant.Double), ("label", QVariant.String)):
+        for name, kind in (
+            ("left_x", QVariant.Double),
+            ("left_y", QVariant.Double),
+            ("right_x", QVariant.Double),
+            ("right_y", QVariant.Double),
+            ("certainty", QVariant.Double),
+            ("label", QVariant.String),
+        ):
             fields.append(QgsField(name, kind))
         features = []
         for match in matches:
             (lx, ly), (rx, ry) = match["left"], match["right"]
             feature = QgsFeature(fields)
-            feature.setAttributes([float(lx), float(ly), float(rx), float(ry), float(match["certainty"]),
-                                   match.get("label")])
-            feature.setGeometry(QgsGeometry.fromPointXY(QgsPointXY(
-                extent.xMinimum() + (lx + 0.5) * xres, extent.yMaximum() - (ly + 0.5) * yres)))
+            feature.setAttributes(
+                [float(lx), float(ly), float(rx), float(ry), float(match["certainty"]), match.get("label")]
+            )
+            feature.setGeometry(
+                QgsGeometry.fromPointXY(
+                    QgsPointXY(extent.xMinimum() + (lx + 0.5) * xres, extent.yMaximum() - (ly + 0.5) * yres)
+                )
+            )
             features.append(feature)
-        out = self.sink(parameters, self.OUTPUT, context, fields, QgsWkbTypes.Point, left_layer.crs(), features)
+        out = self.sink(
+            parameters, self.OUTPUT, context, fields, QgsWkbTypes.Point, left_layer.crs(), features
+        )
         feedback.pushInfo(f"{len(features)} matches from {backend.where()}")
         return {self.OUTPUT: out}
 
 
 ALGORITHMS = (ExtractRoads, EvaluateRoads, TraceRoad, StereoMatches)
-

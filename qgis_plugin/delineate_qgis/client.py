@@ -6,6 +6,7 @@ server's problem+json ``title``/``detail``, or the network error; never a traceb
 
 from __future__ import annotations
 
+import contextlib
 import json
 import mimetypes
 import os
@@ -61,7 +62,8 @@ def _problem(status: int, content: bytes) -> str:
         title, detail = doc.get("title"), doc.get("detail")
         if isinstance(detail, list):  # pydantic's validation errors
             detail = "; ".join(
-                f"{'.'.join(str(p) for p in d.get('loc', [])[1:])}: {d.get('msg')}" if isinstance(d, dict)
+                f"{'.'.join(str(p) for p in d.get('loc', [])[1:])}: {d.get('msg')}"
+                if isinstance(d, dict)
                 else str(d)
                 for d in detail
             )
@@ -142,10 +144,16 @@ class Client:
         with open(path, "rb") as fh:
             data = fh.read()
         body = (
-            f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{name}"\r\n'
-            f"Content-Type: {media}\r\n\r\n"
-        ).encode() + data + f"\r\n--{boundary}--\r\n".encode()
-        _, content, _ = self.call("POST", "/uploads", body, content_type=f"multipart/form-data; boundary={boundary}")
+            (
+                f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{name}"\r\n'
+                f"Content-Type: {media}\r\n\r\n"
+            ).encode()
+            + data
+            + f"\r\n--{boundary}--\r\n".encode()
+        )
+        _, content, _ = self.call(
+            "POST", "/uploads", body, content_type=f"multipart/form-data; boundary={boundary}"
+        )
         return str(json.loads(content.decode())["href"])
 
     # ------------------------------------------------------------------ processes and jobs
@@ -154,8 +162,9 @@ class Client:
         """``GET /processes/{id}``."""
         return dict(self.json("GET", f"/processes/{process}"))
 
-    def submit(self, process: str, inputs: dict[str, Any], files: dict[str, str],
-               idempotency_key: str | None = None) -> str:
+    def submit(
+        self, process: str, inputs: dict[str, Any], files: dict[str, str], idempotency_key: str | None = None
+    ) -> str:
         """Post a job; file inputs by path first, uploaded when the server refuses the path (403).
 
         `files` maps an input name to a local path; the rest of `inputs` is sent as is.
@@ -170,8 +179,9 @@ class Client:
             if not files or " 403 " not in f" {err} ":
                 raise
             uploaded = {name: {"href": self.upload(p)} for name, p in files.items()}
-            doc = self.json("POST", f"/processes/{process}/execution", {"inputs": {**inputs, **uploaded}},
-                            headers=headers)
+            doc = self.json(
+                "POST", f"/processes/{process}/execution", {"inputs": {**inputs, **uploaded}}, headers=headers
+            )
         return str(doc["jobID"])
 
     def wait(self, job_id: str, feedback: Any = None, timeout_s: float = 24 * 3600) -> dict[str, Any]:
@@ -202,17 +212,21 @@ class Client:
 
     def dismiss(self, job_id: str) -> None:
         """``DELETE /jobs/{id}`` (stops a running job); a failure here is not worth a second error."""
-        try:
+        with contextlib.suppress(DelineateError):
             self.call("DELETE", f"/jobs/{job_id}")
-        except DelineateError:
-            pass
 
     def result(self, job_id: str, name: str) -> bytes:
         """One output of a finished job, as its bytes."""
         return self.call("GET", f"/jobs/{job_id}/results/{name}")[1]
 
-    def run(self, process: str, inputs: dict[str, Any], files: dict[str, str], outputs: tuple[str, ...],
-            feedback: Any = None) -> dict[str, bytes]:
+    def run(
+        self,
+        process: str,
+        inputs: dict[str, Any],
+        files: dict[str, str],
+        outputs: tuple[str, ...],
+        feedback: Any = None,
+    ) -> dict[str, bytes]:
         """Submit, wait and fetch `outputs` (those the job has)."""
         job_id = self.submit(process, inputs, files)
         if feedback is not None:

@@ -48,7 +48,7 @@ def _merge(a: int | None, b: int) -> int:
 
 def fields_of(features: list[dict[str, Any]], first: tuple[str, ...] = ()) -> QgsFields:
     """One field per property name (in order of first appearance), typed from the values."""
-    names: dict[str, int | None] = {name: None for name in first}
+    names: dict[str, int | None] = dict.fromkeys(first)
     for feature in features:
         for name, value in (feature.get("properties") or {}).items():
             names.setdefault(name, None)
@@ -121,8 +121,9 @@ def features_of(features: list[dict[str, Any]], fields: QgsFields) -> list[QgsFe
     for item in features:
         feature = QgsFeature(fields)
         props = item.get("properties") or {}
-        feature.setAttributes([value_for(fields.at(i), props.get(fields.at(i).name()))
-                               for i in range(fields.count())])
+        feature.setAttributes(
+            [value_for(fields.at(i), props.get(fields.at(i).name())) for i in range(fields.count())]
+        )
         feature.setGeometry(geometry_of(item.get("geometry")))
         out.append(feature)
     return out

@@ -53,8 +53,13 @@ def _problem(err: Exception) -> str:
     return " ".join(str(err).split()) or type(err).__name__
 
 
-def run(process: str, inputs: dict[str, Any], files: dict[str, str], outputs: tuple[str, ...],
-        feedback: Any = None) -> dict[str, bytes]:
+def run(
+    process: str,
+    inputs: dict[str, Any],
+    files: dict[str, str],
+    outputs: tuple[str, ...],
+    feedback: Any = None,
+) -> dict[str, bytes]:
     """Run `process` here: the outputs' bytes by name, as a server's job would give them."""
     from delineate.schemas.processes import PROCESSES
 
@@ -93,4 +98,4 @@ def describe(process: str) -> dict[str, Any]:
     """The process's inputs as a server describes them (names only are used)."""
     from delineate.schemas.processes import PROCESSES
 
-    return {"id": process, "inputs": dict.fromkeys(PROCESSES[process].inputs.model_fields, {})}
+    return {"id": process, "inputs": {name: {} for name in PROCESSES[process].inputs.model_fields}}

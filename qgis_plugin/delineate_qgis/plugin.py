@@ -14,13 +14,13 @@ class DelineatePlugin:
         self.iface = iface
         self.provider: DelineateProvider | None = None
 
-    def initProcessing(self) -> None:  # noqa: N802 (QGIS's name)
+    def initProcessing(self) -> None:
         """Register the provider (``qgis_process`` calls only this)."""
         if self.provider is None:
             self.provider = DelineateProvider()
             QgsApplication.processingRegistry().addProvider(self.provider)
 
-    def initGui(self) -> None:  # noqa: N802
+    def initGui(self) -> None:
         """Register the provider when the desktop loads the plugin."""
         self.initProcessing()
 

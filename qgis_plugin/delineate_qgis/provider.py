@@ -13,7 +13,7 @@ from .algorithms import ALGORITHMS
 class DelineateProvider(QgsProcessingProvider):
     """Extract roads, Evaluate roads, Trace road, Stereo matches."""
 
-    def loadAlgorithms(self) -> None:  # noqa: N802 (QGIS's name)
+    def loadAlgorithms(self) -> None:
         for algorithm in ALGORITHMS:
             self.addAlgorithm(algorithm())
 
@@ -23,7 +23,7 @@ class DelineateProvider(QgsProcessingProvider):
     def name(self) -> str:
         return "Delineate"
 
-    def longName(self) -> str:  # noqa: N802
+    def longName(self) -> str:
         return "Delineate: roads, their evaluation, tracing and stereo matches"
 
     def icon(self) -> QIcon:
