@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -75,6 +76,29 @@ def build_inputs(pairs: tuple[str, ...], description: dict[str, Any], *, upload:
     return inputs
 
 
+def derived_key(process: str, pairs: tuple[str, ...], description: dict[str, Any]) -> str:
+    """An Idempotency-Key from the request itself: the process, the values and each file's content.
+
+    Local files count by their SHA-256 (not their name or time), other values as given, so the
+    same files with the same inputs always give the same key, and a new or changed file a new one.
+    """
+    files = _file_inputs(description)
+    parts: list[list[str]] = []
+    for pair in pairs:
+        name, _, value = pair.partition("=")
+        if name in files and os.path.isfile(value):
+            digest = hashlib.sha256()
+            with open(value, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    digest.update(block)
+            parts.append([name, "sha256:" + digest.hexdigest()])
+        else:
+            parts.append([name, value])
+    parts.sort(key=lambda p: p[0])  # stable: list inputs keep their order
+    text = json.dumps([process, parts], separators=(",", ":"))
+    return "delineate-" + hashlib.sha256(text.encode()).hexdigest()
+
+
 def _wait(http: Any, url: str, *, timeout: float, quiet: bool) -> dict[str, Any]:
     deadline = time.monotonic() + timeout
     show = not quiet and sys.stderr.isatty()
@@ -128,6 +152,13 @@ def _wait(http: Any, url: str, *, timeout: float, quiet: bool) -> dict[str, Any]
     help="Download the results here (roads.geojson, report.json, overlay.png, ...).",
 )
 @click.option("--idempotency-key", default=None, help="Resubmitting with the same key returns the same job.")
+@click.option(
+    "--idempotent",
+    is_flag=True,
+    default=False,
+    help="Derive the Idempotency-Key from the process, the inputs and the SHA-256 of each input file, "
+    "so that a rerun over the same files returns the job already made instead of submitting again.",
+)
 @click.option("--no-wait", is_flag=True, default=False, help="Print the job's status and return at once.")
 @click.option(
     "--timeout",
@@ -146,6 +177,7 @@ def submit(
     upload: bool,
     output_dir: str | None,
     idempotency_key: str | None,
+    idempotent: bool,
     no_wait: bool,
     timeout: float,
     overwrite: bool,
@@ -157,6 +189,8 @@ def submit(
     """
     import httpx
 
+    if idempotent and idempotency_key:
+        raise click.UsageError("give --idempotency-key or --idempotent, not both")
     if output_dir:
         check_folder(output_dir)  # before the job is made, not after it ran
     headers = {"X-API-Key": api_key} if api_key else {}
@@ -170,13 +204,21 @@ def submit(
                         _check(http.post("/uploads", files={"file": (Path(path).name, fh)})).json()["href"]
                     )
 
+            if idempotent:
+                idempotency_key = derived_key(process, pairs, description)
             body = {"inputs": build_inputs(pairs, description, upload=send if upload else None)}
             extra = {"Idempotency-Key": idempotency_key} if idempotency_key else {}
-            created = _check(
-                http.post(
-                    f"/processes/{process}/execution", json=body, headers={"Prefer": "respond-async", **extra}
-                )
+            response = http.post(
+                f"/processes/{process}/execution", json=body, headers={"Prefer": "respond-async", **extra}
             )
+            if response.status_code == 409 and idempotent:
+                raise click.ClickException(
+                    f"already submitted: the server has a job for these files (Idempotency-Key "
+                    f"{idempotency_key}) made from another request; with --upload each run's upload has "
+                    "an href of its own, so name files under the server's data roots for reruns to find "
+                    "their job"
+                )
+            created = _check(response)
             url = created.headers.get("Location") or f"/jobs/{created.json()['jobID']}"
             status = created.json() if no_wait else _wait(http, url, timeout=timeout, quiet=quiet)
             if status["status"] == "successful" and output_dir:
