@@ -50,6 +50,8 @@ from .client import Client, DelineateError, api_key_from_authcfg
 STYLES = os.path.join(os.path.dirname(__file__), "styles")
 WGS84 = QgsCoordinateReferenceSystem("EPSG:4326")
 OPERATING_POINTS = ("conservative", "balanced", "complete")
+#: the road detectors; the first, auto, is not sent (the server chooses)
+DETECTORS = ("auto", "learned", "classic")
 SETTINGS_SERVER = "delineate/server"
 LOG_TAG = "Delineate"
 
@@ -105,6 +107,8 @@ class Backend:
         outputs: tuple[str, ...],
         feedback: Any,
     ) -> dict[str, bytes]:
+        sent = ", ".join(f"{name}={value}" for name, value in sorted(inputs.items()))
+        feedback.pushInfo(f"{process} on {self.where()}: {sent}; files {', '.join(sorted(files))}")
         if self.client is not None:
             return self.client.run(process, inputs, files, outputs, feedback)
         return local.run(process, inputs, files, outputs, feedback)
@@ -291,7 +295,8 @@ class ExtractRoads(DelineateAlgorithm):
     _help = (
         "<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
         "the road graph GeoJSON: confidence, dubious, flags, width, ...) and vertices (with their degree). "
-        "A DEM (and DSM) adds the 3-D refinement. Progress follows the job's; cancelling dismisses it.</p>"
+        "A DEM (and DSM) adds the 3-D refinement. The detector auto leaves its choice to the server; learned "
+        "or classic asks for that one. Progress follows the job's; cancelling dismisses it.</p>"
     )
 
     def initAlgorithm(self, config: Any = None) -> None:
@@ -318,10 +323,11 @@ class ExtractRoads(DelineateAlgorithm):
             )
         )
         self.addParameter(
-            QgsProcessingParameterString(
+            QgsProcessingParameterEnum(
                 self.DETECTOR,
-                tr("Detector (as the server's road-extraction declares it; empty: its default)"),
-                optional=True,
+                tr("Detector (auto: the server's default)"),
+                options=list(DETECTORS),
+                defaultValue=0,
             )
         )
         self.add_server_parameters()
@@ -360,17 +366,19 @@ class ExtractRoads(DelineateAlgorithm):
                 self.parameterAsEnum(parameters, self.OPERATING_POINT, context)
             ],
         }
-        detector = (self.parameterAsString(parameters, self.DETECTOR, context) or "").strip()
-        if detector:
+        detector = DETECTORS[self.parameterAsEnum(parameters, self.DETECTOR, context)]
+        if detector != DETECTORS[0]:  # auto sends nothing: the server's own default
             declared = backend.describe("road-extraction").get("inputs", {})
             if "detector" not in declared:
                 raise DelineateError(
-                    f"the road extraction of {backend.where()} has no detector input: "
-                    "leave the detector empty"
+                    f"the road extraction of {backend.where()} has no detector input: choose auto"
                 )
             allowed = (declared["detector"].get("schema") or {}).get("enum")
             if allowed and detector not in allowed:
-                raise DelineateError(f"detector {detector!r} is not one of {', '.join(map(str, allowed))}")
+                raise DelineateError(
+                    f"the road extraction of {backend.where()} has no detector {detector!r}: it has "
+                    f"{', '.join(map(str, allowed))}"
+                )
             inputs["detector"] = detector
         got = backend.run(
             "road-extraction", inputs, {k: v for k, v in files.items() if v}, ("roads", "report"), feedback
