@@ -39,7 +39,6 @@ from qgis.core import (
     QgsProcessingParameterRasterLayer,
     QgsProcessingParameterString,
     QgsSettings,
-    QgsVectorFileWriter,
     QgsWkbTypes,
 )
 from qgis.PyQt.QtCore import QCoreApplication, QVariant
@@ -230,23 +229,19 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
         from qgis.core import QgsProcessingUtils
 
         path = QgsProcessingUtils.generateTempFilename(f"{name.lower()}.geojson")
-        options = QgsVectorFileWriter.SaveVectorOptions()
-        options.driverName = "GeoJSON"
-        options.fileEncoding = "UTF-8"
-        writer = QgsVectorFileWriter.create(
-            path, source.fields(), source.wkbType(), WGS84, context.transformContext(), options
-        )
-        if writer.hasError():
-            raise DelineateError(f"{name}: cannot write {path}: {writer.errorMessage()}")
         transform = QgsCoordinateTransform(source.sourceCrs(), WGS84, context.transformContext())
+        names = source.fields().names()
+        features = []
         for feature in source.getFeatures():
             geometry = feature.geometry()
             if not geometry.isNull() and source.sourceCrs().isValid():
                 geometry.transform(transform)
-            out = QgsFeature(feature)
-            out.setGeometry(geometry)
-            writer.addFeature(out)
-        del writer
+            features.append(layers.geojson_of(geometry, {n: feature[n] for n in names}))
+        try:
+            with open(path, "w", encoding="utf-8") as fh:
+                json.dump({"type": "FeatureCollection", "features": features}, fh, allow_nan=False)
+        except OSError as err:
+            raise DelineateError(f"{name}: cannot write {path}: {err.strerror}") from err
         return path
 
     def sink(

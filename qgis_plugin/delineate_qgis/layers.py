@@ -1,13 +1,16 @@
-"""GeoJSON features (the service's own files) → QGIS fields and features, every property kept.
+"""GeoJSON features (the service's own files) ↔ QGIS fields and features, every property kept.
 
 Property types map to field types (bool, 64-bit integer, double, text); lists and
 objects become JSON text, as in the service's GeoPackage. Geometry is read
-coordinate by coordinate, so the layer holds exactly the GeoJSON's numbers.
+coordinate by coordinate, so the layer holds exactly the GeoJSON's numbers. The other
+way, a QGIS feature becomes a GeoJSON feature with 17 significant digits and its
+attributes as JSON values (list fields as lists, dates as ISO 8601 text).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 from qgis.core import (
@@ -21,7 +24,7 @@ from qgis.core import (
     QgsPoint,
     QgsWkbTypes,
 )
-from qgis.PyQt.QtCore import QVariant
+from qgis.PyQt.QtCore import Qt, QVariant
 
 from .client import DelineateError
 
@@ -127,3 +130,27 @@ def features_of(features: list[dict[str, Any]], fields: QgsFields) -> list[QgsFe
         feature.setGeometry(geometry_of(item.get("geometry")))
         out.append(feature)
     return out
+
+
+def json_value(value: Any) -> Any:
+    """A QGIS attribute value as a JSON value (NULL and NaN as null)."""
+    if value is None or (not isinstance(value, (str, bytes)) and hasattr(value, "isNull") and value.isNull()):
+        return None
+    if isinstance(value, (bool, int, str)):
+        return value
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, (list, tuple)):
+        return [json_value(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): json_value(v) for k, v in value.items()}
+    if hasattr(value, "toString"):  # QDate, QTime, QDateTime
+        return str(value.toString(Qt.ISODate))
+    return str(value)
+
+
+def geojson_of(geometry: QgsGeometry, attributes: dict[str, Any]) -> dict[str, Any]:
+    """A GeoJSON Feature of a geometry (already in lon/lat) and its attributes by field name."""
+    shape = None if geometry.isNull() or geometry.isEmpty() else json.loads(geometry.asJson(17))
+    properties = {name: json_value(value) for name, value in attributes.items()}
+    return {"type": "Feature", "properties": properties, "geometry": shape}
