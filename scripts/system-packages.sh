@@ -5,7 +5,7 @@
 # Chromium and its WebDriver drive the viewer tests; PostgreSQL is the second job store the
 # store tests run against (they start a throwaway server of their own on loopback); make and
 # Python's venv build the project's .venv; QGIS (qgis_process) and its Python bindings run the
-# QGIS plugin's headless tests (tests/qgis_plugin/). `make test` and .ci/run both call this script.
+# QGIS plugin's headless tests (tests/app/service/test_qgis_plugin.py). `make test` and .ci/run both call this script.
 set -euo pipefail
 
 python=${PYTHON:-$(command -v python3.11 2>/dev/null || command -v python3 2>/dev/null || true)}
