@@ -282,8 +282,8 @@ PROCESSES: dict[str, ProcessSpec] = {
                 "pieces": {
                     "title": "TP/FP/FN pieces",
                     "mediaType": GEOJSON,
-                    "description": "The matched and unmatched pieces: lines with class (TP, FP, FN), side and "
-                    "length_m.",
+                    "description": "The matched and unmatched pieces: lines with class (TP, FP, FN), side "
+                    "and length_m.",
                 },
                 "overlay": {
                     "title": "Overlay picture",

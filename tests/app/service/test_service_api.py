@@ -127,3 +127,12 @@ def test_evaluation_process(server, small):
         results = c.get(f"/jobs/{status['jobID']}/results").json()
         assert results["report"]["completeness"] == 1.0
         assert c.get(results["overlay"]["href"]).content[:4] == b"\x89PNG"
+        # the TP/FP/FN pieces: their lengths by class are the report's (to the pieces' millimetres)
+        pieces = c.get(f"/jobs/{status['jobID']}/results/pieces").json()["features"]
+        lengths = results["report"]["lengths_m"]
+        by_class = (("tp", "derived", "tp_derived"), ("fp", "derived", "fp"), ("fn", "reference", "fn"))
+        for cls, side, key in by_class:
+            mine = [f["properties"] for f in pieces if f["properties"]["class"] == cls]
+            assert all(p["side"] == side for p in mine)
+            assert abs(sum(p["length_m"] for p in mine) - lengths[key]) <= 0.001 * (len(mine) + 1)
+        assert lengths["tp_derived"] > 0 and {f["geometry"]["type"] for f in pieces} == {"LineString"}
