@@ -16,6 +16,8 @@ from typing import Any
 
 REPO = Path(__file__).resolve().parents[3]
 SYSTEM_PYTHON = "/usr/bin/python3"
+#: variables of the test's environment QGIS must not see (its profile, the virtualenv, the server's)
+OWN_SETTINGS = ("QGIS", "PYTHON", "VIRTUAL_ENV", "DELINEATE")
 
 #: creates Basic authentication configurations (the API key as the password) in the profile's
 #: authentication database, under the master password of QGIS_AUTH_PASSWORD_FILE; prints their ids
@@ -77,7 +79,7 @@ class Profile:
         self.password_file.write_text("throwaway-master-password\n")
         self.password_file.chmod(0o600)
         self.env = {
-            **{k: v for k, v in os.environ.items() if not k.startswith(("QGIS", "PYTHON", "VIRTUAL_ENV"))},
+            **{k: v for k, v in os.environ.items() if not k.startswith(OWN_SETTINGS)},
             "QT_QPA_PLATFORM": "offscreen",
             "QGIS_CUSTOM_CONFIG_PATH": str(root),
             "QGIS_AUTH_PASSWORD_FILE": str(self.password_file),

@@ -249,7 +249,7 @@ def one_line_error(run: Any) -> str:
     return message
 
 
-def test_wrong_key_and_unreachable_server_fail_with_one_line(qgis, server, scene, tmp_path):
+def test_wrong_key_unreachable_server_and_no_server_fail_with_one_line(qgis, server, scene, tmp_path):
     common = {"INPUT": scene / "image.tif", "EDGES": tmp_path / "e.gpkg", "VERTICES": tmp_path / "v.gpkg"}
     with server.client(KEYS[0]) as c:
         before = c.get("/jobs").json()["numberMatched"]
@@ -257,10 +257,13 @@ def test_wrong_key_and_unreachable_server_fail_with_one_line(qgis, server, scene
                                     **common))
     assert wrong == "Delineate server: 401 Unauthorized unknown API key", wrong
     nokey = one_line_error(qgis.run("delineate:extractroads", SERVER=server.base, **common))
-    assert "Delineate server: 401" in nokey, nokey
+    assert nokey == "Delineate server: 401 Unauthorized an API key is needed (header X-API-Key)", nokey
     nowhere = f"http://127.0.0.1:{free_port()}"
     down = one_line_error(qgis.run("delineate:extractroads", SERVER=nowhere, AUTHCFG=qgis.good, **common))
     assert down.startswith(f"cannot reach the Delineate server {nowhere}: Connection refused"), down
+    here = one_line_error(qgis.run("delineate:extractroads", SERVER="", **common))  # QGIS's own Python
+    assert here == ("no Delineate server URL given, and the delineate package is not importable in "
+                    "QGIS's Python"), here
     with server.client(KEYS[0]) as c:
         assert c.get("/jobs").json()["numberMatched"] == before  # nothing was submitted
     assert not (tmp_path / "e.gpkg").exists()
