@@ -344,3 +344,64 @@ def test_layers_load_styled(qgis, server, scene, tmp_path):
     assert pieces["categories"] == class_colours
     assert "tp" in {cls for cls, _ in pieces["drawn"]} <= set(class_colours)  # the edges just extracted
     assert all(colour == class_colours[cls] for cls, colour in pieces["drawn"])
+
+
+#: Extract roads twice in QGIS's Python: once to the end, recording the progress it reports, once
+#: cancelled at its first message after the submission (the run's job id); prints what it saw
+PROGRESS_AND_CANCEL = r"""
+import json, sys
+from qgis.core import QgsApplication, QgsProcessingException, QgsProcessingFeedback
+app = QgsApplication([], False)
+app.initQgis()
+from processing.core.Processing import Processing
+Processing.initialize()
+from delineate_qgis.provider import DelineateProvider
+provider = DelineateProvider()  # kept: the registry does not own a Python provider
+assert QgsApplication.processingRegistry().addProvider(provider)
+import processing
+
+class Feedback(QgsProcessingFeedback):
+    def __init__(self, cancel):
+        super().__init__()
+        self.cancel_on_job, self.infos, self.errors, self.progress = cancel, [], [], []
+        self.progressChanged.connect(self.progress.append)
+    def pushInfo(self, info):
+        self.infos.append(info)
+        if self.cancel_on_job and " job " in info:
+            self.cancel()
+    def reportError(self, error, fatalError=False):
+        self.errors.append(error)
+
+out = {}
+for name, cancel, parameters in json.loads(sys.argv[1]):
+    feedback = Feedback(cancel)
+    try:
+        processing.run("delineate:extractroads", parameters, feedback=feedback)
+        failed = None
+    except QgsProcessingException as err:
+        failed = str(err)
+    out[name] = {"infos": feedback.infos, "errors": feedback.errors, "progress": feedback.progress,
+                 "failed": failed}
+print(json.dumps(out))
+app.exitQgis()
+"""
+
+
+def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, scene, tmp_path):
+    common = {"INPUT": str(scene / "image.tif"), "SERVER": server.base, "AUTHCFG": qgis.good}
+    runs = [[name, cancel, {**common, "EDGES": str(tmp_path / f"e{n}.gpkg"),
+                            "VERTICES": str(tmp_path / f"v{n}.gpkg")}]
+            for n, (name, cancel) in enumerate((("whole", False), ("cancelled", True)), start=1)]
+    run = qgis.python(PROGRESS_AND_CANCEL, json.dumps(runs))
+    assert run.returncode == 0, run.stdout + run.stderr
+    seen = json.loads(run.stdout.strip().splitlines()[-1])
+    whole, cancelled = seen["whole"], seen["cancelled"]
+    assert whole["failed"] is None and whole["errors"] == [], whole
+    assert whole["progress"] == sorted(whole["progress"]) and whole["progress"][-1] == 100, whole["progress"]
+    assert len(set(whole["progress"])) >= 2, whole["progress"]  # from the job's statuses, not only the end
+    job_ids = [info.split()[2] for info in cancelled["infos"] if info.startswith("road-extraction job ")]
+    assert len(job_ids) == 1, cancelled["infos"]
+    assert cancelled["failed"] == f"cancelled: job {job_ids[0]} dismissed on the server", cancelled
+    stored = server.store().get(job_ids[0])
+    assert stored is not None and stored.status == "dismissed"
+    assert not (tmp_path / "e2.gpkg").exists() and (tmp_path / "e1.gpkg").exists()
