@@ -146,21 +146,27 @@ def test_qgis_process_lists_the_providers_algorithms(qgis):
 
 
 def test_extract_roads_layers_are_the_services_geojson(qgis, server, scene, tmp_path):
-    run = qgis.run("delineate:extractroads", INPUT=scene / "image.tif", SERVER=server.base, AUTHCFG=qgis.good,
-                   RESOLUTION=4, OPERATING_POINT=1, EDGES=tmp_path / "edges.gpkg",
-                   VERTICES=tmp_path / "vertices.gpkg", REPORT=tmp_path / "report.json")
+    run = qgis.run("delineate:extractroads", INPUT=scene / "image.tif", DEM=scene / "dem.tif",
+                   DSM=scene / "dsm.tif", SERVER=server.base, AUTHCFG=qgis.good, RESOLUTION=4,
+                   OPERATING_POINT=2, EDGES=tmp_path / "edges.gpkg", VERTICES=tmp_path / "vertices.gpkg",
+                   REPORT=tmp_path / "report.json")
     done = finished(run)
     results = done["results"]
     # the detector left at auto sends no detector input: the server's default is used
     sent = [m for m in done["log"]["info"] if m.startswith("road-extraction on ")]
-    assert sent == [f"road-extraction on {server.base}: operating_point=balanced, resolution=4.0; "
-                    "files image"]
+    assert sent == [f"road-extraction on {server.base}: operating_point=complete, resolution=4.0; "
+                    "files dem, dsm, image"]
     job = latest_job(server, "road-extraction")
     assert job["status"] == "successful"
+    stored = server.store().get(job["jobID"])
+    assert stored is not None
+    assert (stored.inputs["operating_point"], stored.inputs["dem"], stored.inputs["dsm"]) == (
+        "complete", str(scene / "dem.tif"), str(scene / "dsm.tif"))
     features = served(server, job["jobID"], "roads")["features"]
     edges = [f for f in features if f["properties"].get("kind") == "road"]
     vertices = [f for f in features if f["properties"].get("kind") == "vertex"]
     assert edges and vertices
+    assert all(len(xyz) == 3 for f in edges for xyz in f["geometry"]["coordinates"])  # refined in 3-D: z kept
     assert (results["EDGE_COUNT"], results["VERTEX_COUNT"]) == (len(edges), len(vertices))
     assert_layer_is(tmp_path / "edges.gpkg", edges)
     assert_layer_is(tmp_path / "vertices.gpkg", vertices)
