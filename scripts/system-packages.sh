@@ -5,8 +5,9 @@
 # Chromium and its WebDriver drive the viewer tests; PostgreSQL is the second job store the
 # store tests run against (they start a throwaway server of their own on loopback); make and
 # Python's venv build the project's .venv. GDAL 3.6 (Debian 12's) checks the GIS files as QGIS
-# reads them: gdal-bin's ogrinfo, ogr2ogr and gdalinfo, python3-gdal's validate_gpkg.py.
-# `make test` and .ci/run both call this script.
+# reads them: gdal-bin's ogrinfo, ogr2ogr and gdalinfo, python3-gdal's validate_gpkg.py. QGIS
+# (qgis_process) and its Python bindings run the QGIS plugin's headless tests
+# (tests/app/service/test_qgis_plugin.py). `make test` and .ci/run both call this script.
 set -euo pipefail
 
 GDAL_SAMPLES=/usr/lib/python3/dist-packages/osgeo_utils/samples
@@ -31,6 +32,8 @@ command -v chromium >/dev/null 2>&1 || need+=(chromium)
 command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
 command -v ogr2ogr >/dev/null 2>&1 || need+=(gdal-bin)
 [ -f "$GDAL_SAMPLES/validate_gpkg.py" ] || need+=(python3-gdal)
+command -v qgis_process >/dev/null 2>&1 || need+=(qgis)
+/usr/bin/python3 -c 'import qgis.core' >/dev/null 2>&1 || need+=(python3-qgis)
 
 [ ${#need[@]} -eq 0 ] && exit 0
 if [ "${1:-}" = "--check" ]; then

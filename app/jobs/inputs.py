@@ -173,7 +173,11 @@ def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
     `resolution` the job's default for the detector and the image is checked.
     """
     from delineate.core.raster import MAX_UPSAMPLING
-    from delineate.core.roads.job import CLASSIC_LD_RESOLUTION_M, LEARNED_FINEST_IMAGE_M, LEARNED_LD_RESOLUTION_M
+    from delineate.core.roads.job import (
+        CLASSIC_LD_RESOLUTION_M,
+        LEARNED_FINEST_IMAGE_M,
+        LEARNED_LD_RESOLUTION_M,
+    )
 
     detector = getattr(inputs, "detector", "classic")
     for field in ("resolution", "second_resolution"):
