@@ -72,7 +72,7 @@ def _load_operating_points() -> dict[str, dict[str, Any]]:
 #: ``learned`` → the overrides applied on top of a point on learned evidence
 OPERATING_POINT_TABLE: dict[str, dict[str, Any]] = _load_operating_points()
 OPERATING_POINTS = ("conservative", "balanced", "complete")
-assert set(OPERATING_POINT_TABLE) == {*OPERATING_POINTS, "learned"}, "operating_points.toml names other points"
+assert set(OPERATING_POINT_TABLE) == {*OPERATING_POINTS, "learned"}, "operating_points.toml: other points"
 
 
 @dataclass(frozen=True)
@@ -271,7 +271,8 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
                            second_resolution_m=second_resolution_m)
     if chosen != "classic":
         learned = OPERATING_POINT_TABLE["learned"]
-        base = replace(base, linker=with_overrides(base.linker, learned.get("linker", {}), where="learned.linker"))
+        linker = with_overrides(base.linker, learned.get("linker", {}), where="learned.linker")
+        base = replace(base, linker=linker)
         base = with_overrides(base, learned.get("job", {}), where="learned.job")
     return replace(base, detector=chosen)
 
