@@ -74,6 +74,7 @@ class Profile:
         self.plugins = root / "profiles" / "default" / "python" / "plugins"
         (root / "home").mkdir(parents=True, exist_ok=True)
         (root / "home").chmod(0o700)
+        (root / "tmp").mkdir(exist_ok=True)  # QGIS's temporary folders, inside the test's own
         self.good = self.wrong = ""  # authcfg ids of the server's key and of a key it does not know
         self.password_file = root / "master-password"
         self.password_file.write_text("throwaway-master-password\n")
@@ -85,6 +86,7 @@ class Profile:
             "QGIS_AUTH_PASSWORD_FILE": str(self.password_file),
             "HOME": str(root / "home"),
             "XDG_RUNTIME_DIR": str(root / "home"),
+            "TMPDIR": str(root / "tmp"),
             "PATH": "/usr/bin:/bin",
         }
 

@@ -278,7 +278,7 @@ def test_wrong_key_unreachable_server_and_no_server_fail_with_one_line(qgis, ser
 #: runs the algorithms as the toolbox does (processing.runAndLoadResults: the layers load into the
 #: project and the algorithm's post-processors run), then reports each loaded layer's renderer
 STYLED = r"""
-import json, sys
+import json, os, sys
 from qgis.core import (QgsApplication, QgsExpressionContext, QgsExpressionContextUtils, QgsProject,
                        QgsRenderContext, QgsSymbolLayer)
 app = QgsApplication([], False)
@@ -313,7 +313,7 @@ for layer in QgsProject.instance().mapLayers().values():
             colour, _ = props.property(QgsSymbolLayer.PropertyStrokeColor).valueAsColor(context)
             style, _ = props.property(QgsSymbolLayer.PropertyStrokeStyle).valueAsString(context)
             info["drawn"].append([feature["confidence"], bool(feature["dubious"]), colour.name(), style])
-    out[layer.name()] = info
+    out[os.path.basename(layer.source().split("|")[0])] = info  # by file: QGIS may name it after it
 print(json.dumps(out))
 app.exitQgis()
 """
@@ -331,8 +331,8 @@ def test_layers_load_styled(qgis, server, scene, tmp_path):
     run = qgis.python(STYLED, json.dumps(runs))
     assert run.returncode == 0, run.stdout + run.stderr
     layers = json.loads(run.stdout.strip().splitlines()[-1])
-    assert set(layers) == {"Road edges", "Road vertices", "TP/FP/FN pieces"}, layers
-    edges, vertices, pieces = layers["Road edges"], layers["Road vertices"], layers["TP/FP/FN pieces"]
+    assert set(layers) == {"edges.gpkg", "vertices.gpkg", "pieces.gpkg"}, layers  # loaded, and only those
+    edges, vertices, pieces = layers["edges.gpkg"], layers["vertices.gpkg"], layers["pieces.gpkg"]
     assert edges["renderer"] == "singleSymbol" and edges["features"] == len(edges["drawn"]) > 0
     for confidence, dubious, colour, style in edges["drawn"]:  # the viewer's confidenceColour
         v = min(1.0, max(0.0, confidence))
