@@ -93,6 +93,75 @@ paths:
                 - title
                 - status
                 - detail
+  /problems/{name}:
+    get:
+      tags:
+      - Capabilities
+      summary: A problem type
+      description: What a problem ``type`` of this service (``…/problems/NAME``) means, and its usual
+        status.
+      operationId: problem_type_problems__name__get
+      parameters:
+      - name: name
+        in: path
+        required: true
+        schema:
+          type: string
+          maxLength: 64
+          title: Name
+      responses:
+        '200':
+          description: Successful Response
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/ProblemType'
+        '500':
+          description: Server error
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '404':
+          description: Not found
+          content:
+            application/problem+json:
+              schema:
+                type: object
+                required:
+                - type
+                - title
+                - status
+                - detail
+                properties:
+                  type:
+                    type: string
+                  title:
+                    type: string
+                  status:
+                    type: integer
+                  detail:
+                    type: string
+        '422':
+          description: Validation Error
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/HTTPValidationError'
   /health:
     get:
       tags:
@@ -4196,6 +4265,29 @@ components:
       type: object
       title: OutputSpec
       description: How one output is returned.
+    ProblemType:
+      properties:
+        type:
+          type: string
+          title: Type
+        title:
+          type: string
+          title: Title
+        status:
+          type: integer
+          title: Status
+          description: the HTTP status a problem of this type usually has
+        description:
+          type: string
+          title: Description
+      type: object
+      required:
+      - type
+      - title
+      - status
+      - description
+      title: ProblemType
+      description: 'A problem type of the service: the ``type`` of its problem+json answers.'
     ProcessDescription:
       properties:
         id:

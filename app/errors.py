@@ -29,15 +29,44 @@ from delineate.core.errors import (
 PROBLEM_JSON = "application/problem+json"
 OGC_EXCEPTIONS = "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/"
 
+#: The service's own problem types, where OGC API – Processes names none: name → (status,
+#: title, what it means). A problem's ``type`` is ``{base URL}/problems/{name}``, and a GET
+#: there answers with this description (:mod:`delineate.app.api.capabilities`).
+PROBLEM_TYPES: dict[str, tuple[int, str, str]] = {
+    "bad-request": (400, "Bad Request", "The request cannot be used as sent: a refused URL scheme or "
+                    "query parameter, inputs that do not go together, a malformed body."),
+    "unauthorized": (401, "Unauthorized", "No API key (header X-API-Key), or one the service does not know."),
+    "forbidden": (403, "Forbidden", "An input names a file the service may not read: outside its data "
+                  "roots, or a link that points out of them."),
+    "not-found": (404, "Not Found", "No such resource, or one that belongs to another API key."),
+    "method-not-allowed": (405, "Method Not Allowed", "The resource does not take this HTTP method."),
+    "conflict": (409, "Conflict", "The request conflicts with the state: an Idempotency-Key reused with "
+                 "another request, an edit of a graph version that is no longer the current one."),
+    "payload-too-large": (413, "Payload Too Large", "An upload or an input above the service's limits."),
+    "unsupported-media-type": (415, "Unsupported Media Type", "The body is not JSON, or has no JSON "
+                               "Content-Type."),
+    "invalid-input": (422, "Invalid input", "An input or parameter is out of its bounds or of the wrong "
+                      "type, or names a file the job cannot use (no CRS, no lines, not readable)."),
+    "callback-refused": (422, "Callback refused", "A subscriber URI names a target the service may not "
+                         "POST to (loopback, private, link-local, the service itself)."),
+    "queue-full": (429, "Too many jobs", "Too many jobs are waiting; try again later."),
+    "job-failed": (500, "Job failed", "The job ran and failed; the problem's status is that of the cause "
+                   "(a 4xx: its inputs, a 5xx: the service)."),
+    "internal-error": (500, "Internal Server Error", "The service failed; the request may be tried again."),
+}
+_BY_STATUS = {status: name for name, (status, *_) in reversed(PROBLEM_TYPES.items())
+              if name not in ("callback-refused", "job-failed")}
+
 
 class ServiceError(Exception):
     """An error of the service itself (not of core); its status comes from :data:`STATUS_CODES`.
 
-    ``problem_type`` is the problem's ``type`` URI (OGC's exception URIs where
-    the standard names one); ``headers`` go on the response.
+    ``problem_type`` is the problem's ``type``: OGC's exception URI where the
+    standard names one, else the name of one of :data:`PROBLEM_TYPES` (None:
+    the one of the status); ``headers`` go on the response.
     """
 
-    problem_type = "about:blank"
+    problem_type: str | None = None
 
     def __init__(self, detail: str, *, headers: dict[str, str] | None = None) -> None:
         super().__init__(detail)
@@ -119,44 +148,69 @@ def status_for(exc: Exception) -> int:
     return 500
 
 
-def problem(status: int, detail: str, *, title: str | None = None, type_: str = "about:blank",
-            **extra: object) -> JSONResponse:
-    """A problem+json response."""
-    body: dict[str, object] = {"type": type_, "title": title or HTTPStatus(status).phrase,
-                               "status": status, "detail": detail, **extra}
+def problem_type_uri(status: int, name: str | None, base: str | None) -> str:
+    """The ``type`` of a problem.
+
+    An absolute URI (`name` with a colon) as it is; else ``{base}/problems/{name}`` for one of
+    :data:`PROBLEM_TYPES` (by default the one of `status`); ``about:blank`` without a trusted
+    base or for a status none describes.
+    """
+    if name is not None and ":" in name:
+        return name
+    name = name or _BY_STATUS.get(status)
+    return f"{base}/problems/{name}" if name in PROBLEM_TYPES and base else "about:blank"
+
+
+def problem(status: int, detail: str, *, title: str | None = None, type_: str | None = None,
+            base: str | None = None, **extra: object) -> JSONResponse:
+    """A problem+json response; `type_` and `base` as :func:`problem_type_uri` takes them.
+
+    The title is the problem type's (the HTTP reason phrase for a type that has none).
+    """
+    name = type_ if type_ in PROBLEM_TYPES else _BY_STATUS.get(status) if type_ is None else None
+    body: dict[str, object] = {
+        "type": problem_type_uri(status, type_, base),
+        "title": title or (PROBLEM_TYPES[name][1] if name else HTTPStatus(status).phrase),
+        "status": status, "detail": detail, **extra}
     return JSONResponse(body, status_code=status, media_type=PROBLEM_JSON)
+
+
+def _base(request: Request) -> str | None:
+    """The request's trusted base URL (set by the app's Host check; None before or without it)."""
+    base = getattr(request.state, "base_url", None)
+    return base if isinstance(base, str) else None
 
 
 def add_exception_handlers(app: FastAPI) -> None:
     """Install the handlers that turn every error into problem+json."""
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(_: Request, exc: StarletteHTTPException) -> JSONResponse:
-        response = problem(exc.status_code, str(exc.detail))
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        response = problem(exc.status_code, str(exc.detail), base=_base(request))
         response.headers.update(exc.headers or {})
         return response
 
     @app.exception_handler(RequestValidationError)
-    async def _validation(_: Request, exc: RequestValidationError) -> JSONResponse:
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         errors = [{"loc": list(e.get("loc", ())), "msg": e.get("msg", "")} for e in exc.errors()]
         first = errors[0] if errors else {"loc": [], "msg": "invalid request"}
         where = ".".join(str(p) for p in first["loc"])
-        return problem(422, f"{where}: {first['msg']}", errors=errors)
+        return problem(422, f"{where}: {first['msg']}", base=_base(request), errors=errors)
 
     @app.exception_handler(ServiceError)
-    async def _service(_: Request, exc: ServiceError) -> JSONResponse:
-        response = problem(status_for(exc), str(exc), type_=exc.problem_type)
+    async def _service(request: Request, exc: ServiceError) -> JSONResponse:
+        response = problem(status_for(exc), str(exc), type_=exc.problem_type, base=_base(request))
         response.headers.update(exc.headers)
         return response
 
     @app.exception_handler(CallbackRefused)
-    async def _callback(_: Request, exc: CallbackRefused) -> JSONResponse:
-        return problem(422, str(exc), title="Callback refused")
+    async def _callback(request: Request, exc: CallbackRefused) -> JSONResponse:
+        return problem(422, str(exc), type_="callback-refused", base=_base(request))
 
     @app.exception_handler(CoreError)
-    async def _core(_: Request, exc: CoreError) -> JSONResponse:
-        return problem(status_for(exc), str(exc))
+    async def _core(request: Request, exc: CoreError) -> JSONResponse:
+        return problem(status_for(exc), str(exc), base=_base(request))
 
     @app.exception_handler(Exception)
-    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
-        return problem(500, f"internal error: {type(exc).__name__}")
+    async def _unexpected(request: Request, exc: Exception) -> JSONResponse:
+        return problem(500, f"internal error: {type(exc).__name__}", base=_base(request))

@@ -32,6 +32,15 @@ class LandingPage(BaseModel):
     links: list[Link]
 
 
+class ProblemType(BaseModel):
+    """A problem type of the service: the ``type`` of its problem+json answers."""
+
+    type: str
+    title: str
+    status: int = Field(description="the HTTP status a problem of this type usually has")
+    description: str
+
+
 class Conformance(BaseModel):
     """The conformance classes the service implements."""
 

@@ -1,12 +1,15 @@
-"""Landing page, conformance declaration and the health probe."""
+"""Landing page, conformance declaration, the problem types and the health probe."""
 
 from __future__ import annotations
 
-from fastapi import APIRouter, Request
+from typing import Annotated
+
+from fastapi import APIRouter, Path, Request
 
 from delineate.app.api.deps import base_url, problems
+from delineate.app.errors import PROBLEM_TYPES, NotFoundError
 from delineate.core import __version__
-from delineate.schemas.jobs import Conformance, LandingPage
+from delineate.schemas.jobs import Conformance, LandingPage, ProblemType
 
 router = APIRouter(tags=["Capabilities"])
 
@@ -71,6 +74,21 @@ def landing(request: Request) -> LandingPage:
 def conformance() -> Conformance:
     """The OGC API – Processes conformance classes this service implements."""
     return Conformance(conformsTo=CONFORMANCE)
+
+
+@router.get(
+    "/problems/{name}",
+    summary="A problem type",
+    response_model=ProblemType,
+    responses=problems(404),
+)
+def problem_type(name: Annotated[str, Path(max_length=64)], request: Request) -> ProblemType:
+    """What a problem ``type`` of this service (``…/problems/NAME``) means, and its usual status."""
+    if name not in PROBLEM_TYPES:
+        raise NotFoundError(f"no problem type {name!r}; there are {', '.join(PROBLEM_TYPES)}")
+    status, title, meaning = PROBLEM_TYPES[name]
+    return ProblemType(type=f"{base_url(request)}/problems/{name}", title=title, status=status,
+                       description=meaning)
 
 
 @router.get("/health", summary="Liveness probe")

@@ -56,13 +56,7 @@ def finished_response(job: Job, base: str, settings: Settings) -> Response:
     if job.status == "dismissed":
         raise NoSuchJobError(f"no job {job.id}")
     if job.status == "failed":
-        return problem(
-            job.error_status or 500,
-            job.message,
-            title="Job failed",
-            type_="http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/job-failed",
-            jobID=job.id,
-        )
+        return problem(job.error_status or 500, job.message, type_="job-failed", base=base, jobID=job.id)
     if job.options.get("response") == "raw":
         name = next(iter(job.options.get("outputs") or {}), None)
         entry = (job.results or {}).get(name or "")

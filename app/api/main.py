@@ -83,6 +83,7 @@ def create_app() -> FastAPI:
                 415,
                 f"the body must be JSON with Content-Type: application/json, not {ctype} "
                 "(curl -d sends a form: add -H 'Content-Type: application/json', or use curl --json)",
+                base=base,
             )
         return await call_next(request)
 

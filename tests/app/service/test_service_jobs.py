@@ -362,6 +362,10 @@ def test_run_time_limit_fails_the_job(make_server, large):
         job_id = submit(c, {"image": {"href": str(large / "image.tif")}, "resolution": 2}).json()["jobID"]
         status = wait_job(c, job_id, timeout=30)
     assert status["status"] == "failed" and "run-time limit" in status["message"], status
+    with srv.client() as c:
+        failed = c.get(f"/jobs/{job_id}/results").json()
+    assert failed["type"] == f"{srv.base}/problems/job-failed" and failed["jobID"] == job_id
+    assert "run-time limit" in failed["detail"]
     assert eventually(lambda: not (srv.data_dir / "jobs" / job_id).exists(), 30)  # the worker stopped it
 
 

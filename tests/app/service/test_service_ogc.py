@@ -252,3 +252,28 @@ def test_file_inputs_given_inline_as_qualified_values(server, small):
             assert r.status_code == status and words in r.json()["detail"], (bad, r.text)
             assert "data:" not in r.json()["detail"]
         assert files_under(server.data_dir) == before
+
+
+def test_problems_have_types_that_say_what_they_mean(server, small):
+    """Every problem+json names a type: OGC's exception URIs where it has one, else the service's."""
+    import httpx
+
+    with server.client(ALPHA) as c:
+        invalid = c.post("/processes/evaluation/execution", json={"inputs": _evaluation(small, tolerance=-1)})
+        assert invalid.status_code == 422
+        assert invalid.json()["type"] == f"{server.base}/problems/invalid-input"
+        described = c.get(invalid.json()["type"])
+        assert described.status_code == 200
+        assert described.json()["status"] == 422 and described.json()["title"] == invalid.json()["title"]
+        unsupported = c.post("/processes/evaluation/execution", content=b"inputs=x",
+                             headers={"Content-Type": "application/x-www-form-urlencoded"})
+        assert unsupported.json()["type"] == f"{server.base}/problems/unsupported-media-type"
+        missing = c.get("/jobs/0123456789abcdef0123456789abcdef")
+        assert missing.json()["type"] == "http://www.opengis.net/def/exceptions/ogcapi-processes-1/1.0/no-such-job"
+        nowhere = c.get("/problems/no-such-thing")
+        assert nowhere.status_code == 404 and nowhere.json()["type"] == f"{server.base}/problems/not-found"
+    anonymous = httpx.get(f"{server.base}/jobs")
+    assert anonymous.status_code == 401 and anonymous.json()["type"] == f"{server.base}/problems/unauthorized"
+    for name in ("bad-request", "forbidden", "conflict", "payload-too-large", "queue-full", "job-failed",
+                 "callback-refused", "internal-error"):
+        assert httpx.get(f"{server.base}/problems/{name}").json()["type"].endswith(f"/problems/{name}")
