@@ -277,3 +277,14 @@ def test_problems_have_types_that_say_what_they_mean(server, small):
     for name in ("bad-request", "forbidden", "conflict", "payload-too-large", "queue-full", "job-failed",
                  "callback-refused", "internal-error"):
         assert httpx.get(f"{server.base}/problems/{name}").json()["type"].endswith(f"/problems/{name}")
+
+
+def test_a_synchronous_execution_still_running_after_the_timeout_answers_201(make_server, large):
+    srv = make_server(workers=1, env={"DELINEATE_SYNC_TIMEOUT_S": "0.5"}).start()
+    with srv.client() as c:
+        r = c.post("/processes/road-extraction/execution",
+                   json={"inputs": {"image": {"href": str(large / "image.tif")}, "resolution": 2}})
+        assert r.status_code == 201, r.text
+        assert "Preference-Applied" not in r.headers  # no preference was applied: the job outran the wait
+        assert r.headers["Location"] == f"{srv.base}/jobs/{r.json()['jobID']}"
+        assert c.delete(f"/jobs/{r.json()['jobID']}").status_code == 200
