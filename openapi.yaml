@@ -3441,11 +3441,13 @@ paths:
               $ref: '#/components/schemas/RoadsRequest'
       responses:
         '200':
-          description: The road graph (RFC 7946 GeoJSON)
+          description: 'The road graph''s edges (the roads output: RFC 7946 GeoJSON, a LineString per
+            edge whose from and to name its vertices)'
           content:
             application/geo+json:
               schema:
-                description: The road graph as RFC 7946 GeoJSON with the ``delineate`` foreign member.
+                description: A road graph, or one of its layers, as RFC 7946 GeoJSON with the ``delineate``
+                  member.
                 properties:
                   type:
                     default: FeatureCollection

@@ -47,7 +47,7 @@ class RoadsRequest(BaseModel):
 
 
 class RoadGraphOut(BaseModel):
-    """The road graph as RFC 7946 GeoJSON with the ``delineate`` foreign member."""
+    """A road graph, or one of its layers, as RFC 7946 GeoJSON with the ``delineate`` member."""
 
     type: Literal["FeatureCollection"] = "FeatureCollection"
     features: list[dict[str, Any]]

@@ -23,7 +23,8 @@ router = APIRouter(tags=["Shortcuts"])
     response_class=Response,
     responses={
         200: {
-            "description": "The road graph (RFC 7946 GeoJSON)",
+            "description": "The road graph's edges (the roads output: RFC 7946 GeoJSON, a LineString per "
+            "edge whose from and to name its vertices)",
             "content": {GEOJSON: {"schema": RoadGraphOut.model_json_schema()}},
         },
         201: {"description": "Accepted: poll the Location", "model": StatusInfo},
