@@ -121,11 +121,7 @@ def test_a_unet_runs_any_multiple_of_its_pooling(tmp_path):
 
 
 def test_the_shipped_model_loads_and_finds_a_road_drawn_in_a_tile():
-    try:
-        path = default_model_path()
-    except InvalidInputError:
-        pytest.skip("no shipped model in this checkout (core/roads/detector/models/roads_1m.onnx)")
-    model = load_model(path)
+    model = load_model(default_model_path())  # the package ships it: no skip
     assert model.info.metadata["delineate.kind"] == "road-probability" and model.resolution_m > 0
     rng = np.random.default_rng(1)
     img = np.clip(0.45 + 0.05 * rng.standard_normal((3, 256, 256)), 0, 1).astype(np.float32)
