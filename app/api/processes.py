@@ -83,6 +83,11 @@ def input_descriptions(spec: ProcessSpec) -> dict[str, Any]:
         is_list = props[name].get("type") == "array" and media_type is not None
         max_items = props[name].get("maxItems")
         schema = _file_schema(str(media_type)) if media_type is not None else _plain(props[name])
+        choices = [{k: v for k, v in c.items() if k != "title"} for c in props[name].get("anyOf", [])
+                   if "enum" in c]
+        if media_type is not None and choices:  # a named choice or a file (the road detector)
+            schema = {"oneOf": [*choices, schema],
+                      **({"default": props[name]["default"]} if "default" in props[name] else {})}
         out[name] = {
             "title": name.replace("_", " "),
             "description": field.description or "",

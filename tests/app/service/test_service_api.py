@@ -52,7 +52,12 @@ def test_process_list_and_descriptions(server):
     }
     assert set(roads["outputs"]) >= {"roads", "report", "overlay"}
     res = roads["inputs"]["resolution"]
-    assert (res["schema"]["minimum"], res["schema"]["maximum"], res["schema"]["default"]) == (2.0, 8.0, 4.0)
+    # no default: 2 m on the learned detector's evidence, 4 m on the line detector's
+    assert (res["schema"]["minimum"], res["schema"]["maximum"]) == (2.0, 8.0)
+    assert "default" not in res["schema"]
+    detector = roads["inputs"]["detector"]["schema"]
+    assert detector["oneOf"][0]["enum"] == ["auto", "learned", "classic"] and detector["default"] == "auto"
+    assert detector["oneOf"][1]["contentMediaType"] == "application/onnx"
     assert roads["inputs"]["image"]["minOccurs"] == 1 and roads["inputs"]["dem"]["minOccurs"] == 0
     assert roads["inputs"]["images"]["maxOccurs"] == 16
     assert roads["inputs"]["image"]["schema"]["contentMediaType"] == edge.GEOTIFF

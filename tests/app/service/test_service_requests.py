@@ -14,7 +14,7 @@ import pytest
 import rasterio
 from conftest import KEYS
 from rasterio.transform import from_origin
-from servicekit import files_under, submit, wait_job
+from servicekit import eventually, files_under, submit, wait_job
 
 ALPHA, _ = KEYS
 PROBLEM = "application/problem+json"
@@ -119,6 +119,9 @@ def test_an_idempotency_key_of_a_dismissed_job_makes_a_new_job(server, small):
 
 
 def test_a_resolution_too_fine_for_the_raster_is_refused_at_submission(server, coarse):
+    # jobs of earlier tests still running would write their files meanwhile
+    assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
+                      timeout=300)
     before_jobs, before_files = server.store().list_jobs(limit=1)[1], files_under(server.data_dir)
     with server.client(ALPHA) as c:
         for extra in ({"resolution": 8}, {"resolution": 8, "second_resolution": 4}):

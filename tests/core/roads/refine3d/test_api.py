@@ -77,9 +77,10 @@ def test_ribbon_fit_lowers_the_rms_centreline_offset(name, request):
 
 
 def test_end_to_end_from_extract_roads(scene1):
-    from delineate.core.roads.job import extract_roads
+    from delineate.core.roads.job import extract_roads, operating_point
 
-    graph = extract_roads(scene1 / "image.tif").graph
+    # the line detector, as on the synthetic scenes this test's widths were measured on
+    graph = extract_roads(scene1 / "image.tif", params=operating_point()).graph
     result = _run(scene1, graph=graph)
     truth = shapely.union_all(reference(scene1).lines())
 
