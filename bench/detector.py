@@ -9,11 +9,12 @@ run is a fresh process (``--measure``), so its peak RSS is its own; the pool
 workers' peak is reported apart. Two layouts: one process with a 2-thread
 ONNX Runtime session, and two worker processes of one thread each.
 
-Throughput is reported twice: ``mpx_per_s`` against wall time, and
-``mpx_per_cpu_s`` against the CPU time the run got (this process and its
-workers); on a machine shared with other jobs the second, times the 2 cores,
-is what 2 dedicated cores would give. The load average at the start of each
-run is recorded.
+Throughput is reported twice: ``mpx_per_s`` against wall time, and, for the
+one-process layout, ``mpx_per_cpu_s`` against the CPU time the run got; on a
+machine shared with other jobs the second, times the 2 cores, is what 2
+dedicated cores would give (the pool's workers are the forkserver's children,
+whose CPU time this process cannot read, so the two-worker layout has none).
+The load average at the start of each run is recorded.
 
 Target (issue 26): ≥ 1.5 Mpx/s of working-resolution pixels on 2 cores.
 
@@ -107,7 +108,7 @@ def measure(image: str, model: str, workers: int, threads: int) -> dict[str, obj
     pixels = report.working_grid.width * report.working_grid.height
     return {
         "wall_s": wall, "cpu_s": cpu, "pixels": pixels, "mpx_per_s": pixels / wall / 1e6,
-        "mpx_per_cpu_s": pixels / cpu / 1e6, "tiles": report.counts["tiles"],
+        "mpx_per_cpu_s": pixels / cpu / 1e6 if workers == 1 else None, "tiles": report.counts["tiles"],
         "predict_s": report.timings["predict"], "read_s": report.timings["read"],
         "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "workers_peak_rss_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
@@ -124,13 +125,14 @@ def run(image: Path, model: Path, layout: str, runs: int) -> dict[str, object]:
                               str(threads)], capture_output=True, text=True, check=True)
         results.append(json.loads(out.stdout.strip().splitlines()[-1]))
     med = statistics.median
+    per_cpu = med(r["mpx_per_cpu_s"] for r in results) if workers == 1 else None
     return {
         "image": image.name, "layout": layout, "workers": workers, "threads": threads, "runs": runs,
         "pixels": results[0]["pixels"], "tiles": results[0]["tiles"],
         "median_wall_s": med(r["wall_s"] for r in results), "walls_s": [r["wall_s"] for r in results],
         "median_mpx_per_s": med(r["mpx_per_s"] for r in results),
-        "median_mpx_per_cpu_s": med(r["mpx_per_cpu_s"] for r in results),
-        "two_dedicated_cores_mpx_per_s": 2 * med(r["mpx_per_cpu_s"] for r in results),
+        "median_mpx_per_cpu_s": per_cpu,
+        "two_dedicated_cores_mpx_per_s": 2 * per_cpu if per_cpu is not None else None,
         "median_predict_s": med(r["predict_s"] for r in results),
         "peak_rss_mb": max(r["peak_rss_mb"] for r in results),
         "workers_peak_rss_mb": max((r["workers_peak_rss_mb"] or 0) for r in results) or None,
