@@ -234,8 +234,8 @@ def throughput(image: Path, model: Any, runs: int) -> dict[str, Any]:
 
 
 def _pooled(rows: list[dict[str, Any]], key: str) -> dict[str, Any]:
-    vals = {m: [r[key][m] for r in rows if r[key].get(m) is not None] for m in ("completeness", "correctness",
-                                                                               "f1", "apls")}
+    keys = ("completeness", "correctness", "f1", "quality", "apls", "junction_recall")
+    vals = {m: [r[key][m] for r in rows if r[key].get(m) is not None] for m in keys}
     return {m: round(float(np.mean(v)), 4) if v else None for m, v in vals.items()}
 
 

@@ -176,8 +176,8 @@ def _detector_label(row: dict[str, Any]) -> str:
     return f"defaults ({row.get('detector', '?')} detector, {fmt(row.get('resolution_m'), 0)} m)"
 
 
-def realdata_rows(real: Results | None) -> list[list[Any]]:
-    """The README's first rows: real tiles never trained or tuned on, then the training validation split."""
+def realdata_rows(real: Results | None, *, with_training: bool = False) -> list[list[Any]]:
+    """Rows of the real tiles never trained or tuned on (and the training tiles' validation split)."""
     if not real or "tiles" not in real:
         return []
     rows: list[list[Any]] = []
@@ -195,7 +195,7 @@ def realdata_rows(real: Results | None) -> list[list[Any]]:
             rows.append([f"{n}{label}" if key == "default" else "", name, "8 m",
                          *(span(col) for col in zip(*[scores(b) for b in blocks], strict=True))])
     mean = real.get("training_validation_mean")
-    if mean:
+    if mean and with_training:
         n = sum(1 for name in tiles if name.startswith("training-val/"))
         for key, setting in REALDATA_ROWS[:3]:
             if key in mean:
@@ -284,7 +284,9 @@ def section_realdata(d: Results) -> list[str]:
            f"{fmt(model.get('resolution_m'))} m, threshold {fmt(model.get('threshold'), 2)}); "
            f"tolerance {fmt(d.get('tolerance_m'), 0)} m. `confident`: share of the length of edges "
            "with confidence ≥ 0.8 within the tolerance of a true road; `dubious`: share of the wrong "
-           "length flagged dubious.", ""]
+           "length flagged dubious. The held-out training tiles chose the `learned` table of "
+           "operating_points.toml: they are not unseen in that sense.", "",
+           table(["data", "setting", "tolerance", *SCORE_HEADERS], realdata_rows(d, with_training=True)), ""]
     rows = []
     for name, t in d["tiles"].items():
         for key, setting in REALDATA_ROWS:

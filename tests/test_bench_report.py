@@ -166,10 +166,11 @@ def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_pat
     assert rows[0].startswith("| 2 public Massachusetts tiles (1 m suburban) | defaults (learned detector,")
     assert _row(block, "2 public Massachusetts")[5] == "0.860–0.910"
     assert "naive model" in rows[1] and "classic detector" in rows[2] and "scikit-image" in rows[3]
-    assert _row(block, "1 held-out training tiles (mean)")[5] == "0.700"
+    assert "held-out training tiles" not in block  # they chose the learned table: docs/benchmarks.md only
     assert "2 m complete" not in block  # accuracy.json's real rows give way to realdata.json's
     doc = (tmp_path / "docs" / "benchmarks.md").read_text()
     assert doc.index("## Real imagery") < doc.index("## Accuracy")
+    assert _row(doc, "1 held-out training tiles (mean)")[5] == "0.700"
     assert _row(doc.split("## Real imagery")[1], "massachusetts/a")[-4:] == ["0.930", "0.710", "40", "3.000"]
     assert "2.500 Mpx/s" in doc
 
