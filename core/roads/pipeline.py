@@ -320,9 +320,7 @@ def _process_tile(task: _TileTask) -> _TileResult:
     if task.evidence is not None:
         return _process_probability_tile(task)
     p = task.params
-    r0, c0, h, w = task.core
-    rr0, cc0 = r0 - task.halo, c0 - task.halo
-    win = Window(cc0, rr0, w + 2 * task.halo, h + 2 * task.halo)
+    rr0, cc0, win = _halo_window(task)
     timings: dict[str, float] = {}
     t = time.perf_counter()
     pan, valid = _read_pan(task.path, task.grid, win, task.assume_crs)
@@ -352,12 +350,17 @@ def _process_tile(task: _TileTask) -> _TileResult:
     return _tile_result(task, forest, paths, segs, valid, lm.mask, timings)
 
 
+def _halo_window(task: _TileTask) -> tuple[int, int, Window]:
+    """The tile's top-left corner with its halo (LD pixels) and the window it reads."""
+    r0, c0, h, w = task.core
+    rr0, cc0 = r0 - task.halo, c0 - task.halo
+    return rr0, cc0, Window(cc0, rr0, w + 2 * task.halo, h + 2 * task.halo)
+
+
 def _process_probability_tile(task: _TileTask) -> _TileResult:
     """MASK → MST → RPATHS → SF on a tile of a road-probability raster (learned evidence)."""
     p = task.params
-    r0, c0, h, w = task.core
-    rr0, cc0 = r0 - task.halo, c0 - task.halo
-    win = Window(cc0, rr0, w + 2 * task.halo, h + 2 * task.halo)
+    rr0, cc0, win = _halo_window(task)
     timings: dict[str, float] = {}
     t = time.perf_counter()
     assert task.evidence is not None
