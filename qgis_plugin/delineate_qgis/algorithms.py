@@ -272,6 +272,16 @@ def _geojson(data: bytes, what: str) -> dict[str, Any]:
     return doc
 
 
+def _choices(schema: dict[str, Any]) -> list[Any]:
+    """The enumerated values a JSON schema allows, its alternatives' (oneOf, anyOf) included."""
+    found = list(schema.get("enum") or [])
+    for key in ("oneOf", "anyOf"):
+        for alternative in schema.get(key) or []:
+            if isinstance(alternative, dict):
+                found += _choices(alternative)
+    return found
+
+
 def _dig(doc: Any, *keys: str) -> float | None:
     for key in keys:
         if not isinstance(doc, dict):
@@ -289,7 +299,8 @@ class ExtractRoads(DelineateAlgorithm):
     _name, _title = "extractroads", "Extract roads"
     _help = (
         "<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
-        "the road graph GeoJSON: confidence, dubious, flags, width, ...) and vertices (with their degree). "
+        "the job's roads output: confidence, dubious, flags, width, ...; lists as comma-separated text) and "
+        "vertices (the vertices output, with their degree). "
         "A DEM (and DSM) adds the 3-D refinement. The detector auto leaves its choice to the server; learned "
         "or classic asks for that one. Progress follows the job's; cancelling dismisses it.</p>"
     )
@@ -305,9 +316,9 @@ class ExtractRoads(DelineateAlgorithm):
         self.addParameter(
             QgsProcessingParameterNumber(
                 self.RESOLUTION,
-                tr("Line-finding resolution (m per pixel)"),
+                tr("Line-finding resolution (m per pixel; empty: the detector's default)"),
                 QgsProcessingParameterNumber.Double,
-                defaultValue=4.0,
+                optional=True,
                 minValue=2.0,
                 maxValue=8.0,
             )
@@ -356,11 +367,12 @@ class ExtractRoads(DelineateAlgorithm):
             if path is not None:
                 files[name] = path
         inputs: dict[str, Any] = {
-            "resolution": self.parameterAsDouble(parameters, self.RESOLUTION, context),
             "operating_point": OPERATING_POINTS[
                 self.parameterAsEnum(parameters, self.OPERATING_POINT, context)
             ],
         }
+        if parameters.get(self.RESOLUTION) not in (None, ""):  # empty: the server's, by detector
+            inputs["resolution"] = self.parameterAsDouble(parameters, self.RESOLUTION, context)
         detector = DETECTORS[self.parameterAsEnum(parameters, self.DETECTOR, context)]
         if detector != DETECTORS[0]:  # auto sends nothing: the server's own default
             declared = backend.describe("road-extraction").get("inputs", {})
@@ -368,7 +380,7 @@ class ExtractRoads(DelineateAlgorithm):
                 raise DelineateError(
                     f"the road extraction of {backend.where()} has no detector input: choose auto"
                 )
-            allowed = (declared["detector"].get("schema") or {}).get("enum")
+            allowed = _choices(declared["detector"].get("schema") or {})
             if allowed and detector not in allowed:
                 raise DelineateError(
                     f"the road extraction of {backend.where()} has no detector {detector!r}: it has "
@@ -376,14 +388,17 @@ class ExtractRoads(DelineateAlgorithm):
                 )
             inputs["detector"] = detector
         got = backend.run(
-            "road-extraction", inputs, {k: v for k, v in files.items() if v}, ("roads", "report"), feedback
+            "road-extraction",
+            inputs,
+            {k: v for k, v in files.items() if v},
+            ("roads", "vertices", "report"),
+            feedback,
         )
-        if "roads" not in got:
-            raise DelineateError("the road job has no road graph")
-        doc = _geojson(got["roads"], "road graph")
-        features = doc.get("features") or []
-        edges = [f for f in features if (f.get("properties") or {}).get("kind") == "road"]
-        vertices = [f for f in features if (f.get("properties") or {}).get("kind") == "vertex"]
+        for name in ("roads", "vertices"):
+            if name not in got:
+                raise DelineateError(f"the road job has no {name} output")
+        edges = _geojson(got["roads"], "road edges").get("features") or []
+        vertices = _geojson(got["vertices"], "road vertices").get("features") or []
         edge_fields, vertex_fields = layers.fields_of(edges), layers.fields_of(vertices)
         edge_features = layers.features_of(edges, edge_fields)
         vertex_features = layers.features_of(vertices, vertex_fields)

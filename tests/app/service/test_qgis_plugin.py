@@ -162,16 +162,31 @@ def test_extract_roads_layers_are_the_services_geojson(qgis, server, scene, tmp_
     assert stored is not None
     assert (stored.inputs["operating_point"], stored.inputs["dem"], stored.inputs["dsm"]) == (
         "complete", str(scene / "dem.tif"), str(scene / "dsm.tif"))
-    features = served(server, job["jobID"], "roads")["features"]
-    edges = [f for f in features if f["properties"].get("kind") == "road"]
-    vertices = [f for f in features if f["properties"].get("kind") == "vertex"]
+    edges = served(server, job["jobID"], "roads")["features"]
+    vertices = served(server, job["jobID"], "vertices")["features"]
     assert edges and vertices
+    assert {f["geometry"]["type"] for f in edges} == {"LineString"}
+    assert {f["geometry"]["type"] for f in vertices} == {"Point"}
     assert all(len(xyz) == 3 for f in edges for xyz in f["geometry"]["coordinates"])  # refined in 3-D: z kept
     assert (results["EDGE_COUNT"], results["VERTEX_COUNT"]) == (len(edges), len(vertices))
     assert_layer_is(tmp_path / "edges.gpkg", edges)
     assert_layer_is(tmp_path / "vertices.gpkg", vertices)
     assert json.loads((tmp_path / "report.json").read_text()) == served(server, job["jobID"], "report")
     assert qgis.good not in (tmp_path / "report.json").read_text() and KEYS[0] not in run.stdout + run.stderr
+
+
+def test_extract_roads_sends_a_chosen_detector(qgis, server, scene, tmp_path):
+    run = qgis.run("delineate:extractroads", INPUT=scene / "image.tif", DETECTOR=2, SERVER=server.base,
+                   AUTHCFG=qgis.good, EDGES=tmp_path / "edges.gpkg", VERTICES=tmp_path / "vertices.gpkg")
+    done = finished(run)
+    sent = [m for m in done["log"]["info"] if m.startswith("road-extraction on ")]
+    assert sent == [f"road-extraction on {server.base}: detector=classic, operating_point=balanced; "
+                    "files image"]  # no resolution given: the server's default for the detector
+    job = latest_job(server, "road-extraction")
+    stored = server.store().get(job["jobID"])
+    assert stored is not None and job["status"] == "successful"
+    assert stored.inputs["detector"] == "classic" and stored.inputs.get("resolution") is None
+    assert_layer_is(tmp_path / "edges.gpkg", served(server, job["jobID"], "roads")["features"])
 
 
 def test_evaluate_roads_pieces_and_figures(qgis, server, scene, tmp_path):
