@@ -57,6 +57,15 @@ def scene(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def large_scene(scene) -> Path:
+    """A 768² scene at 2 m beside `scene`: the classic detector at 2 m on the server's 256 px tiles makes
+    a road job of nine LD tiles that outlasts the worker's heartbeats, so its statuses show progress
+    between 0 and 100."""
+    generate_scene(scene.parent / "large", seed=5, size=768, resolution=2.0)
+    return scene.parent / "large"
+
+
+@pytest.fixture(scope="module")
 def right_image(tmp_path_factory, scene) -> Path:
     """The scene's image shifted 4 px left, outside the server's data roots (so it is uploaded)."""
     with rasterio.open(scene / "image.tif") as src:
@@ -69,8 +78,9 @@ def right_image(tmp_path_factory, scene) -> Path:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, scene) -> Any:
-    """The module's one server: both API keys, one worker."""
-    srv = Server(tmp_path_factory.mktemp("qgis-served") / "data", roots=[scene.parent], keys=KEYS, workers=1)
+    """The module's one server: both API keys, one worker, LD tiles of 256 px."""
+    srv = Server(tmp_path_factory.mktemp("qgis-served") / "data", roots=[scene.parent], keys=KEYS, workers=1,
+                 env={"DELINEATE_TILE_PX": "256"})
     srv.start()
     yield srv
     srv.stop()
@@ -408,8 +418,9 @@ app.exitQgis()
 """
 
 
-def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, scene, tmp_path):
-    common = {"INPUT": str(scene / "image.tif"), "SERVER": server.base, "AUTHCFG": qgis.good}
+def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, large_scene, tmp_path):
+    common = {"INPUT": str(large_scene / "image.tif"), "RESOLUTION": 2, "DETECTOR": 2,  # classic, LD tiles
+              "SERVER": server.base, "AUTHCFG": qgis.good}
     runs = [[name, cancel, {**common, "EDGES": str(tmp_path / f"e{n}.gpkg"),
                             "VERTICES": str(tmp_path / f"v{n}.gpkg")}]
             for n, (name, cancel) in enumerate((("whole", False), ("cancelled", True)), start=1)]
