@@ -57,6 +57,15 @@ def scene(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def large_scene(scene) -> Path:
+    """A 768² scene at 2 m beside `scene`: the classic detector at 2 m on the server's 256 px tiles makes
+    a road job of nine LD tiles that outlasts the worker's heartbeats, so its statuses show progress
+    between 0 and 100."""
+    generate_scene(scene.parent / "large", seed=5, size=768, resolution=2.0)
+    return scene.parent / "large"
+
+
+@pytest.fixture(scope="module")
 def right_image(tmp_path_factory, scene) -> Path:
     """The scene's image shifted 4 px left, outside the server's data roots (so it is uploaded)."""
     with rasterio.open(scene / "image.tif") as src:
@@ -69,8 +78,9 @@ def right_image(tmp_path_factory, scene) -> Path:
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory, scene) -> Any:
-    """The module's one server: both API keys, one worker."""
-    srv = Server(tmp_path_factory.mktemp("qgis-served") / "data", roots=[scene.parent], keys=KEYS, workers=1)
+    """The module's one server: both API keys, one worker, LD tiles of 256 px."""
+    srv = Server(tmp_path_factory.mktemp("qgis-served") / "data", roots=[scene.parent], keys=KEYS, workers=1,
+                 env={"DELINEATE_TILE_PX": "256"})
     srv.start()
     yield srv
     srv.stop()
@@ -162,16 +172,31 @@ def test_extract_roads_layers_are_the_services_geojson(qgis, server, scene, tmp_
     assert stored is not None
     assert (stored.inputs["operating_point"], stored.inputs["dem"], stored.inputs["dsm"]) == (
         "complete", str(scene / "dem.tif"), str(scene / "dsm.tif"))
-    features = served(server, job["jobID"], "roads")["features"]
-    edges = [f for f in features if f["properties"].get("kind") == "road"]
-    vertices = [f for f in features if f["properties"].get("kind") == "vertex"]
+    edges = served(server, job["jobID"], "roads")["features"]
+    vertices = served(server, job["jobID"], "vertices")["features"]
     assert edges and vertices
+    assert {f["geometry"]["type"] for f in edges} == {"LineString"}
+    assert {f["geometry"]["type"] for f in vertices} == {"Point"}
     assert all(len(xyz) == 3 for f in edges for xyz in f["geometry"]["coordinates"])  # refined in 3-D: z kept
     assert (results["EDGE_COUNT"], results["VERTEX_COUNT"]) == (len(edges), len(vertices))
     assert_layer_is(tmp_path / "edges.gpkg", edges)
     assert_layer_is(tmp_path / "vertices.gpkg", vertices)
     assert json.loads((tmp_path / "report.json").read_text()) == served(server, job["jobID"], "report")
     assert qgis.good not in (tmp_path / "report.json").read_text() and KEYS[0] not in run.stdout + run.stderr
+
+
+def test_extract_roads_sends_a_chosen_detector(qgis, server, scene, tmp_path):
+    run = qgis.run("delineate:extractroads", INPUT=scene / "image.tif", DETECTOR=2, SERVER=server.base,
+                   AUTHCFG=qgis.good, EDGES=tmp_path / "edges.gpkg", VERTICES=tmp_path / "vertices.gpkg")
+    done = finished(run)
+    sent = [m for m in done["log"]["info"] if m.startswith("road-extraction on ")]
+    assert sent == [f"road-extraction on {server.base}: detector=classic, operating_point=balanced; "
+                    "files image"]  # no resolution given: the server's default for the detector
+    job = latest_job(server, "road-extraction")
+    stored = server.store().get(job["jobID"])
+    assert stored is not None and job["status"] == "successful"
+    assert stored.inputs["detector"] == "classic" and stored.inputs.get("resolution") is None
+    assert_layer_is(tmp_path / "edges.gpkg", served(server, job["jobID"], "roads")["features"])
 
 
 def test_evaluate_roads_pieces_and_figures(qgis, server, scene, tmp_path):
@@ -393,8 +418,9 @@ app.exitQgis()
 """
 
 
-def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, scene, tmp_path):
-    common = {"INPUT": str(scene / "image.tif"), "SERVER": server.base, "AUTHCFG": qgis.good}
+def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, large_scene, tmp_path):
+    common = {"INPUT": str(large_scene / "image.tif"), "RESOLUTION": 2, "DETECTOR": 2,  # classic, LD tiles
+              "SERVER": server.base, "AUTHCFG": qgis.good}
     runs = [[name, cancel, {**common, "EDGES": str(tmp_path / f"e{n}.gpkg"),
                             "VERTICES": str(tmp_path / f"v{n}.gpkg")}]
             for n, (name, cancel) in enumerate((("whole", False), ("cancelled", True)), start=1)]
