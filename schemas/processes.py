@@ -300,7 +300,9 @@ PROCESSES: dict[str, ProcessSpec] = {
             keywords=["roads", "orthophoto", "LD", "SNL", "HRA"],
             runner="delineate.app.jobs.processes:run_road_extraction",
             stages={
-                Stage.LD_TILES: (2, 60),
+                # the learned detector's tiles come first; a classic job starts at LD's band
+                Stage.DETECTION: (2, 30),
+                Stage.LD_TILES: (30, 60),
                 Stage.LD_TILES_SECOND: (60, 70),
                 Stage.LINKING: (70, 85),
                 Stage.REFINE_3D: (85, 92),
