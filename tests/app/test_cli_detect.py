@@ -96,10 +96,15 @@ def test_bad_images_and_outputs_are_one_line_and_exit_2(files, tmp_path):
     assert not (tmp_path / "p.tif").exists()
 
 
+def _default_sigint() -> None:
+    """In the child: Ctrl-C as a terminal gives it, whatever this process ignores."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_leaves_no_partial_output(tmp_path):
     rng = np.random.default_rng(0)
-    img = rng.integers(0, 255, (3, 3072, 3072), dtype=np.uint8)
-    write_raster(tmp_path / "big.tif", img, Grid(UTM, Affine(1, 0, 300000, 0, -1, 4700000), 3072, 3072),
+    img = rng.integers(0, 255, (3, 4096, 4096), dtype=np.uint8)
+    write_raster(tmp_path / "big.tif", img, Grid(UTM, Affine(1, 0, 300000, 0, -1, 4700000), 4096, 4096),
                  colorinterp=["red", "green", "blue"])
     model = testing.unet_model(tmp_path / "unet.onnx", base=8)
     out = tmp_path / "out" / "prob.tif"
@@ -107,12 +112,13 @@ def test_ctrl_c_leaves_no_partial_output(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "delineate.app.cli", "detect", str(tmp_path / "big.tif"),
                              "-o", str(out), "--model", str(model), "--tile-px", "256", "--workers", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_sigint)
     deadline = time.monotonic() + 60
     while not any(out.parent.iterdir()) and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)  # wait for the partial file: the tiles are running
     assert proc.poll() is None, proc.communicate()
-    time.sleep(0.5)
+    time.sleep(1.0)  # the pool's workers are past their start
+    assert proc.poll() is None, proc.communicate()
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
     _, err = proc.communicate(timeout=60)
     assert proc.returncode in (1, 130), err

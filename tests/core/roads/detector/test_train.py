@@ -200,7 +200,8 @@ def test_ctrl_c_leaves_no_model_and_a_checkpoint_to_resume(tmp_path):
     proc = subprocess.Popen(
         [sys.executable, "-m", "delineate.app.cli", "train", str(tiles), "-o", str(out),
          "--epochs", "100000", *TINY, "--checkpoint-dir", str(ckpt)],
-        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # Ctrl-C as a terminal gives it
     try:
         deadline = time.monotonic() + 120
         while not (ckpt / "last.pt").exists() and proc.poll() is None and time.monotonic() < deadline:
