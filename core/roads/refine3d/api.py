@@ -8,8 +8,10 @@ Stages, as the report orders them [1]_ (timings in ``report["timings_s"]``):
 3. ``images``: every image onto the graph's CRS with its gradients (:mod:`.imagery`);
 4. ``visibility``: footprint, data, canopy occlusion, contrast and resolution
    filters, best few images per edge (:mod:`.visibility`);
-5. ``width_search`` and ``ribbon_fit``: the two optimisation phases (:mod:`.ribbon`);
-6. ``attributes``: the 3-D centre lines generalised, attributes, flags,
+5. ``width_search`` and ``ribbon_fit``: the two optimisation phases (:mod:`.ribbon`), which
+   place the centre line;
+6. ``edges``: the width measured from the road surface's edges on the images (:mod:`.edges`);
+7. ``attributes``: the 3-D centre lines generalised, attributes, flags,
    confidence and ribbon polygons (:mod:`.attributes`).
 
 References
@@ -22,7 +24,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +36,7 @@ from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.graph import RoadGraph
 from delineate.core.raster import linear_unit_m
 from delineate.core.roads.refine3d.attributes import edge_attributes, ribbon_polygon, surface_stats
+from delineate.core.roads.refine3d.edges import MeasuredWidths, measure_widths
 from delineate.core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation
 from delineate.core.roads.refine3d.imagery import ImageLayer, load_image
 from delineate.core.roads.refine3d.inputs import check_inputs
@@ -178,6 +181,24 @@ class _Stages:
     width0: np.ndarray
     visible: np.ndarray
     fixed: np.ndarray
+    widths: MeasuredWidths
+
+
+#: Least number of measured samples for an edge's width to be the measured one.
+MIN_MEASURED = 3
+
+
+def _measured(cl: Centerlines, layers: Sequence[ImageLayer], fit: Fit, usable: np.ndarray,
+              chosen: Sequence[Sequence[int]], weights: np.ndarray,
+              p: Refine3DParams) -> tuple[Fit, MeasuredWidths]:
+    """The fit with its widths replaced by those measured on the images, on edges measured enough."""
+    mw = measure_widths(cl, layers, offset_m=fit.offset_m, guide_m=fit.width_m, usable=usable & fit.data,
+                        chosen=chosen, weights=weights, params=p)
+    count = np.bincount(cl.edge, weights=mw.measured, minlength=len(cl.keys))
+    enough = np.repeat(count >= MIN_MEASURED, np.diff(cl.offsets))
+    mw = MeasuredWidths(np.where(enough, mw.width_m, fit.width_m), np.where(enough, mw.raw_m, np.nan),
+                        mw.measured & enough, mw.blur_m)
+    return replace(fit, width_m=mw.width_m), mw
 
 
 def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: ElevationGrid | None,
@@ -219,10 +240,12 @@ def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: Eleva
     blur = _blur(layers, selection.chosen, contrast, weights)
     fit = fit_edges(prof, cl, visible=usable, polarity=polarity, weights=weights, chosen=selection.chosen,
                     width0=width0, fixed_ends=fixed, blur_m=blur, params=p, chains=_chains(cl))
-    timings["ribbon_fit"] = time.perf_counter() - t
+    timings["ribbon_fit"], t = time.perf_counter() - t, time.perf_counter()
+    fit, widths = _measured(cl, layers, fit, usable, selection.chosen, weights, p)
+    timings["edges"] = time.perf_counter() - t
     had_images = np.array([bool(c) for c in selection.chosen])
     width0 = np.where(had_images, _neighbour_widths(graph, cl, fit, width0), np.nan)
-    return _Stages(cl, layers, selection, fit, occluded, contrast, width0, visible, fixed)
+    return _Stages(cl, layers, selection, fit, occluded, contrast, width0, visible, fixed, widths)
 
 
 def _near_junctions(graph: RoadGraph, cl: Centerlines, clear_m: float) -> np.ndarray:
@@ -295,7 +318,8 @@ def _edge(graph: RoadGraph, st: _Stages, e: int, xy: np.ndarray, z: np.ndarray, 
         surface = surface_stats(st.layers[chosen[0]], xy[sl], cl.normal[sl], fit.width_m[sl],
                                 st.visible[chosen[0], sl], cl.unit_m)
     attrs = edge_attributes(old, line, unit_m=cl.unit_m, s_m=cl.s_m[sl], z=z[sl], width_m=fit.width_m[sl],
-                            data=fit.data[sl], cross_pct=cross[sl], occluded=st.occluded[sl], gap=gap[sl],
+                            data=fit.data[sl], measured_m=st.widths.raw_m[sl], cross_pct=cross[sl],
+                            occluded=st.occluded[sl], gap=gap[sl],
                             contrast=float(st.contrast[e, chosen[0]]) if chosen else 0.0,
                             width0=None if np.isnan(st.width0[e]) else float(st.width0[e]),
                             surface=surface, images=[st.layers[i].index for i in chosen], p=p)
@@ -387,7 +411,9 @@ def refine_3d(graph: RoadGraph, images: Sequence[str | Path], *, dem: str | Path
     timings: dict[str, float] = {}
     if graph.n_edges == 0:
         empty = RoadGraph(crs=graph.crs, metadata=graph.copy().metadata)
-        return Refine3DResult(empty, [], [], {"counts": {"edges": 0}, "timings_s": {"total": 0.0}})
+        none = {"mean": None, "median": None, "min": None, "max": None}
+        return Refine3DResult(empty, [], [], {"counts": {"edges": 0}, "timings_s": {"total": 0.0},
+                                              "width_m": none, "z_m": dict(none)})
     bounds = _bounds(graph)
     dem_grid, dsm_grid = _elevation(graph, bounds, dem=dem, dsm=dsm, las=las, units=dem_units, p=p,
                                     assume_crs=assume_crs)

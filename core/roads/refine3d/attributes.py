@@ -4,8 +4,11 @@ The report lists the attributes the HRA is for — "road width, surface
 material type, along- and across-road gradient" [1]_ — and asks that
 "questionable decisions" be looked at; every edge gets:
 
-* ``width_m``: median of the fitted per-sample widths (phase 1's width where
-  no image saw the edge, the LD width when there was no image at all);
+* ``width_m``: median of the widths measured at the samples
+  (:mod:`delineate.core.roads.refine3d.edges`); the ribbon's fitted width
+  where too few were measured (flag ``width not measured``), phase 1's width
+  where no image saw the edge, the LD width when there was no image at all;
+  ``width_iqr_m``: the interquartile range of those per-sample widths;
 * ``length_3d_m``: length of the 3-D centre line in metres;
 * ``grade_mean_pct``, ``grade_max_pct``: along-road gradient, |Δz| over
   :attr:`Refine3DParams.grade_baseline_m` (shorter edges: end to end);
@@ -142,8 +145,10 @@ def _surface(brightness: float | None, contrast: float | None, grain: float | No
 
 
 def _flags(old: list[str], *, occluded: float, contrast: float, seen: float, iqr: float, gap: float,
-           p: Refine3DParams) -> list[str]:
+           unmeasured: bool, p: Refine3DParams) -> list[str]:
     new = list(old)
+    if unmeasured:
+        new.append("width not measured")
     if occluded > p.occluded_flag_fraction:
         new.append("occluded")
     if seen <= 0.0 or contrast < p.min_contrast:
@@ -156,7 +161,8 @@ def _flags(old: list[str], *, occluded: float, contrast: float, seen: float, iqr
 
 
 def edge_attributes(old: dict[str, Any], line: LineString, *, unit_m: float, s_m: np.ndarray,
-                    z: np.ndarray, width_m: np.ndarray, data: np.ndarray, cross_pct: np.ndarray,
+                    z: np.ndarray, width_m: np.ndarray, data: np.ndarray, measured_m: np.ndarray | None,
+                    cross_pct: np.ndarray,
                     occluded: np.ndarray, gap: np.ndarray, contrast: float, width0: float | None,
                     surface: tuple[float | None, float | None, float | None],
                     images: list[int], p: Refine3DParams) -> dict[str, Any]:
@@ -171,6 +177,8 @@ def edge_attributes(old: dict[str, Any], line: LineString, *, unit_m: float, s_m
     unit_m : float
     s_m, z, width_m, data, cross_pct, occluded, gap : (n,) ndarray
         Per-sample arc length, height, width, fitted or not, across slope (%), occluded, DEM gap.
+    measured_m : (n,) ndarray or None
+        Per-sample widths measured on the images (NaN: not measured).
     contrast : float
         Summed evidence of the chosen images (phase 1), noise units.
     width0 : float or None
@@ -188,7 +196,13 @@ def edge_attributes(old: dict[str, Any], line: LineString, *, unit_m: float, s_m
     seg = np.diff(xyz, axis=0)
     length_3d = float(np.sum(np.sqrt((seg[:, 0] ** 2 + seg[:, 1] ** 2) * unit_m**2 + seg[:, 2] ** 2)))
     width: float | None
-    if data.any():
+    measured = measured_m[np.isfinite(measured_m)] if measured_m is not None else np.zeros(0)
+    unmeasured = bool(data.any()) and not len(measured)
+    if len(measured):
+        width = float(np.median(measured))
+        q1, q3 = np.percentile(measured, [25, 75])
+        iqr = float(q3 - q1)
+    elif data.any():
         width = float(np.median(width_m[data]))
         q1, q3 = np.percentile(width_m[data], [25, 75])
         iqr = float(q3 - q1)
@@ -198,7 +212,7 @@ def edge_attributes(old: dict[str, Any], line: LineString, *, unit_m: float, s_m
     g_mean, g_max = grades(s_m, z, p.grade_baseline_m)
     seen, occ, gp = float(data.mean()), float(occluded.mean()), float(gap.mean())
     flags = _flags(list(old.get("flags") or []), occluded=occ, contrast=contrast, seen=seen, iqr=iqr,
-                   gap=gp, p=p)
+                   gap=gp, unmeasured=unmeasured, p=p)
     hra = seen * min(1.0, contrast / (4.0 * p.min_contrast)) * (0.7 if iqr > p.unstable_width_m else 1.0)
     before = old.get("confidence")
     confidence = hra if before is None else 0.5 * (float(before) + hra)

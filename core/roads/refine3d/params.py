@@ -40,6 +40,8 @@ _BOUNDS: tuple[tuple[str, float, float], ...] = (
     ("occluded_flag_fraction", 0.0, 1.0),
     ("grade_baseline_m", 1.0, 500.0),
     ("las_cell_m", 0.1, 100.0),
+    ("edge_window_m", 0.0, 200.0),
+    ("edge_fraction", 0.05, 1.0),
 )
 
 
@@ -99,6 +101,13 @@ class Refine3DParams:
         Along-road gradients are measured over this baseline (DEM noise is not a gradient).
     las_cell_m : float
         Cell size of the DEM/DSM gridded from a LAS/LAZ point cloud.
+    edge_window_m : float
+        Along-road length over which the brightness profiles are averaged before the road's edges
+        are located, and over which the per-sample widths are given as their median.
+    edge_fraction : float
+        A road edge is the step nearest the centre whose gradient and level change are at least
+        this share of the strongest within the ribbon's reach (shoulders and verges beyond it
+        do not count).
     fix_dead_ends : bool
         Also hold the degree-1 vertices (road ends) fixed; junctions are always held.
 
@@ -138,6 +147,8 @@ class Refine3DParams:
     occluded_flag_fraction: float = 0.1
     grade_baseline_m: float = 20.0
     las_cell_m: float = 2.0
+    edge_window_m: float = 10.0
+    edge_fraction: float = 0.25
     fix_dead_ends: bool = False
 
     def __post_init__(self) -> None:

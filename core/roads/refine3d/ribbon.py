@@ -95,7 +95,9 @@ def deblur_width(separation_m: np.ndarray, blur_m: float | np.ndarray) -> np.nda
         Widths, metres (0 below the resolvable separation of 2σ).
     """
     blur = np.maximum(np.asarray(blur_m, float), 1e-6)
-    return np.interp(np.asarray(separation_m, float) / blur, _SEP_M, _SEP_R, left=0.0) * blur
+    m = np.asarray(separation_m, float) / blur
+    # past the table the extrema no longer interact: the separation is the width
+    return np.where(m > _SEP_M[-1], m, np.interp(m, _SEP_M, _SEP_R, left=0.0)) * blur
 
 
 @dataclass(frozen=True, eq=False)

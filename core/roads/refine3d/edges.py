@@ -1,0 +1,293 @@
+"""Road width measured on the images: the two edges of the road surface located across the road.
+
+What the report does [1]_: a ribbon (centre line, width) is fitted so that its
+two edges lie on high image gradients — first one width per road from 3 to 24 m
+in 3 m steps, the one maximising the line integral of the gradient, then
+position and width at every point by an optimisation from there. That width is
+the distance between the *strongest* pair of parallel edges near the starting
+width: where a road has a shoulder, verge or kerb band of its own brightness,
+the band's outer edge often has the larger contrast and is taken as the road's
+edge, and nothing in the fit says which of two edges bounds the surface.
+
+Here the ribbon fit only places the centre line (:mod:`.ribbon`); the width is
+measured, at every centre-line sample and in every chosen image, from the
+brightness across the road:
+
+1. *Profiles*: the image brightness is sampled (bilinear, on the image's own
+   grid at its own resolution, every quarter pixel) along the normal through
+   the fitted centre and averaged along the road over
+   :attr:`Refine3DParams.edge_window_m`; samples an image does not see (off
+   its footprint, under canopy from the DSM, at junctions) take no part.
+2. *Edges*: on each side the profile's derivative (of Gaussian, σ half a
+   pixel) is searched outwards from the centre for the first extremum of
+   either sign whose gradient and whose level change (over ±1.5 pixels) are
+   both at least :attr:`Refine3DParams.edge_fraction` of the strongest within
+   2 m beyond the ribbon and at least four times the gradient's noise: the
+   edge nearest the surface plateau, so a shoulder's outer edge, a verge or a
+   roof beyond do not count, nor does a painted line (a ridge: the same level
+   on both sides).
+3. *Sub-pixel position*: the vertex of the parabola through the extremum and
+   its two neighbours. The extremum of a blurred step lies on the step (the
+   half-level point), that of a linear ramp at its middle. Two edges closer
+   than about three blur σ push their extrema apart; that bias is inverted
+   (:func:`delineate.core.roads.refine3d.ribbon.deblur_width`) with each
+   image's blur σ measured on its own edges (the gradient lobe's width at half
+   its peak, on samples of wide roads), not assumed.
+4. *Aggregation*: the two edges' midpoint must lie near the centre (one edge
+   on a driveway or a car gives no width); a sample's widths in the several
+   images are combined by a weighted median (weight: edge contrast over noise,
+   times the image's resolution weight); the edge's ``width_m`` is the median
+   over its measured samples and ``width_iqr_m`` their interquartile range. A
+   sample without an edge above the noise on both sides in any image is not
+   measured; an edge with fewer than three measured samples keeps the
+   ribbon's width and is flagged ``width not measured``.
+
+Limits: a shoulder band narrower than about two blur σ merges with the road's
+edge into one transition, whose middle is then measured; a band lighter than a
+light road (or darker than a dark one) and narrower than 1.5 pixels looks like
+a painted line and is taken as part of the verge.
+
+References
+----------
+.. [1] SRI road-network report, Appendix 1 §5.1 (after Fua, "Model-based optimization", 1996).
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from delineate.core.roads.refine3d.imagery import ImageLayer
+from delineate.core.roads.refine3d.monoplot import Centerlines
+from delineate.core.roads.refine3d.params import Refine3DParams
+from delineate.core.roads.refine3d.ribbon import deblur_width
+
+__all__ = ["MeasuredWidths", "measure_widths"]
+
+#: σ of the derivative-of-Gaussian along a profile, in pixels of the image.
+PROFILE_SIGMA_PX = 0.5
+
+#: Least |gradient| of an edge, in units of the gradient's noise σ along the averaged profiles.
+EDGE_SNR = 4.0
+
+#: σ of a blurred step per unit of its gradient lobe's width at half peak (Gaussian: 2√(2 ln 2)).
+_FWHM_PER_SIGMA = 2.0 * np.sqrt(2.0 * np.log(2.0))
+
+@dataclass(frozen=True, eq=False)
+class MeasuredWidths:
+    """Widths measured on the images.
+
+    Attributes
+    ----------
+    width_m : (N,) ndarray of float
+        Per sample, the median of the measured widths within ``edge_window_m`` along its edge
+        (the ribbon's width where none was measured).
+    raw_m : (N,) ndarray of float
+        Per sample, the width combined over the images (NaN: not measured).
+    measured : (N,) ndarray of bool
+    blur_m : (I,) ndarray of float
+        Each image's blur σ as its edges show it, metres.
+    """
+
+    width_m: np.ndarray
+    raw_m: np.ndarray
+    measured: np.ndarray
+    blur_m: np.ndarray
+
+
+def _along_mean(values: np.ndarray, weight: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
+    """(N, K) weighted running mean over `size` samples along each edge (weights (N,))."""
+    out = np.zeros_like(values)
+    for a, b in itertools.pairwise(offsets):
+        if b <= a:
+            continue
+        w = weight[a:b].astype(float)
+        num = ndimage.uniform_filter1d(values[a:b] * w[:, None], size, axis=0, mode="nearest")
+        den = ndimage.uniform_filter1d(w, size, mode="nearest")
+        out[a:b] = num / np.maximum(den, 1e-9)[:, None]
+    return out
+
+
+def _profiles(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray,
+              reach_m: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Brightness across the road at every sample: ((N, K) values, (N, K) valid, step metres)."""
+    step = layer.pixel_m / 4.0
+    t = np.arange(-np.ceil(reach_m / step), np.ceil(reach_m / step) + 1) * step
+    centre = cl.xy + (offset_m / cl.unit_m)[:, None] * cl.normal
+    x = centre[:, :1] + t[None, :] / cl.unit_m * cl.normal[:, :1]
+    y = centre[:, 1:] + t[None, :] / cl.unit_m * cl.normal[:, 1:]
+    v, ok = layer.sample_pan(x, y)
+    return v.astype(np.float64), ok, step
+
+
+@dataclass(frozen=True, eq=False)
+class _Side:
+    """One side's edge per sample: position (m from the centre, signed), found, strength, lobe FWHM."""
+
+    t: np.ndarray
+    found: np.ndarray
+    strength: np.ndarray
+    fwhm: np.ndarray
+
+
+def _side(g: np.ndarray, ps: np.ndarray, t: np.ndarray, sign: int, reach: np.ndarray, t_min: float,
+          a_steps: int, noise: float, frac: float) -> _Side:
+    """The edge nearest the centre on one side (see the module text, steps 2 and 3)."""
+    k0 = len(t) // 2
+    idx = np.arange(k0, len(t)) if sign > 0 else np.arange(k0, -1, -1)
+    tau = np.abs(t[idx])
+    gs = g[:, idx] * sign  # along the outward direction
+    mag = np.abs(gs)
+    pad = np.pad(ps[:, idx], ((0, 0), (a_steps, a_steps)), mode="edge")
+    step = pad[:, 2 * a_steps:] - pad[:, : -2 * a_steps]  # level change across, outward
+    inside = (tau[None, :] >= t_min) & (tau[None, :] <= reach[:, None])
+    ref_g = np.max(np.where(inside, mag, 0.0), axis=1, keepdims=True)
+    ref_d = np.max(np.where(inside, np.abs(step), 0.0), axis=1, keepdims=True)
+    peak = np.zeros_like(mag, bool)
+    peak[:, 1:-1] = (mag[:, 1:-1] >= mag[:, :-2]) & (mag[:, 1:-1] > mag[:, 2:])
+    ok = (peak & (tau[None, :] >= t_min) & (tau[None, :] <= reach[:, None] + 2.0)
+          & (mag >= frac * ref_g) & (mag >= EDGE_SNR * noise) & (np.abs(step) >= frac * ref_d)
+          & (np.sign(step) == np.sign(gs)))
+    found = ok.any(axis=1)
+    j = np.argmax(ok, axis=1)
+    n = np.arange(len(g))
+    s = np.sign(gs[n, j])
+    a = gs * s[:, None]  # the edge's gradient lobe, positive
+    jc = np.clip(j, 1, len(tau) - 2)
+    y0, y1, y2 = a[n, jc - 1], a[n, jc], a[n, jc + 1]
+    h = tau[1] - tau[0]
+    # the extremum to a fraction of a step: the vertex of the parabola through three samples
+    shift = np.clip(0.5 * (y0 - y2) / np.where(np.abs(y0 - 2 * y1 + y2) > 1e-12, y0 - 2 * y1 + y2, -1e-12),
+                    -0.5, 0.5)
+    pos = tau[jc] + shift * h
+    thr = 0.5 * y1
+    above = a >= thr[:, None]
+    run = np.cumsum(~above, axis=1)
+    lobe = above & (run == run[n, jc][:, None])
+    cols = np.arange(len(tau))[None, :]
+    lo = np.min(np.where(lobe, cols, len(tau)), axis=1).clip(1, len(tau) - 1)
+    hi = np.max(np.where(lobe, cols, -1), axis=1).clip(0, len(tau) - 2)
+    f_lo = (a[n, lo] - thr) / np.maximum(a[n, lo] - a[n, lo - 1], 1e-12)
+    f_hi = (a[n, hi] - thr) / np.maximum(a[n, hi] - a[n, hi + 1], 1e-12)
+    fwhm = (tau[hi] + np.clip(f_hi, 0, 1) * h) - (tau[lo] - np.clip(f_lo, 0, 1) * h)
+    # a lobe with a dip above half its peak is two edges merged: no measure of the blur
+    dip = np.zeros_like(above)
+    dip[:, 1:-1] = (a[:, 1:-1] < a[:, :-2]) & (a[:, 1:-1] < a[:, 2:])
+    fwhm = np.where((dip & lobe).any(axis=1), np.nan, fwhm)
+    return _Side(sign * pos, found, mag[n, j] / max(noise, 1e-12), fwhm)
+
+
+def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide_m: np.ndarray,
+                 seen: np.ndarray, p: Refine3DParams) -> tuple[np.ndarray, ...]:
+    """One image's per-sample edge separation, validity, strength and lobe FWHM (see the module text)."""
+    reach = p.width_max_m / 2 + 2.0 + max(1.0, 3 * layer.pixel_m)
+    v, ok, step = _profiles(layer, cl, offset_m, reach)
+    t = (np.arange(v.shape[1]) - v.shape[1] // 2) * step
+    use = seen & ok.all(axis=1)
+    size = max(1, round(p.edge_window_m / p.spacing_m))
+    mean = _along_mean(v, use, cl.offsets, size)
+    sigma = PROFILE_SIGMA_PX * layer.pixel_m / step
+    g = ndimage.gaussian_filter1d(mean, sigma, axis=1, order=1, mode="nearest") / step
+    ps = ndimage.gaussian_filter1d(mean, sigma, axis=1, mode="nearest")
+    noise = 1.4826 * float(np.median(np.abs(g[use] - np.median(g[use])))) if use.any() else 1.0
+    search = np.minimum(np.maximum(guide_m, p.width_min_m) / 2 + 2.0, p.width_max_m / 2)
+    a_steps = max(1, round(1.5 * layer.pixel_m / step))  # rejects ridges (painted lines)
+    sides = [_side(g, ps, t, s, search, p.width_min_m / 2 * 0.5, a_steps, max(noise, 1e-9),
+                   p.edge_fraction) for s in (1, -1)]
+    left, right = sides
+    sep = left.t - right.t
+    mid = 0.5 * (left.t + right.t)
+    good = use & left.found & right.found & (np.abs(mid) <= 0.25 * sep + layer.pixel_m)
+    strength = np.minimum(left.strength, right.strength)
+    return sep, good, strength, np.stack([left.fwhm, right.fwhm], axis=1)
+
+
+def _blur(sep: np.ndarray, good: np.ndarray, fwhm: np.ndarray, default: float) -> float:
+    """An image's blur σ from the half-peak width of its edges' gradient lobes, where the road is wide."""
+    sigma = fwhm / _FWHM_PER_SIGMA
+    wide = good[:, None] & np.isfinite(sigma) & (sep[:, None] >= 5.0 * np.nan_to_num(sigma, nan=np.inf))
+    return float(np.median(sigma[wide])) if wide.sum() >= 10 else default
+
+
+def _weighted_median(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """(N,) weighted median over axis 0 of (I, N) values (NaN where every weight is 0)."""
+    order = np.argsort(np.where(weights > 0, values, np.inf), axis=0)
+    v = np.take_along_axis(values, order, axis=0)
+    w = np.take_along_axis(weights, order, axis=0)
+    cum = np.cumsum(w, axis=0)
+    total = cum[-1]
+    k = np.argmax(cum >= 0.5 * total[None, :], axis=0)
+    out = v[k, np.arange(values.shape[1])]
+    return np.where(total > 0, out, np.nan)
+
+
+def _along_median(raw: np.ndarray, offsets: np.ndarray, size: int, fallback: np.ndarray) -> np.ndarray:
+    """Per sample the median of the measured widths within `size` samples along its edge."""
+    out = np.asarray(fallback, float).copy()
+    half = size // 2
+    for a, b in itertools.pairwise(offsets):
+        r = raw[a:b]
+        if not np.isfinite(r).any():
+            continue
+        pad = np.pad(r, half, constant_values=np.nan)
+        win = np.lib.stride_tricks.sliding_window_view(pad, 2 * half + 1)
+        some = np.isfinite(win).any(axis=1)
+        med = np.full(len(r), np.nanmedian(r))
+        med[some] = np.nanmedian(win[some], axis=1)
+        out[a:b] = med
+    return out
+
+
+def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: np.ndarray,
+                   guide_m: np.ndarray, usable: np.ndarray, chosen: Sequence[Sequence[int]],
+                   weights: np.ndarray, params: Refine3DParams) -> MeasuredWidths:
+    """Measure the road width at every centre-line sample on the chosen images (see the module text).
+
+    Parameters
+    ----------
+    cl : Centerlines
+    layers : sequence of ImageLayer
+    offset_m : (N,) ndarray
+        The ribbon fit's lateral offsets (the profiles are centred there), metres.
+    guide_m : (N,) ndarray
+        The ribbon fit's widths: the edges are looked for up to 2 m beyond them.
+    usable : (I, N) ndarray of bool
+        Samples each image sees clear of canopy, junctions and the data's edge.
+    chosen : sequence of sequence of int
+        Images kept per edge.
+    weights : (I,) ndarray
+        Per-image weights (resolution).
+    params : Refine3DParams
+
+    Returns
+    -------
+    MeasuredWidths
+    """
+    n_img, n = len(layers), len(cl.z)
+    pick = np.zeros((n_img, n), bool)
+    edge = cl.edge
+    for e, imgs in enumerate(chosen):
+        for i in imgs:
+            pick[i, edge == e] = True
+    widths = np.full((n_img, n), np.nan)
+    wts = np.zeros((n_img, n))
+    blur = np.array([layer.pixel_m * np.sqrt(PROFILE_SIGMA_PX**2 + 0.5**2 + 1 / 12) for layer in layers])
+    for i, layer in enumerate(layers):
+        seen = usable[i] & pick[i]
+        if not seen.any():
+            continue
+        sep, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params)
+        blur[i] = _blur(sep, good, fwhm, blur[i])
+        w = deblur_width(sep, blur[i])
+        good &= (w >= params.width_min_m) & (w <= params.width_max_m)
+        widths[i] = np.where(good, w, np.nan)
+        wts[i] = np.where(good, weights[i] * np.minimum(strength, 50.0), 0.0)
+    raw = _weighted_median(np.nan_to_num(widths, nan=0.0), wts) if n_img else np.full(n, np.nan)
+    measured = np.isfinite(raw)
+    size = max(1, round(params.edge_window_m / params.spacing_m)) * 2 + 1
+    width = _along_median(raw, cl.offsets, size, guide_m)
+    return MeasuredWidths(width, raw, measured, blur)
