@@ -167,22 +167,26 @@ def draw(outdir: Path, widths: list[float], *, res: float = 1.0, size_m: float =
         c = line.interpolate(float(rng.uniform(0.2, 0.8)), normalized=True)
         crowns.append(c.buffer(float(rng.uniform(6.0, 10.0))))
     canopy = shapely.union_all(crowns) if crowns else shapely.Polygon()
-    n = int(round(size_m / res))
+    n = round(size_m / res)
     img = render(lines, widths, size_px=n, res=res, look=look, seed=seed, canopy=canopy)
     grid = Grid(UTM, Affine(res, 0, X0, 0, -res, Y0), n, n)
     image = write_raster(outdir / "image.tif", np.clip(np.round(img), 1, 255).astype(np.uint8), grid,
                          overwrite=True)
-    m = int(round(size_m / 2.0))
+    m = round(size_m / 2.0)
     rows, cols = np.mgrid[0:m, 0:m]
     x, y = (cols + 0.5) * 2.0, (rows + 0.5) * 2.0
     dem = 120.0 + 0.02 * x - 0.01 * y + 3.0 * np.sin(x / 70.0) * np.cos(y / 90.0)
-    tree = shapely.contains_xy(canopy, x.ravel(), y.ravel()).reshape(m, m) if crowns else np.zeros((m, m), bool)
+    tree = (shapely.contains_xy(canopy, x.ravel(), y.ravel()).reshape(m, m) if crowns
+            else np.zeros((m, m), bool))
     dsm = dem + np.where(ndimage.binary_dilation(tree), 14.0, 0.0)
     dgrid = Grid(UTM, Affine(2.0, 0, X0, 0, -2.0, Y0), m, m)
     dem_path = write_raster(outdir / "dem.tif", dem.astype(np.float32), dgrid, overwrite=True)
     dsm_path = write_raster(outdir / "dsm.tif", dsm.astype(np.float32), dgrid, overwrite=True)
-    world = [shapely.transform(line, lambda p: np.column_stack([X0 + p[:, 0], Y0 - p[:, 1]])) for line in lines]
-    canopy_w = shapely.transform(canopy, lambda p: np.column_stack([X0 + p[:, 0], Y0 - p[:, 1]]))
+    def to_map(p: np.ndarray) -> np.ndarray:
+        return np.column_stack([X0 + p[:, 0], Y0 - p[:, 1]])
+
+    world = [shapely.transform(line, to_map) for line in lines]
+    canopy_w = shapely.transform(canopy, to_map)
     return Scene(image, dem_path, dsm_path, res, world, list(widths), canopy_w)
 
 
