@@ -25,6 +25,7 @@ import os
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -36,15 +37,22 @@ from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.graph import RoadGraph
 from delineate.core.raster import linear_unit_m
 from delineate.core.roads.refine3d.attributes import edge_attributes, ribbon_polygon, surface_stats
-from delineate.core.roads.refine3d.edges import MeasuredWidths, measure_widths
+from delineate.core.roads.refine3d.edges import Canopy, MeasuredWidths, measure_widths
 from delineate.core.roads.refine3d.elevation import ElevationGrid, parse_units, read_elevation
 from delineate.core.roads.refine3d.imagery import ImageLayer, load_image
 from delineate.core.roads.refine3d.inputs import check_inputs
-from delineate.core.roads.refine3d.monoplot import Centerlines, generalize, heights, monoplot
+from delineate.core.roads.refine3d.monoplot import (
+    Centerlines,
+    generalize,
+    heights,
+    monoplot,
+    smooth_1d,
+    stiffness,
+)
 from delineate.core.roads.refine3d.params import Refine3DParams
 from delineate.core.roads.refine3d.report import build_report
 from delineate.core.roads.refine3d.ribbon import Fit, best_width, fit_edges, profiles, width_search
-from delineate.core.roads.refine3d.visibility import Selection, occlusion, select_images
+from delineate.core.roads.refine3d.visibility import Selection, canopy_height, occlusion, select_images
 from delineate.core.vector import Feature, write_geojson
 
 __all__ = ["Refine3DResult", "check_inputs", "refine_3d", "write_ribbons"]
@@ -188,17 +196,45 @@ class _Stages:
 MIN_MEASURED = 3
 
 
+def _recentred(cl: Centerlines, offset_m: np.ndarray, mw: MeasuredWidths, fixed: np.ndarray,
+               p: Refine3DParams) -> np.ndarray:
+    """Offsets moved onto the measured edges' midpoints, smoothly, junction ends held."""
+    out = offset_m.copy()
+    lam = stiffness(p.position_smoothing_m, p.spacing_m, 2)
+    for e in range(len(cl.keys)):
+        sl = cl.part(e)
+        measured = mw.measured[sl]
+        if measured.sum() < MIN_MEASURED:
+            continue
+        held = np.zeros(len(measured), bool)
+        held[0], held[-1] = fixed[e]
+        # unmeasured samples pull gently towards no shift (no trend extrapolated past the measurements)
+        shift = smooth_1d(np.where(measured, mw.centre_m[sl], 0.0), np.where(measured, 1.0, 0.05), lam,
+                          order=2, fixed=held)
+        out[sl] = np.clip(out[sl] + shift, -p.max_offset_m, p.max_offset_m)
+    return out
+
+
 def _measured(cl: Centerlines, layers: Sequence[ImageLayer], fit: Fit, usable: np.ndarray,
-              chosen: Sequence[Sequence[int]], weights: np.ndarray,
-              p: Refine3DParams) -> tuple[Fit, MeasuredWidths]:
-    """The fit with its widths replaced by those measured on the images, on edges measured enough."""
-    mw = measure_widths(cl, layers, offset_m=fit.offset_m, guide_m=fit.width_m, usable=usable & fit.data,
-                        chosen=chosen, weights=weights, params=p)
+              chosen: Sequence[Sequence[int]], weights: np.ndarray, fixed: np.ndarray,
+              p: Refine3DParams, canopy: Canopy | None) -> tuple[Fit, MeasuredWidths]:
+    """The fit with the widths measured on the images and its centre on the measured edges' midpoint.
+
+    Two passes: the second with the profiles centred where the first found the road's middle (a
+    ribbon that paired a centre line's paint with one edge sits on one lane). Edges with fewer than
+    `MIN_MEASURED` measured samples keep the ribbon's width and position.
+    """
+    offset, guide = fit.offset_m, fit.width_m
+    for _ in range(2):
+        mw = measure_widths(cl, layers, offset_m=offset, guide_m=guide, usable=usable & fit.data,
+                            chosen=chosen, weights=weights, params=p, canopy=canopy)
+        offset, guide = _recentred(cl, offset, mw, fixed, p), mw.width_m
     count = np.bincount(cl.edge, weights=mw.measured, minlength=len(cl.keys))
     enough = np.repeat(count >= MIN_MEASURED, np.diff(cl.offsets))
+    measured = mw.measured & enough
     mw = MeasuredWidths(np.where(enough, mw.width_m, fit.width_m), np.where(enough, mw.raw_m, np.nan),
-                        mw.measured & enough, mw.blur_m)
-    return replace(fit, width_m=mw.width_m), mw
+                        np.where(measured, mw.centre_m, np.nan), measured, mw.blur_m)
+    return replace(fit, width_m=mw.width_m, offset_m=np.where(enough, offset, fit.offset_m)), mw
 
 
 def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: ElevationGrid | None,
@@ -241,7 +277,8 @@ def _fit(graph: RoadGraph, images: Sequence[Any], dem: ElevationGrid, dsm: Eleva
     fit = fit_edges(prof, cl, visible=usable, polarity=polarity, weights=weights, chosen=selection.chosen,
                     width0=width0, fixed_ends=fixed, blur_m=blur, params=p, chains=_chains(cl))
     timings["ribbon_fit"], t = time.perf_counter() - t, time.perf_counter()
-    fit, widths = _measured(cl, layers, fit, usable, selection.chosen, weights, p)
+    canopy = None if dsm is None else partial(canopy_height, cl, dem, dsm, graph.crs)
+    fit, widths = _measured(cl, layers, fit, usable, selection.chosen, weights, fixed, p, canopy)
     timings["edges"] = time.perf_counter() - t
     had_images = np.array([bool(c) for c in selection.chosen])
     width0 = np.where(had_images, _neighbour_widths(graph, cl, fit, width0), np.nan)

@@ -55,7 +55,7 @@ References
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +67,9 @@ from delineate.core.roads.refine3d.params import Refine3DParams
 from delineate.core.roads.refine3d.ribbon import deblur_width
 
 __all__ = ["MeasuredWidths", "measure_widths"]
+
+#: Height above ground at lateral offsets (N, M) from the centre line, metres.
+Canopy = Callable[[np.ndarray], np.ndarray]
 
 #: σ of the derivative-of-Gaussian along a profile, in pixels of the image.
 PROFILE_SIGMA_PX = 0.5
@@ -88,6 +91,9 @@ class MeasuredWidths:
         (the ribbon's width where none was measured).
     raw_m : (N,) ndarray of float
         Per sample, the width combined over the images (NaN: not measured).
+    centre_m : (N,) ndarray of float
+        Per sample, the measured edges' midpoint along the left normal from the ribbon's centre,
+        combined over the images like the widths (NaN: not measured).
     measured : (N,) ndarray of bool
     blur_m : (I,) ndarray of float
         Each image's blur σ as its edges show it, metres.
@@ -95,20 +101,21 @@ class MeasuredWidths:
 
     width_m: np.ndarray
     raw_m: np.ndarray
+    centre_m: np.ndarray
     measured: np.ndarray
     blur_m: np.ndarray
 
 
 def _along_mean(values: np.ndarray, weight: np.ndarray, offsets: np.ndarray, size: int) -> np.ndarray:
-    """(N, K) weighted running mean over `size` samples along each edge (weights (N,))."""
+    """(N, K) weighted running mean over `size` samples along each edge (weights (N, K))."""
     out = np.zeros_like(values)
     for a, b in itertools.pairwise(offsets):
         if b <= a:
             continue
         w = weight[a:b].astype(float)
-        num = ndimage.uniform_filter1d(values[a:b] * w[:, None], size, axis=0, mode="nearest")
-        den = ndimage.uniform_filter1d(w, size, mode="nearest")
-        out[a:b] = num / np.maximum(den, 1e-9)[:, None]
+        num = ndimage.uniform_filter1d(values[a:b] * w, size, axis=0, mode="nearest")
+        den = ndimage.uniform_filter1d(w, size, axis=0, mode="nearest")
+        out[a:b] = num / np.maximum(den, 1e-9)
     return out
 
 
@@ -134,24 +141,48 @@ class _Side:
     fwhm: np.ndarray
 
 
-def _side(g: np.ndarray, ps: np.ndarray, t: np.ndarray, sign: int, reach: np.ndarray, t_min: float,
-          a_steps: int, noise: float, frac: float) -> _Side:
+def _polarity(ps: np.ndarray, t: np.ndarray, guide_m: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(N,) +1 where the road is lighter than beyond the ribbon's edges, −1 darker (over about 30 m)."""
+    half = np.maximum(guide_m, 3.0)[:, None] / 2
+    at = np.abs(t)[None, :]
+    # the surface clear of a centre line's paint, inside the narrowest road
+    surface = np.nanmedian(np.where((at >= 0.5) & (at <= np.maximum(1.5, 0.6 * half)), ps, np.nan), axis=1)
+    beyond = np.nanmedian(np.where((at >= half + 1.0) & (at <= half + 4.0), ps, np.nan), axis=1)
+    lead = _along_mean(np.nan_to_num(surface - beyond)[:, None], np.ones((len(ps), 1)), offsets, 15)[:, 0]
+    return np.where(lead >= 0, 1, -1)
+
+
+def _side(g: np.ndarray, ps: np.ndarray, ok: np.ndarray, hidden: np.ndarray, t: np.ndarray, sign: int,
+          pol: np.ndarray, reach: np.ndarray, t_min: float, a_steps: int, noise: float, frac: float) -> _Side:
     """The edge nearest the centre on one side (see the module text, steps 2 and 3)."""
     k0 = len(t) // 2
     idx = np.arange(k0, len(t)) if sign > 0 else np.arange(k0, -1, -1)
     tau = np.abs(t[idx])
     gs = g[:, idx] * sign  # along the outward direction
     mag = np.abs(gs)
-    pad = np.pad(ps[:, idx], ((0, 0), (a_steps, a_steps)), mode="edge")
-    step = pad[:, 2 * a_steps:] - pad[:, : -2 * a_steps]  # level change across, outward
-    inside = (tau[None, :] >= t_min) & (tau[None, :] <= reach[:, None])
+    level = ps[:, idx]
+    steps = []
+    k = np.arange(len(idx))
+    for a in (a_steps, 2 * a_steps):  # the level change across, outwards, at two scales (inside: not
+        outer = np.minimum(k + a, len(idx) - 1)  # past half way to the centre)
+        inner = np.maximum(k - a, k // 2)
+        steps.append(level[:, outer] - level[:, inner])
+    step = np.sign(steps[0]) * np.minimum(np.abs(steps[0]), np.abs(steps[1]))
+    # leaving the surface: darker outwards from a light road, lighter from a dark one; a ridge (a painted
+    # line, narrower than the larger scale) changes the level at one scale only
+    away = ((np.sign(gs) == -pol[:, None]) & (np.sign(steps[0]) == -pol[:, None])
+            & (np.sign(steps[1]) == -pol[:, None]) & (np.abs(steps[1]) >= 0.5 * np.abs(steps[0]))
+            & ~hidden[:, idx])
+    inside = away & (tau[None, :] >= t_min) & (tau[None, :] <= reach[:, None])
     ref_g = np.max(np.where(inside, mag, 0.0), axis=1, keepdims=True)
     ref_d = np.max(np.where(inside, np.abs(step), 0.0), axis=1, keepdims=True)
     peak = np.zeros_like(mag, bool)
     peak[:, 1:-1] = (mag[:, 1:-1] >= mag[:, :-2]) & (mag[:, 1:-1] > mag[:, 2:])
-    ok = (peak & (tau[None, :] >= t_min) & (tau[None, :] <= reach[:, None] + 2.0)
-          & (mag >= frac * ref_g) & (mag >= EDGE_SNR * noise) & (np.abs(step) >= frac * ref_d)
-          & (np.sign(step) == np.sign(gs)))
+    # on valid pixels as far as the wider step looks
+    valid = np.cumprod(ok[:, idx], axis=1).sum(axis=1)
+    on_data = np.arange(len(idx))[None, :] + 2 * a_steps < valid[:, None]
+    ok = (peak & away & on_data & (tau[None, :] >= t_min)
+          & (mag >= frac * ref_g) & (mag >= EDGE_SNR * noise) & (np.abs(step) >= frac * ref_d))
     found = ok.any(axis=1)
     j = np.argmax(ok, axis=1)
     n = np.arange(len(g))
@@ -181,29 +212,41 @@ def _side(g: np.ndarray, ps: np.ndarray, t: np.ndarray, sign: int, reach: np.nda
     return _Side(sign * pos, found, mag[n, j] / max(noise, 1e-12), fwhm)
 
 
+def _hidden(canopy: Canopy, offset_m: np.ndarray, t: np.ndarray, p: Refine3DParams) -> np.ndarray:
+    """(N, K) profile points within a metre of ground the DSM shows covered (canopy, roofs)."""
+    coarse = np.arange(np.floor(t[0]), np.ceil(t[-1]) + 1.0)
+    above = np.nan_to_num(canopy(offset_m[:, None] + coarse[None, :])) > p.occlusion_height_m
+    above[:, 1:] |= above[:, :-1].copy()
+    above[:, :-1] |= above[:, 1:].copy()
+    return above[:, np.clip(np.rint(t - coarse[0]).astype(int), 0, len(coarse) - 1)]
+
+
 def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide_m: np.ndarray,
-                 seen: np.ndarray, p: Refine3DParams) -> tuple[np.ndarray, ...]:
+                 seen: np.ndarray, p: Refine3DParams, canopy: Canopy | None) -> tuple[np.ndarray, ...]:
     """One image's per-sample edge separation, validity, strength and lobe FWHM (see the module text)."""
     reach = p.width_max_m / 2 + 2.0 + max(1.0, 3 * layer.pixel_m)
     v, ok, step = _profiles(layer, cl, offset_m, reach)
     t = (np.arange(v.shape[1]) - v.shape[1] // 2) * step
-    use = seen & ok.all(axis=1)
+    k0 = len(t) // 2
+    use = seen & ok[:, k0]
     size = max(1, round(p.edge_window_m / p.spacing_m))
-    mean = _along_mean(v, use, cl.offsets, size)
+    mean = _along_mean(v, use[:, None] & ok, cl.offsets, size)
     sigma = PROFILE_SIGMA_PX * layer.pixel_m / step
     g = ndimage.gaussian_filter1d(mean, sigma, axis=1, order=1, mode="nearest") / step
     ps = ndimage.gaussian_filter1d(mean, sigma, axis=1, mode="nearest")
     noise = 1.4826 * float(np.median(np.abs(g[use] - np.median(g[use])))) if use.any() else 1.0
     search = np.minimum(np.maximum(guide_m, p.width_min_m) / 2 + 2.0, p.width_max_m / 2)
     a_steps = max(1, round(1.5 * layer.pixel_m / step))  # rejects ridges (painted lines)
-    sides = [_side(g, ps, t, s, search, p.width_min_m / 2 * 0.5, a_steps, max(noise, 1e-9),
+    pol = _polarity(ps, t, guide_m, cl.offsets)
+    hidden = _hidden(canopy, offset_m, t, p) if canopy is not None else np.zeros_like(ok)
+    sides = [_side(g, ps, ok, hidden, t, s, pol, search, p.width_min_m / 2 * 0.5, a_steps, max(noise, 1e-9),
                    p.edge_fraction) for s in (1, -1)]
     left, right = sides
     sep = left.t - right.t
     mid = 0.5 * (left.t + right.t)
     good = use & left.found & right.found & (np.abs(mid) <= 0.25 * sep + layer.pixel_m)
     strength = np.minimum(left.strength, right.strength)
-    return sep, good, strength, np.stack([left.fwhm, right.fwhm], axis=1)
+    return sep, mid, good, strength, np.stack([left.fwhm, right.fwhm], axis=1)
 
 
 def _blur(sep: np.ndarray, good: np.ndarray, fwhm: np.ndarray, default: float) -> float:
@@ -244,7 +287,8 @@ def _along_median(raw: np.ndarray, offsets: np.ndarray, size: int, fallback: np.
 
 def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: np.ndarray,
                    guide_m: np.ndarray, usable: np.ndarray, chosen: Sequence[Sequence[int]],
-                   weights: np.ndarray, params: Refine3DParams) -> MeasuredWidths:
+                   weights: np.ndarray, params: Refine3DParams,
+                   canopy: Canopy | None = None) -> MeasuredWidths:
     """Measure the road width at every centre-line sample on the chosen images (see the module text).
 
     Parameters
@@ -262,6 +306,10 @@ def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: n
     weights : (I,) ndarray
         Per-image weights (resolution).
     params : Refine3DParams
+    canopy : callable, optional
+        Height above ground (DSM − DEM, metres; NaN: unknown) at lateral offsets ``(N, M)`` from
+        the centre line: no edge is looked for within a metre of points above
+        :attr:`Refine3DParams.occlusion_height_m` (a crown beside the road is not its edge).
 
     Returns
     -------
@@ -274,20 +322,23 @@ def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: n
         for i in imgs:
             pick[i, edge == e] = True
     widths = np.full((n_img, n), np.nan)
+    mids = np.zeros((n_img, n))
     wts = np.zeros((n_img, n))
     blur = np.array([layer.pixel_m * np.sqrt(PROFILE_SIGMA_PX**2 + 0.5**2 + 1 / 12) for layer in layers])
     for i, layer in enumerate(layers):
         seen = usable[i] & pick[i]
         if not seen.any():
             continue
-        sep, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params)
+        sep, mid, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params, canopy)
         blur[i] = _blur(sep, good, fwhm, blur[i])
         w = deblur_width(sep, blur[i])
         good &= (w >= params.width_min_m) & (w <= params.width_max_m)
         widths[i] = np.where(good, w, np.nan)
+        mids[i] = np.where(good, mid, 0.0)
         wts[i] = np.where(good, weights[i] * np.minimum(strength, 50.0), 0.0)
     raw = _weighted_median(np.nan_to_num(widths, nan=0.0), wts) if n_img else np.full(n, np.nan)
     measured = np.isfinite(raw)
+    centre = _weighted_median(mids, wts) if n_img else np.full(n, np.nan)
     size = max(1, round(params.edge_window_m / params.spacing_m)) * 2 + 1
     width = _along_median(raw, cl.offsets, size, guide_m)
-    return MeasuredWidths(width, raw, measured, blur)
+    return MeasuredWidths(width, raw, centre, measured, blur)

@@ -15,7 +15,7 @@ The profiles (``Look.edge``):
 
 The ground has a low-frequency texture and the road surface its own grain;
 optional lane markings (a dashed centre line, solid edge lines inside the
-surface). A DEM (a tilted plane with hills) and a DSM (the DEM plus tree
+surface) or a solid light centre line ``centre_m`` wide (a double yellow line). A DEM (a tilted plane with hills) and a DSM (the DEM plus tree
 crowns that hide some of the roads) go with each image.
 """
 
@@ -55,6 +55,7 @@ class Look:
     texture_dn: float = 6.0
     grain_dn: float = 2.0
     markings: bool = False
+    centre_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -143,6 +144,9 @@ def render(lines: list[LineString], widths: list[float], *, size_px: int, res: f
             paint = (np.abs(dd - (w / 2 - 0.35)) < 0.075) | ((dd < 0.075) & (np.mod(t, 12.0) < 4.0)[:, None])
             cover = paint.mean(axis=1)
             flat[near] = flat[near] + cover * (235.0 - flat[near])
+        if look.centre_m > 0:
+            cover = (np.abs(u + w / 2) < look.centre_m / 2).mean(axis=1)
+            flat[near] = flat[near] + cover * (200.0 - flat[near])
         img = flat.reshape(size_px, size_px)
     if canopy is not None and not canopy.is_empty:
         inside = shapely.contains_xy(canopy, pix[:, 0], pix[:, 1]).reshape(size_px, size_px)
@@ -223,9 +227,46 @@ def width_pairs(graph: RoadGraph, scene: Scene, *, step_m: float = 5.0,
     return np.asarray(measured, float), np.asarray(true, float)
 
 
-def scores(measured: np.ndarray, true: np.ndarray) -> dict[str, float]:
-    """Bias (mean signed error), MAE, median error, Pearson correlation, count."""
+def scores(measured: np.ndarray, true: np.ndarray) -> dict[str, float | None]:
+    """Bias (mean signed error), MAE, median error, Pearson correlation (None: a constant), count."""
     err = measured - true
-    r = float(np.corrcoef(measured, true)[0, 1]) if len(err) > 2 and measured.std() > 0 else 0.0
+    r = (float(np.corrcoef(measured, true)[0, 1]) if len(err) > 2 and measured.std() > 0 and true.std() > 0
+         else None)
     return {"bias_m": float(err.mean()), "mae_m": float(np.abs(err).mean()),
             "median_error_m": float(np.median(err)), "pearson_r": r, "n": len(err)}
+
+
+#: True widths of the scenes of `CASES`, metres.
+WIDTHS = [4.0, 5.5, 7.0, 8.5, 10.5, 12.5, 15.0]
+
+#: (name, resolution m, look); shoulders at least about two blur σ wide (narrower ones merge with the edge)
+CASES = [
+    ("hard step", 1.0, Look()),
+    ("blur 0.5 px", 1.0, Look(blur_px=0.5)),
+    ("blur 1.5 px", 1.0, Look(blur_px=1.5)),
+    ("ramp 2 m", 1.0, Look(edge="ramp", ramp_m=2.0, blur_px=0.5)),
+    ("dark shoulder 2 m", 1.0, Look(edge="shoulder", shoulder_m=2.0, shoulder_dn=35, blur_px=0.4)),
+    ("dark shoulder 3 m", 1.0, Look(edge="shoulder", shoulder_m=3.0, shoulder_dn=35, blur_px=0.8)),
+    ("dark on light", 1.0, Look(road_dn=60, ground_dn=120, blur_px=0.7)),
+    ("dark road, light verge", 1.0, Look(road_dn=60, ground_dn=120, edge="shoulder", shoulder_m=1.5,
+                                          shoulder_dn=40, blur_px=0.8)),
+    ("contrast 10", 1.0, Look(road_dn=100, ground_dn=90, noise_dn=3, blur_px=0.8)),
+    ("contrast 15, dark", 1.0, Look(road_dn=80, ground_dn=95, noise_dn=4, blur_px=1.0)),
+    ("lane markings", 1.0, Look(markings=True, blur_px=0.6)),
+    ("dark road, centre line", 1.0, Look(road_dn=70, ground_dn=100, centre_m=0.5, blur_px=0.6)),
+    ("noise and texture", 1.0, Look(noise_dn=10, texture_dn=12, grain_dn=6, blur_px=0.8)),
+    ("hard step", 0.5, Look()),
+    ("blur 1.5 px", 0.5, Look(blur_px=1.5)),
+    ("ramp 2 m", 0.5, Look(edge="ramp", ramp_m=2.0, blur_px=0.5)),
+    ("dark shoulder 1 m", 0.5, Look(edge="shoulder", shoulder_m=1.0, shoulder_dn=20, blur_px=0.7)),
+    ("dark road, centre line", 0.5, Look(road_dn=70, ground_dn=100, centre_m=0.5, blur_px=0.6)),
+    ("dark on light", 0.5, Look(road_dn=60, ground_dn=120, blur_px=0.7)),
+    ("contrast 10", 0.5, Look(road_dn=100, ground_dn=90, noise_dn=3, blur_px=0.8)),
+    ("lane markings", 0.5, Look(markings=True, blur_px=0.6)),
+]
+
+
+def case_scene(outdir: Path, name: str, res: float, look: Look) -> Scene:
+    """The scene of one of `CASES`: hard steps straight (17° off the pixel axes), the rest bent."""
+    curve = 0.0 if "step" in name else 8.0
+    return draw(outdir, WIDTHS, res=res, size_m=300, look=look, curve_m=curve, seed=len(name), trees=2)

@@ -20,34 +20,7 @@ from delineate.core.roads.refine3d import refine_3d
 from delineate.core.roads.refine3d.ribbon import deblur_width
 
 from .hra_scenes import resampled_copy
-from .hra_width_scenes import Look, draw, scores, truth_graph, width_pairs
-
-WIDTHS = [4.0, 5.5, 7.0, 8.5, 10.5, 12.5, 15.0]
-
-#: (name, resolution m, look); shoulders at least about two blur σ wide (narrower ones merge with the edge)
-CASES = [
-    ("hard step", 1.0, Look()),
-    ("blur 0.5 px", 1.0, Look(blur_px=0.5)),
-    ("blur 1.5 px", 1.0, Look(blur_px=1.5)),
-    ("ramp 2 m", 1.0, Look(edge="ramp", ramp_m=2.0, blur_px=0.5)),
-    ("dark shoulder 2 m", 1.0, Look(edge="shoulder", shoulder_m=2.0, shoulder_dn=35, blur_px=0.4)),
-    ("dark shoulder 3 m", 1.0, Look(edge="shoulder", shoulder_m=3.0, shoulder_dn=35, blur_px=0.8)),
-    ("dark on light", 1.0, Look(road_dn=60, ground_dn=120, blur_px=0.7)),
-    ("dark road, light verge", 1.0, Look(road_dn=60, ground_dn=120, edge="shoulder", shoulder_m=1.5,
-                                          shoulder_dn=40, blur_px=0.8)),
-    ("contrast 10", 1.0, Look(road_dn=100, ground_dn=90, noise_dn=3, blur_px=0.8)),
-    ("contrast 15, dark", 1.0, Look(road_dn=80, ground_dn=95, noise_dn=4, blur_px=1.0)),
-    ("lane markings", 1.0, Look(markings=True, blur_px=0.6)),
-    ("noise and texture", 1.0, Look(noise_dn=10, texture_dn=12, grain_dn=6, blur_px=0.8)),
-    ("hard step", 0.5, Look()),
-    ("blur 1.5 px", 0.5, Look(blur_px=1.5)),
-    ("ramp 2 m", 0.5, Look(edge="ramp", ramp_m=2.0, blur_px=0.5)),
-    ("dark shoulder 1 m", 0.5, Look(edge="shoulder", shoulder_m=1.0, shoulder_dn=20, blur_px=0.7)),
-    ("light shoulder 1.5 m", 0.5, Look(edge="shoulder", shoulder_m=1.5, shoulder_dn=90, blur_px=0.7)),
-    ("dark on light", 0.5, Look(road_dn=60, ground_dn=120, blur_px=0.7)),
-    ("contrast 10", 0.5, Look(road_dn=100, ground_dn=90, noise_dn=3, blur_px=0.8)),
-    ("lane markings", 0.5, Look(markings=True, blur_px=0.6)),
-]
+from .hra_width_scenes import CASES, WIDTHS, Look, case_scene, draw, scores, truth_graph, width_pairs
 
 
 def _check(result: RoadGraph, scene) -> dict[str, float]:
@@ -62,8 +35,7 @@ def _check(result: RoadGraph, scene) -> dict[str, float]:
 
 @pytest.mark.parametrize("name, res, look", CASES, ids=[f"{n} at {r:g} m" for n, r, _ in CASES])
 def test_widths_follow_the_truth(tmp_path, name, res, look):
-    curve = 0.0 if "step" in name else 8.0  # hard steps straight (and off the pixel axes), the rest bent
-    scene = draw(tmp_path, WIDTHS, res=res, size_m=300, look=look, curve_m=curve, seed=len(name), trees=2)
+    scene = case_scene(tmp_path, name, res, look)
     result = refine_3d(truth_graph(scene), [scene.image], dem=scene.dem, dsm=scene.dsm)
     _check(result.graph, scene)
     edges = [d for *_, d in result.graph.edges()]
