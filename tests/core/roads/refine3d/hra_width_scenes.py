@@ -15,8 +15,9 @@ The profiles (``Look.edge``):
 
 The ground has a low-frequency texture and the road surface its own grain;
 optional lane markings (a dashed centre line, solid edge lines inside the
-surface) or a solid light centre line ``centre_m`` wide (a double yellow line). A DEM (a tilted plane with hills) and a DSM (the DEM plus tree
-crowns that hide some of the roads) go with each image.
+surface) or a solid light centre line ``centre_m`` wide (a double yellow
+line). A DEM (a tilted plane with hills) and a DSM (the DEM plus tree crowns
+that hide some of the roads) go with each image.
 """
 
 from __future__ import annotations
