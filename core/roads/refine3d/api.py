@@ -10,7 +10,8 @@ Stages, as the report orders them [1]_ (timings in ``report["timings_s"]``):
    filters, best few images per edge (:mod:`.visibility`);
 5. ``width_search`` and ``ribbon_fit``: the two optimisation phases (:mod:`.ribbon`), which
    place the centre line;
-6. ``edges``: the width measured from the road surface's edges on the images (:mod:`.edges`);
+6. ``edges``: the width measured from the road surface's edges on the images, and the centre
+   moved to their midpoint (:mod:`.edges`);
 7. ``attributes``: the 3-D centre lines generalised, attributes, flags,
    confidence and ribbon polygons (:mod:`.attributes`).
 
@@ -195,6 +196,9 @@ class _Stages:
 #: Least number of measured samples for an edge's width to be the measured one.
 MIN_MEASURED = 3
 
+#: An edge whose centre the first measurement moves by more than this (metres) is measured again.
+RECENTRE_M = 0.5
+
 
 def _recentred(cl: Centerlines, offset_m: np.ndarray, mw: MeasuredWidths, fixed: np.ndarray,
                p: Refine3DParams) -> np.ndarray:
@@ -220,15 +224,25 @@ def _measured(cl: Centerlines, layers: Sequence[ImageLayer], fit: Fit, usable: n
               p: Refine3DParams, canopy: Canopy | None) -> tuple[Fit, MeasuredWidths]:
     """The fit with the widths measured on the images and its centre on the measured edges' midpoint.
 
-    Two passes: the second with the profiles centred where the first found the road's middle (a
-    ribbon that paired a centre line's paint with one edge sits on one lane). Edges with fewer than
-    `MIN_MEASURED` measured samples keep the ribbon's width and position.
+    The edges whose centre the first pass moved by more than `RECENTRE_M` are measured again with
+    the profiles centred there (a ribbon that paired a centre line's paint with one edge sits on
+    one lane). Edges with fewer than `MIN_MEASURED` measured samples keep the ribbon's width and
+    position.
     """
-    offset, guide = fit.offset_m, fit.width_m
-    for _ in range(2):
-        mw = measure_widths(cl, layers, offset_m=offset, guide_m=guide, usable=usable & fit.data,
-                            chosen=chosen, weights=weights, params=p, canopy=canopy)
-        offset, guide = _recentred(cl, offset, mw, fixed, p), mw.width_m
+    mw = measure_widths(cl, layers, offset_m=fit.offset_m, guide_m=fit.width_m, usable=usable & fit.data,
+                        chosen=chosen, weights=weights, params=p, canopy=canopy)
+    offset = _recentred(cl, fit.offset_m, mw, fixed, p)
+    moved = np.zeros(len(cl.keys), bool)
+    np.logical_or.at(moved, cl.edge, np.abs(offset - fit.offset_m) > RECENTRE_M)
+    again = moved[cl.edge]
+    if again.any():  # the second pass, where the first moved the centre
+        mw2 = measure_widths(cl, layers, offset_m=offset, guide_m=mw.width_m,
+                             usable=usable & fit.data & again[None, :], chosen=chosen, weights=weights,
+                             params=p, canopy=canopy, blur_m=mw.blur_m)
+        offset = np.where(again, _recentred(cl, offset, mw2, fixed, p), offset)
+        mw = MeasuredWidths(np.where(again, mw2.width_m, mw.width_m), np.where(again, mw2.raw_m, mw.raw_m),
+                            np.where(again, mw2.centre_m, mw.centre_m),
+                            np.where(again, mw2.measured, mw.measured), mw.blur_m)
     count = np.bincount(cl.edge, weights=mw.measured, minlength=len(cl.keys))
     enough = np.repeat(count >= MIN_MEASURED, np.diff(cl.offsets))
     measured = mw.measured & enough
@@ -462,6 +476,9 @@ def refine_3d(graph: RoadGraph, images: Sequence[str | Path], *, dem: str | Path
     timings["total"] = time.perf_counter() - t0
     report = build_report(out, stages.cl, stages.layers, stages.selection, stages.fit, dem=dem_grid,
                           dsm=dsm_grid, timings=timings, params=p)
+    report["counts"]["samples_width_measured"] = int(stages.widths.measured.sum())
+    report["counts"]["edges_width_not_measured"] = sum(
+        "width not measured" in (d.get("flags") or []) for *_, d in out.edges())
     out.metadata["hra"] = {k: report[k] for k in ("counts", "width_m", "z_m", "dem", "dsm", "images")}
     out.metadata["hra"]["params"] = p.as_dict()
     out.metadata["z_units"] = "m"

@@ -18,14 +18,18 @@ brightness across the road:
    the fitted centre and averaged along the road over
    :attr:`Refine3DParams.edge_window_m`; samples an image does not see (off
    its footprint, under canopy from the DSM, at junctions) take no part.
-2. *Edges*: on each side the profile's derivative (of Gaussian, σ half a
-   pixel) is searched outwards from the centre for the first extremum of
-   either sign whose gradient and whose level change (over ±1.5 pixels) are
-   both at least :attr:`Refine3DParams.edge_fraction` of the strongest within
-   2 m beyond the ribbon and at least four times the gradient's noise: the
-   edge nearest the surface plateau, so a shoulder's outer edge, a verge or a
-   roof beyond do not count, nor does a painted line (a ridge: the same level
-   on both sides).
+2. *Edges*: the road's polarity (lighter or darker than beyond the ribbon,
+   decided over about 30 m, the centre's paint left out) gives the sign of a
+   step off the surface. On each side the profile's derivative (of Gaussian,
+   σ half a pixel) is searched outwards from the centre for the first
+   extremum of that sign whose gradient and level change are both at least
+   :attr:`Refine3DParams.edge_fraction` of the strongest within 2 m beyond the
+   ribbon and at least four times the gradient's noise: the edge nearest the
+   surface plateau, so a shoulder's outer edge, a verge or a roof beyond do
+   not count. The level change is taken over ±1.5 and ±3 pixels and must hold
+   at both: a painted line (a ridge: the same level on both sides) changes it
+   at the smaller scale only. No edge is looked for on points the DSM shows
+   under canopy (a crown beside the road) or off the image's data.
 3. *Sub-pixel position*: the vertex of the parabola through the extremum and
    its two neighbours. The extremum of a blurred step lies on the step (the
    half-level point), that of a linear ramp at its middle. Two edges closer
@@ -39,13 +43,22 @@ brightness across the road:
    times the image's resolution weight); the edge's ``width_m`` is the median
    over its measured samples and ``width_iqr_m`` their interquartile range. A
    sample without an edge above the noise on both sides in any image is not
-   measured; an edge with fewer than three measured samples keeps the
-   ribbon's width and is flagged ``width not measured``.
+   measured. :func:`delineate.core.roads.refine3d.refine_3d` measures twice,
+   the second time with the profiles centred on the first pass's midpoints
+   (a ribbon that paired a centre line's paint with one edge sits on one
+   lane), keeps the midpoints as the road's centre, and gives an edge with
+   fewer than three measured samples the ribbon's width and the flag
+   ``width not measured``.
 
-Limits: a shoulder band narrower than about two blur σ merges with the road's
-edge into one transition, whose middle is then measured; a band lighter than a
-light road (or darker than a dark one) and narrower than 1.5 pixels looks like
-a painted line and is taken as part of the verge.
+Where we do better than the report: the edge bounding the surface rather than
+the strongest, located on each image at its own resolution to a fraction of a
+pixel, the blur measured rather than assumed, painted lines and canopy kept
+out, and the width's spread reported. Limits: a shoulder band narrower than
+about two blur σ merges with the road's edge into one transition, whose middle
+is then measured; a band lighter than a light road (or darker than a dark one)
+does not end the surface, so it is measured as road; the brightness is the
+panchromatic one, so a road that differs from its verges only in colour shows
+no edge.
 
 References
 ----------
@@ -55,6 +68,7 @@ References
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -70,6 +84,9 @@ __all__ = ["MeasuredWidths", "measure_widths"]
 
 #: Height above ground at lateral offsets (N, M) from the centre line, metres.
 Canopy = Callable[[np.ndarray], np.ndarray]
+
+#: Profile samples per image pixel.
+PROFILE_STEPS_PX = 3.0
 
 #: σ of the derivative-of-Gaussian along a profile, in pixels of the image.
 PROFILE_SIGMA_PX = 0.5
@@ -119,16 +136,18 @@ def _along_mean(values: np.ndarray, weight: np.ndarray, offsets: np.ndarray, siz
     return out
 
 
-def _profiles(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray,
-              reach_m: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """Brightness across the road at every sample: ((N, K) values, (N, K) valid, step metres)."""
-    step = layer.pixel_m / 4.0
+def _profiles(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, reach_m: float,
+              rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+    """Brightness across the road at the samples `rows`: ((N, K) values, (N, K) valid, step metres)."""
+    step = layer.pixel_m / PROFILE_STEPS_PX
     t = np.arange(-np.ceil(reach_m / step), np.ceil(reach_m / step) + 1) * step
-    centre = cl.xy + (offset_m / cl.unit_m)[:, None] * cl.normal
-    x = centre[:, :1] + t[None, :] / cl.unit_m * cl.normal[:, :1]
-    y = centre[:, 1:] + t[None, :] / cl.unit_m * cl.normal[:, 1:]
-    v, ok = layer.sample_pan(x, y)
-    return v.astype(np.float64), ok, step
+    centre = cl.xy[rows] + (offset_m[rows] / cl.unit_m)[:, None] * cl.normal[rows]
+    x = centre[:, :1] + t[None, :] / cl.unit_m * cl.normal[rows, :1]
+    y = centre[:, 1:] + t[None, :] / cl.unit_m * cl.normal[rows, 1:]
+    v = np.zeros((len(cl.z), len(t)))
+    ok = np.zeros((len(cl.z), len(t)), bool)
+    v[rows], ok[rows] = layer.sample_pan(x, y)
+    return v, ok, step
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,9 +165,11 @@ def _polarity(ps: np.ndarray, t: np.ndarray, guide_m: np.ndarray, offsets: np.nd
     half = np.maximum(guide_m, 3.0)[:, None] / 2
     at = np.abs(t)[None, :]
     # the surface clear of a centre line's paint, inside the narrowest road
-    surface = np.nanmedian(np.where((at >= 0.5) & (at <= np.maximum(1.5, 0.6 * half)), ps, np.nan), axis=1)
-    beyond = np.nanmedian(np.where((at >= half + 1.0) & (at <= half + 4.0), ps, np.nan), axis=1)
-    lead = _along_mean(np.nan_to_num(surface - beyond)[:, None], np.ones((len(ps), 1)), offsets, 15)[:, 0]
+    inner = (at >= 0.5) & (at <= np.maximum(1.5, 0.6 * half))
+    outer = (at >= half + 1.0) & (at <= half + 4.0)
+    surface = (ps * inner).sum(axis=1) / np.maximum(inner.sum(axis=1), 1)
+    beyond = (ps * outer).sum(axis=1) / np.maximum(outer.sum(axis=1), 1)
+    lead = _along_mean((surface - beyond)[:, None], np.ones((len(ps), 1)), offsets, 15)[:, 0]
     return np.where(lead >= 0, 1, -1)
 
 
@@ -225,7 +246,7 @@ def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide
                  seen: np.ndarray, p: Refine3DParams, canopy: Canopy | None) -> tuple[np.ndarray, ...]:
     """One image's per-sample edge separation, validity, strength and lobe FWHM (see the module text)."""
     reach = p.width_max_m / 2 + 2.0 + max(1.0, 3 * layer.pixel_m)
-    v, ok, step = _profiles(layer, cl, offset_m, reach)
+    v, ok, step = _profiles(layer, cl, offset_m, reach, np.flatnonzero(seen))
     t = (np.arange(v.shape[1]) - v.shape[1] // 2) * step
     k0 = len(t) // 2
     use = seen & ok[:, k0]
@@ -236,7 +257,7 @@ def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide
     ps = ndimage.gaussian_filter1d(mean, sigma, axis=1, mode="nearest")
     noise = 1.4826 * float(np.median(np.abs(g[use] - np.median(g[use])))) if use.any() else 1.0
     search = np.minimum(np.maximum(guide_m, p.width_min_m) / 2 + 2.0, p.width_max_m / 2)
-    a_steps = max(1, round(1.5 * layer.pixel_m / step))  # rejects ridges (painted lines)
+    a_steps = max(1, math.ceil(1.5 * layer.pixel_m / step))  # rejects ridges (painted lines)
     pol = _polarity(ps, t, guide_m, cl.offsets)
     hidden = _hidden(canopy, offset_m, t, p) if canopy is not None else np.zeros_like(ok)
     sides = [_side(g, ps, ok, hidden, t, s, pol, search, p.width_min_m / 2 * 0.5, a_steps, max(noise, 1e-9),
@@ -287,8 +308,8 @@ def _along_median(raw: np.ndarray, offsets: np.ndarray, size: int, fallback: np.
 
 def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: np.ndarray,
                    guide_m: np.ndarray, usable: np.ndarray, chosen: Sequence[Sequence[int]],
-                   weights: np.ndarray, params: Refine3DParams,
-                   canopy: Canopy | None = None) -> MeasuredWidths:
+                   weights: np.ndarray, params: Refine3DParams, canopy: Canopy | None = None,
+                   blur_m: np.ndarray | None = None) -> MeasuredWidths:
     """Measure the road width at every centre-line sample on the chosen images (see the module text).
 
     Parameters
@@ -310,6 +331,8 @@ def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: n
         Height above ground (DSM − DEM, metres; NaN: unknown) at lateral offsets ``(N, M)`` from
         the centre line: no edge is looked for within a metre of points above
         :attr:`Refine3DParams.occlusion_height_m` (a crown beside the road is not its edge).
+    blur_m : (I,) ndarray, optional
+        Each image's blur σ (metres), as an earlier call measured it; default: measured here.
 
     Returns
     -------
@@ -330,7 +353,7 @@ def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: n
         if not seen.any():
             continue
         sep, mid, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params, canopy)
-        blur[i] = _blur(sep, good, fwhm, blur[i])
+        blur[i] = _blur(sep, good, fwhm, blur[i]) if blur_m is None else blur_m[i]
         w = deblur_width(sep, blur[i])
         good &= (w >= params.width_min_m) & (w <= params.width_max_m)
         widths[i] = np.where(good, w, np.nan)

@@ -1,4 +1,10 @@
-"""The ribbon fit: road width and lateral position from the line integral of image gradients.
+"""The ribbon fit: road position (and a first width) from the line integral of image gradients.
+
+The ribbon's width is the distance between the strongest pair of parallel
+edges, which on a road with a shoulder or verge of its own brightness is the
+band's outer edge; the HRA's ``width_m`` is measured instead where the road
+surface ends (:mod:`delineate.core.roads.refine3d.edges`), with the ribbon as
+its guide and starting centre.
 
 A ribbon is the centre line with a lateral offset ``d`` and a width ``w`` at
 every sample; its two edges lie at ``d − w/2`` and ``d + w/2`` along the left
