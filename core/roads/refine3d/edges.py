@@ -233,19 +233,33 @@ def _side(g: np.ndarray, ps: np.ndarray, ok: np.ndarray, hidden: np.ndarray, t: 
     return _Side(sign * pos, found, mag[n, j] / max(noise, 1e-12), fwhm)
 
 
-def _hidden(canopy: Canopy, offset_m: np.ndarray, t: np.ndarray, p: Refine3DParams) -> np.ndarray:
-    """(N, K) profile points within a metre of ground the DSM shows covered (canopy, roofs)."""
-    coarse = np.arange(np.floor(t[0]), np.ceil(t[-1]) + 1.0)
+def _covered(canopy: Canopy, offset_m: np.ndarray, reach_m: float, p: Refine3DParams) -> np.ndarray:
+    """(N, M) lateral points every metre from ``-(M // 2)`` within a metre of covered ground.
+
+    Covered: the DSM above the DEM by more than the occlusion height (canopy, roofs).
+    """
+    coarse = np.arange(-np.ceil(reach_m), np.ceil(reach_m) + 1.0)
     above = np.nan_to_num(canopy(offset_m[:, None] + coarse[None, :])) > p.occlusion_height_m
     above[:, 1:] |= above[:, :-1].copy()
     above[:, :-1] |= above[:, 1:].copy()
-    return above[:, np.clip(np.rint(t - coarse[0]).astype(int), 0, len(coarse) - 1)]
+    return above
+
+
+def _hidden(covered: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """(N, K) profile points at offsets `t` covered (see :func:`_covered`)."""
+    m = covered.shape[1]
+    return covered[:, np.clip(np.rint(t + m // 2).astype(int), 0, m - 1)]
+
+
+def _reach(layer: ImageLayer, p: Refine3DParams) -> float:
+    """How far to each side of the centre the profiles of `layer` reach, metres."""
+    return p.width_max_m / 2 + 2.0 + max(1.0, 3 * layer.pixel_m)
 
 
 def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide_m: np.ndarray,
-                 seen: np.ndarray, p: Refine3DParams, canopy: Canopy | None) -> tuple[np.ndarray, ...]:
+                 seen: np.ndarray, p: Refine3DParams, covered: np.ndarray | None) -> tuple[np.ndarray, ...]:
     """One image's per-sample edge separation, validity, strength and lobe FWHM (see the module text)."""
-    reach = p.width_max_m / 2 + 2.0 + max(1.0, 3 * layer.pixel_m)
+    reach = _reach(layer, p)
     v, ok, step = _profiles(layer, cl, offset_m, reach, np.flatnonzero(seen))
     t = (np.arange(v.shape[1]) - v.shape[1] // 2) * step
     k0 = len(t) // 2
@@ -259,7 +273,7 @@ def _image_edges(layer: ImageLayer, cl: Centerlines, offset_m: np.ndarray, guide
     search = np.minimum(np.maximum(guide_m, p.width_min_m) / 2 + 2.0, p.width_max_m / 2)
     a_steps = max(1, math.ceil(1.5 * layer.pixel_m / step))  # rejects ridges (painted lines)
     pol = _polarity(ps, t, guide_m, cl.offsets)
-    hidden = _hidden(canopy, offset_m, t, p) if canopy is not None else np.zeros_like(ok)
+    hidden = _hidden(covered, t) if covered is not None else np.zeros_like(ok)
     sides = [_side(g, ps, ok, hidden, t, s, pol, search, p.width_min_m / 2 * 0.5, a_steps, max(noise, 1e-9),
                    p.edge_fraction) for s in (1, -1)]
     left, right = sides
@@ -348,11 +362,14 @@ def measure_widths(cl: Centerlines, layers: Sequence[ImageLayer], *, offset_m: n
     mids = np.zeros((n_img, n))
     wts = np.zeros((n_img, n))
     blur = np.array([layer.pixel_m * np.sqrt(PROFILE_SIGMA_PX**2 + 0.5**2 + 1 / 12) for layer in layers])
+    covered = None
+    if canopy is not None and n_img:
+        covered = _covered(canopy, offset_m, max(_reach(layer, params) for layer in layers), params)
     for i, layer in enumerate(layers):
         seen = usable[i] & pick[i]
         if not seen.any():
             continue
-        sep, mid, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params, canopy)
+        sep, mid, good, strength, fwhm = _image_edges(layer, cl, offset_m, guide_m, seen, params, covered)
         blur[i] = _blur(sep, good, fwhm, blur[i]) if blur_m is None else blur_m[i]
         w = deblur_width(sep, blur[i])
         good &= (w >= params.width_min_m) & (w <= params.width_max_m)
