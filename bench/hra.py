@@ -26,10 +26,14 @@ Pearson correlation with the true width:
   a plausibility check against suburban two-lane streets of 7–10 m, not a
   validation.
 
-``--before FILE`` adds a run of this script on an earlier checkout (its time
-rows and widths) under ``before``, with the ratio of the median times.
+``--baseline DIR`` runs this script once more on the package of an earlier
+source tree (``git archive REV | tar -x -C DIR``) for its widths (under
+``baseline``), then times both trees in turns (``--rounds``, one and three
+images, ``--repeat`` runs each) so that both see the same load on the machine:
+``baseline.time`` holds the median seconds of each and their ratio.
 
-    python bench/hra.py [--size 1024] [--images 1 2 3 5 8] [--repeat 3] [--seed 7] [--before F]
+    python bench/hra.py [--size 1024] [--images 1 2 3 5 8] [--repeat 3] [--seed 7]
+        [--baseline DIR [--label REV] [--rounds 3]]
 """
 
 from __future__ import annotations
@@ -209,6 +213,33 @@ def massachusetts() -> dict | None:
             "tiles": tiles}
 
 
+def _this(tree: Path, *args: str) -> dict:
+    """This script's JSON, run on the package of source tree `tree`."""
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    with tempfile.TemporaryDirectory(prefix="bench-hra-run-") as cwd:  # not the checkout's package
+        out = subprocess.run([sys.executable, str(Path(__file__).resolve()), *args], env=env, cwd=cwd,
+                             check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def baseline(args: argparse.Namespace) -> dict:
+    """The baseline tree's widths, and both trees timed in turns (see the module text)."""
+    here = Path(__file__).resolve().parents[1]
+    common = ["--size", str(args.size), "--seed", str(args.seed), "--kind", args.kind]
+    then = _this(args.baseline, *common, "--images", "1", "--repeat", "1")
+    timing: dict[str, dict[str, list[float]]] = {"baseline": {}, "this": {}}
+    for _ in range(args.rounds):
+        for name, tree in (("baseline", args.baseline), ("this", here)):
+            run = _this(tree, *common, "--images", "1", "3", "--repeat", str(args.repeat), "--no-widths")
+            for r in run["results"]:
+                timing[name].setdefault(str(r["images"]), []).append(r["seconds"])
+    med = {name: {n: statistics.median(v) for n, v in t.items()} for name, t in timing.items()}
+    time_rows = {n: {"baseline_s": round(med["baseline"][n], 3), "this_s": round(med["this"][n], 3),
+                     "ratio": round(med["this"][n] / med["baseline"][n], 3)} for n in med["this"]}
+    return {"label": args.label, "widths": then.get("widths"), "results": then.get("results"),
+            "time": {"rounds": args.rounds, "repeat": args.repeat, "images": time_rows}}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--size", type=int, default=1024, help="scene side in pixels (1 m each)")
@@ -216,7 +247,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--kind", default="grid")
-    ap.add_argument("--before", type=Path, help="this script's JSON from an earlier checkout, for comparison")
+    ap.add_argument("--baseline", type=Path, help="an earlier source tree to compare with (module text)")
+    ap.add_argument("--label", default=None, help="what the baseline is (a revision)")
+    ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--no-widths", action="store_true", help="time only")
     args = ap.parse_args()
     if max(args.images) > len(COPIES) + 1:
@@ -242,12 +275,8 @@ def main() -> None:
     machine = {"python": platform.python_version(), "cpus": os.cpu_count()}
     doc = {"benchmark": "hra", "scene": scene_info, "repeat": args.repeat, "machine": machine,
            "results": rows, "growth": growth, "widths": widths}
-    if args.before is not None:
-        before = json.loads(args.before.read_text())
-        then = {r["images"]: r for r in before.get("results", [])}
-        doc["before"] = {"results": before.get("results"), "widths": before.get("widths"),
-                         "time_ratio": {str(r["images"]): round(r["seconds"] / then[r["images"]]["seconds"],
-                                                                3) for r in rows if r["images"] in then}}
+    if args.baseline is not None:
+        doc["baseline"] = baseline(args)
     print(json.dumps(doc, indent=2))
 
 

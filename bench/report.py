@@ -363,15 +363,59 @@ def section_raster(d: Results) -> list[str]:
 def section_hra(d: Results) -> list[str]:
     sc = d.get("scene", {})
     keys = ("images", "seconds", "s_per_km", "road_km", "images_per_edge_max", "width_mae_m",
-            "rms_offset_before_m", "rms_offset_after_m")
-    rows = [[r[k] for k in keys] for r in d.get("results", [])]
+            "width_bias_m", "rms_offset_before_m", "rms_offset_after_m")
+    rows = [[r.get(k) for k in keys] for r in d.get("results", [])]
     growth = [[f"{g['from']} → {g['to']}", g["time_ratio"], g["per_added_image_s"]]
               for g in d.get("growth", [])]
-    return [f"Scene: {sc.get('kind')} {sc.get('size_px')}² at {sc.get('resolution_m')} m "
-            f"(seed {sc.get('seed')}); {medians(d.get('repeat'))}.", "",
-            table(["images", "seconds", "s per km", "road km", "images per edge (max)", "width MAE m",
-                   "RMS offset before m", "after m"], rows), "",
-            table(["images", "time ratio", "s per added image"], growth), ""]
+    out = [f"Scene: {sc.get('kind')} {sc.get('size_px')}² at {sc.get('resolution_m')} m "
+           f"(seed {sc.get('seed')}); {medians(d.get('repeat'))}.", "",
+           table(["images", "seconds", "s per km", "road km", "images per edge (max)", "width MAE m",
+                  "width bias m", "RMS offset before m", "after m"], rows), "",
+           table(["images", "time ratio", "s per added image"], growth), ""]
+    return out + _hra_widths(d.get("widths") or {}, d.get("baseline") or {})
+
+
+def _hra_widths(w: Results, before: Results) -> list[str]:  # before: the run's baseline
+    """The width figures of bench/hra.py: bias (mean signed error), MAE, correlation."""
+    out: list[str] = []
+    score = ("bias_m", "mae_m", "median_error_m", "pearson_r", "n")
+    heads = ["bias m", "MAE m", "median error m", "Pearson r", "points"]
+    if "foreign" in w:
+        f = w["foreign"]
+        earlier = ((before.get("widths") or {}).get("foreign") or {}).get("cases", [])
+        then = {(r["case"], r["resolution_m"]): r for r in earlier}
+        rows = [[r["case"], r["resolution_m"], *(r[k] for k in score),
+                 then.get((r["case"], r["resolution_m"]), {}).get("bias_m")] for r in f["cases"]]
+        rows.append(["pooled", "", *(f["pooled"][k] for k in score),
+                     (((before.get("widths") or {}).get("foreign") or {}).get("pooled") or {}).get("bias_m")])
+        out += ["Widths on scenes drawn without core.synth (roads 4–15 m; points every 5 m within 4 m of a "
+                f"true road; the last column is the bias of the baseline, {before.get('label')}):", "",
+                table(["profile", "pixel m", *heads, "bias before m"], rows), "",
+                table(["target", "met"], [[k, v] for k, v in f.get("targets_met", {}).items()]), ""]
+    if "foreign_cli" in w:
+        rows = [[r["scene"], *(r[k] for k in score), r["seconds"]] for r in w["foreign_cli"]["scenes"]]
+        out += ["Through `delineate roads IMAGE --dem --dsm` (plain roads 5–11 m at 1 m):", "",
+                table(["scene", *heads, "wall s"], rows), ""]
+    if "own" in w:
+        rows = [[f"{r['kind']} seed {r['seed']} at {r['resolution_m']:g} m", r["edges"],
+                 *(r[k] for k in score[:4])] for r in w["own"]["scenes"]]
+        out += ["The project's own scenes (per visible edge):", "",
+                table(["scene", "edges", *heads[:4]], rows), ""]
+    mass = w.get("massachusetts")
+    if mass:
+        rows = [[name, t["edges"], t["measured"], t["not_measured"], t["measured_km"],
+                 *(t["width_m_by_length"].get(q) for q in ("p10", "p25", "p50", "p75", "p90")),
+                 t["share_7_to_10_m"]] for name, t in mass["tiles"].items()]
+        out += [f"Massachusetts tiles, widths measured from their OSM centre lines ({mass['note']}):", "",
+                table(["tile", "edges", "measured", "not measured", "measured km", "p10 m", "p25 m",
+                       "median m", "p75 m", "p90 m", "share 7–10 m"], rows), ""]
+    timed = (before.get("time") or {}).get("images")
+    if timed:
+        rows = [[n, t["baseline_s"], t["this_s"], t["ratio"]] for n, t in timed.items()]
+        out += [f"Time against the baseline ({before.get('label')}), both timed in turns "
+                f"({before['time']['rounds']} rounds of {medians(before['time']['repeat'])}):", "",
+                table(["images", "baseline s", "this s", "ratio"], rows), ""]
+    return out
 
 
 def section_stereo(d: Results) -> list[str]:
