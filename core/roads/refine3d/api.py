@@ -31,7 +31,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse as sp
 from pyproj import CRS
+from scipy.sparse.linalg import spsolve
 from shapely import LineString
 
 from delineate.core.errors import InvalidInputError, InvalidParameterError
@@ -47,7 +49,6 @@ from delineate.core.roads.refine3d.monoplot import (
     generalize,
     heights,
     monoplot,
-    smooth_1d,
     stiffness,
 )
 from delineate.core.roads.refine3d.params import Refine3DParams
@@ -202,21 +203,37 @@ RECENTRE_M = 0.5
 
 def _recentred(cl: Centerlines, offset_m: np.ndarray, mw: MeasuredWidths, fixed: np.ndarray,
                p: Refine3DParams) -> np.ndarray:
-    """Offsets moved onto the measured edges' midpoints, smoothly, junction ends held."""
-    out = offset_m.copy()
+    """Offsets moved onto the measured edges' midpoints, smoothly, junction ends held.
+
+    Per edge ``Σ w (s − c)² + λ Σ |Δ²s|²`` over the shifts ``s`` (one sparse solve for all edges),
+    with ``w`` 1 where the centre ``c`` was measured and 0.05 (towards no shift, so no trend is
+    extrapolated past the measurements) elsewhere; edges with fewer than `MIN_MEASURED` measured
+    samples are not moved.
+    """
+    n = len(offset_m)
+    count = np.bincount(cl.edge, weights=mw.measured, minlength=len(cl.keys))
+    moving = (count >= MIN_MEASURED)[cl.edge]
+    if not moving.any():
+        return offset_m.copy()
     lam = stiffness(p.position_smoothing_m, p.spacing_m, 2)
-    for e in range(len(cl.keys)):
-        sl = cl.part(e)
-        measured = mw.measured[sl]
-        if measured.sum() < MIN_MEASURED:
-            continue
-        held = np.zeros(len(measured), bool)
-        held[0], held[-1] = fixed[e]
-        # unmeasured samples pull gently towards no shift (no trend extrapolated past the measurements)
-        shift = smooth_1d(np.where(measured, mw.centre_m[sl], 0.0), np.where(measured, 1.0, 0.05), lam,
-                          order=2, fixed=held)
-        out[sl] = np.clip(out[sl] + shift, -p.max_offset_m, p.max_offset_m)
-    return out
+    held = np.zeros(n, bool)
+    starts, stops = cl.offsets[:-1], cl.offsets[1:] - 1
+    nonempty = cl.offsets[1:] > cl.offsets[:-1]
+    held[starts[nonempty]] = fixed[nonempty, 0]
+    held[stops[nonempty]] |= fixed[nonempty, 1]
+    held |= ~moving
+    i = np.arange(n - 2)
+    inner = (cl.edge[i] == cl.edge[i + 2]) if n > 2 else np.zeros(0, bool)  # second differences within edges
+    rows = i[inner]
+    d2 = sp.csr_matrix((np.tile([1.0, -2.0, 1.0], len(rows)),
+                        (np.repeat(np.arange(len(rows)), 3), (rows[:, None] + np.arange(3)).ravel())),
+                       shape=(len(rows), n))
+    w = np.where(mw.measured, 1.0, 0.05)
+    free = (~held).astype(float)
+    a = sp.diags(held.astype(float)) + sp.diags(free) @ (sp.diags(w) + lam * (d2.T @ d2))  # held rows: s = 0
+    rhs = np.where(mw.measured, mw.centre_m, 0.0) * w * free
+    shift = spsolve(a.tocsc(), rhs)
+    return np.clip(offset_m + shift, -p.max_offset_m, p.max_offset_m)
 
 
 def _measured(cl: Centerlines, layers: Sequence[ImageLayer], fit: Fit, usable: np.ndarray,

@@ -173,6 +173,46 @@ def _polarity(ps: np.ndarray, t: np.ndarray, guide_m: np.ndarray, offsets: np.nd
     return np.where(lead >= 0, 1, -1)
 
 
+def _locate(gs: np.ndarray, j: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sub-sample position of the extremum at index `j` of each row, and its lobe's width at half peak.
+
+    Parameters
+    ----------
+    gs : (N, K) ndarray
+        Outward gradient.
+    j : (N,) ndarray of int
+        The extremum of each row.
+    tau : (K,) ndarray
+        Distance from the centre of each column, metres (evenly spaced).
+
+    Returns
+    -------
+    pos, fwhm : (N,) ndarray
+        Metres from the centre; the width at half peak (NaN where the lobe dips: two edges merged).
+    """
+    n = np.arange(len(gs))
+    a = gs * np.sign(gs[n, j])[:, None]  # the edge's gradient lobe, positive
+    jc = np.clip(j, 1, len(tau) - 2)
+    y0, y1, y2 = a[n, jc - 1], a[n, jc], a[n, jc + 1]
+    h = tau[1] - tau[0]
+    # the extremum to a fraction of a step: the vertex of the parabola through three samples
+    curve = np.where(np.abs(y0 - 2 * y1 + y2) > 1e-12, y0 - 2 * y1 + y2, -1e-12)
+    pos = tau[jc] + np.clip(0.5 * (y0 - y2) / curve, -0.5, 0.5) * h
+    thr = 0.5 * y1
+    above = a >= thr[:, None]
+    run = np.cumsum(~above, axis=1)
+    lobe = above & (run == run[n, jc][:, None])
+    cols = np.arange(len(tau))[None, :]
+    lo = np.min(np.where(lobe, cols, len(tau)), axis=1).clip(1, len(tau) - 1)
+    hi = np.max(np.where(lobe, cols, -1), axis=1).clip(0, len(tau) - 2)
+    f_lo = (a[n, lo] - thr) / np.maximum(a[n, lo] - a[n, lo - 1], 1e-12)
+    f_hi = (a[n, hi] - thr) / np.maximum(a[n, hi] - a[n, hi + 1], 1e-12)
+    fwhm = (tau[hi] + np.clip(f_hi, 0, 1) * h) - (tau[lo] - np.clip(f_lo, 0, 1) * h)
+    dip = np.zeros_like(above)
+    dip[:, 1:-1] = (a[:, 1:-1] < a[:, :-2]) & (a[:, 1:-1] < a[:, 2:])
+    return pos, np.where((dip & lobe).any(axis=1), np.nan, fwhm)
+
+
 def _side(g: np.ndarray, ps: np.ndarray, ok: np.ndarray, hidden: np.ndarray, t: np.ndarray, sign: int,
           pol: np.ndarray, reach: np.ndarray, t_min: float, a_steps: int, noise: float, frac: float) -> _Side:
     """The edge nearest the centre on one side (see the module text, steps 2 and 3)."""
@@ -206,31 +246,8 @@ def _side(g: np.ndarray, ps: np.ndarray, ok: np.ndarray, hidden: np.ndarray, t: 
           & (mag >= frac * ref_g) & (mag >= EDGE_SNR * noise) & (np.abs(step) >= frac * ref_d))
     found = ok.any(axis=1)
     j = np.argmax(ok, axis=1)
-    n = np.arange(len(g))
-    s = np.sign(gs[n, j])
-    a = gs * s[:, None]  # the edge's gradient lobe, positive
-    jc = np.clip(j, 1, len(tau) - 2)
-    y0, y1, y2 = a[n, jc - 1], a[n, jc], a[n, jc + 1]
-    h = tau[1] - tau[0]
-    # the extremum to a fraction of a step: the vertex of the parabola through three samples
-    shift = np.clip(0.5 * (y0 - y2) / np.where(np.abs(y0 - 2 * y1 + y2) > 1e-12, y0 - 2 * y1 + y2, -1e-12),
-                    -0.5, 0.5)
-    pos = tau[jc] + shift * h
-    thr = 0.5 * y1
-    above = a >= thr[:, None]
-    run = np.cumsum(~above, axis=1)
-    lobe = above & (run == run[n, jc][:, None])
-    cols = np.arange(len(tau))[None, :]
-    lo = np.min(np.where(lobe, cols, len(tau)), axis=1).clip(1, len(tau) - 1)
-    hi = np.max(np.where(lobe, cols, -1), axis=1).clip(0, len(tau) - 2)
-    f_lo = (a[n, lo] - thr) / np.maximum(a[n, lo] - a[n, lo - 1], 1e-12)
-    f_hi = (a[n, hi] - thr) / np.maximum(a[n, hi] - a[n, hi + 1], 1e-12)
-    fwhm = (tau[hi] + np.clip(f_hi, 0, 1) * h) - (tau[lo] - np.clip(f_lo, 0, 1) * h)
-    # a lobe with a dip above half its peak is two edges merged: no measure of the blur
-    dip = np.zeros_like(above)
-    dip[:, 1:-1] = (a[:, 1:-1] < a[:, :-2]) & (a[:, 1:-1] < a[:, 2:])
-    fwhm = np.where((dip & lobe).any(axis=1), np.nan, fwhm)
-    return _Side(sign * pos, found, mag[n, j] / max(noise, 1e-12), fwhm)
+    pos, fwhm = _locate(gs, j, tau)
+    return _Side(sign * pos, found, mag[np.arange(len(g)), j] / max(noise, 1e-12), fwhm)
 
 
 def _covered(canopy: Canopy, offset_m: np.ndarray, reach_m: float, p: Refine3DParams) -> np.ndarray:
