@@ -328,9 +328,9 @@ class RoadGraph:
             _write_layer(tmp, "vertices", verts, crs, "Point", pyogrio, append=True)
             os.chmod(tmp, 0o644)
             os.replace(tmp, out)
-        except Exception as err:
+        except BaseException as err:  # Ctrl-C and SIGTERM too: no temporary file is left
             tmp.unlink(missing_ok=True)
-            if isinstance(err, VectorIOError):
+            if isinstance(err, VectorIOError) or not isinstance(err, Exception):
                 raise
             raise VectorIOError(f"cannot write {out}: {err}") from err
         return out

@@ -843,9 +843,11 @@ class RasterWriter:
                 self._ds = rasterio.open(self._tmp, "w", **profile)
             if self.colorinterp is not None:
                 self._ds.colorinterp = [ColorInterp[name] for name in self.colorinterp]
-        except (RasterioError, KeyError) as err:
+        except BaseException as err:
             self._abort()
-            raise RasterIOError(f"cannot write {self.path}: {_first_line(err)}") from err
+            if isinstance(err, RasterioError | KeyError):
+                raise RasterIOError(f"cannot write {self.path}: {_first_line(err)}") from err
+            raise
         return self
 
     def write(self, data: np.ndarray, window: Window | None = None,
@@ -900,9 +902,11 @@ class RasterWriter:
                     tmp_cog.unlink(missing_ok=True)
             os.chmod(self._tmp, 0o644)  # mkstemp makes 0600; a product is for everyone to read
             os.replace(self._tmp, self.path)
-        except RasterioError as err:
+        except BaseException as err:  # Ctrl-C and SIGTERM too: no temporary file is left
             self._abort()
-            raise RasterIOError(f"cannot write {self.path}: {_first_line(err)}") from err
+            if isinstance(err, RasterioError):
+                raise RasterIOError(f"cannot write {self.path}: {_first_line(err)}") from err
+            raise
         finally:
             self._close_env()
 

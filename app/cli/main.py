@@ -4,13 +4,21 @@ User errors end in one line on stderr and exit status 2, never a traceback:
 click's usage errors and every :class:`delineate.core.errors.CoreError` are caught here
 and printed as ``delineate: error: <message>``. Set ``DELINEATE_DEBUG=1`` to
 let unexpected exceptions through with their traceback.
+
+A run stopped by SIGTERM (a job runner's stop or timeout) or SIGINT (Ctrl-C)
+unwinds as an exception, so that its pools stop (running tiles finish, none
+start) and temporary files go; it then says one line, ``delineate:
+terminated`` (exit status 143) or ``delineate: interrupted`` (130). A second
+SIGTERM during that cleanup is ignored. Outputs appear only complete.
 """
 
 from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
+from types import FrameType
 from typing import Any
 
 import click
@@ -32,6 +40,26 @@ COMMANDS: dict[str, str] = {
 }
 
 EXIT_USER_ERROR = 2
+#: Exit statuses of a run stopped by SIGINT (Ctrl-C) and by SIGTERM: 128 + the signal's number.
+EXIT_INTERRUPTED = 128 + signal.SIGINT
+EXIT_TERMINATED = 128 + signal.SIGTERM
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised in the main thread so that cleanup runs as it does for Ctrl-C."""
+
+
+class _Stopped(BaseException):
+    """A run stopped by a signal, once it has unwound (click would turn it into ``Abort``)."""
+
+    def __init__(self, cause: KeyboardInterrupt) -> None:
+        super().__init__(str(cause))
+        self.terminated = isinstance(cause, Terminated)
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)  # let the cleanup finish
+    raise Terminated()
 
 
 def fail(message: str) -> None:
@@ -55,11 +83,23 @@ class DelineateGroup(click.Group):
         module_name, attr = target.split(":")
         return getattr(importlib.import_module(module_name), attr)
 
+    def invoke(self, ctx: click.Context) -> Any:
+        """Run the command; a signal that stopped it comes out as ``_Stopped``, after its cleanup."""
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            raise _Stopped(exc) from None
+
     def main(self, *args: Any, **kwargs: Any) -> Any:
         """Run the command; map errors to one stderr line and an exit status."""
         kwargs["standalone_mode"] = False
+        if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+            signal.signal(signal.SIGTERM, _on_sigterm)
         try:
             rv = super().main(*args, **kwargs)
+        except _Stopped as exc:
+            click.echo("delineate: terminated" if exc.terminated else "delineate: interrupted", err=True)
+            sys.exit(EXIT_TERMINATED if exc.terminated else EXIT_INTERRUPTED)
         except click.exceptions.Exit as exc:
             sys.exit(exc.exit_code)
         except click.Abort:
@@ -71,9 +111,10 @@ class DelineateGroup(click.Group):
         except CoreError as exc:
             fail(str(exc))
             sys.exit(EXIT_USER_ERROR)
-        except KeyboardInterrupt:
-            click.echo("delineate: interrupted", err=True)
-            sys.exit(130)
+        except KeyboardInterrupt as exc:  # while parsing, before the command ran
+            terminated = isinstance(exc, Terminated)
+            click.echo("delineate: terminated" if terminated else "delineate: interrupted", err=True)
+            sys.exit(EXIT_TERMINATED if terminated else EXIT_INTERRUPTED)
         except BrokenPipeError:
             sys.exit(1)
         except Exception as exc:

@@ -16,7 +16,8 @@ multiples of the model's ``multiple``, so pooling blocks line up across
 tiles.
 
 Tiles are small picklable tasks (a path, a grid and windows, never arrays)
-run in this process, on a local ``forkserver`` process pool or on any
+run in this process, on a local ``forkserver`` process pool that ends with its
+owner (:func:`~delineate.core.parallel.process_pool`) or on any
 ``concurrent.futures`` executor (a Dask client's); a worker loads the model
 once (:func:`~delineate.core.roads.detector.model.load_model`). At most a few
 tiles per worker are in flight, and finished rows of tiles are handed on as
@@ -28,12 +29,10 @@ whatever the image size.
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import os
-import signal
 import time
 from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from contextlib import ExitStack
 from dataclasses import dataclass
 from typing import Any
@@ -43,7 +42,7 @@ from affine import Affine
 from rasterio.windows import Window
 
 from delineate.core.errors import InvalidParameterError
-from delineate.core.parallel import default_workers, limit_threads
+from delineate.core.parallel import default_workers, process_pool
 from delineate.core.raster import Grid, inspect_raster, linear_unit_m, read_raster, target_grid
 from delineate.core.roads.detector.brightness import Brightness, measure_brightness, rgb_bands
 from delineate.core.roads.detector.model import RoadModel, load_model
@@ -304,9 +303,8 @@ def _results(plan: Plan, *, workers: int, executor: Executor | None) -> Iterator
     with ExitStack() as stack:
         pool: Any = executor
         if pool is None:
-            pool = stack.enter_context(ProcessPoolExecutor(
-                max_workers=min(workers, len(tasks)), mp_context=mp.get_context("forkserver"),
-                initializer=_init_worker))
+            # workers ignore Ctrl-C: this process stops the pool, and the running tiles end
+            pool = stack.enter_context(process_pool(min(workers, len(tasks)), ignore_sigint=True))
         in_flight = max(2 * workers, 2)
         pending: set[Future[_Tile]] = set()
         try:
@@ -325,12 +323,6 @@ def _results(plan: Plan, *, workers: int, executor: Executor | None) -> Iterator
                 fut.cancel()
             if pool is not executor:
                 pool.shutdown(wait=True, cancel_futures=True)  # the running tiles end; none start
-
-
-def _init_worker() -> None:
-    """A pool worker: one thread for OpenCV and BLAS, and Ctrl-C left to the parent, which stops the pool."""
-    limit_threads()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class _Assembler:
