@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import json
+import math
+import os
 import sys
+import threading
+import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, TypeVar
 
@@ -42,32 +46,156 @@ def progress(items: Iterable[T], *, label: str, quiet: bool,
         yield from bar
 
 
+#: Seconds between the plain progress lines within a stage when stderr is not a terminal.
+PLAIN_INTERVAL_S = 30.0
+#: Environment variable that sets another interval (seconds, > 0), e.g. for a busy log or a test.
+PLAIN_INTERVAL_ENV = "DELINEATE_PROGRESS_INTERVAL_S"
+
+
+def plain_interval_s() -> float:
+    """Seconds between plain progress lines: :data:`PLAIN_INTERVAL_ENV` if set, else :data:`PLAIN_INTERVAL_S`.
+
+    Raises
+    ------
+    click.UsageError
+        The variable is not a positive number of seconds.
+    """
+    text = os.environ.get(PLAIN_INTERVAL_ENV, "").strip()
+    if not text:
+        return PLAIN_INTERVAL_S
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise click.UsageError(f"{PLAIN_INTERVAL_ENV} must be a positive number of seconds, got {text!r}")
+    return value
+
+
+class PlainProgress:
+    """``progress(stage, done, total)`` as plain lines, for a log (stderr not a terminal).
+
+    A stage gets its line once it has done something (its first step, or
+    the whole of a one-step stage), then one at least every `interval_s`
+    while work goes on (also within a single long step, from a timer
+    thread), each with the seconds since the start::
+
+        delineate: 3 s: LD tiles 1/64
+        delineate: 33 s: LD tiles 40/64 (62 %)
+        delineate: 63 s: linking, still running
+        delineate: 64 s: writing outputs done
+
+    A stage that fails at once (an input it cannot read) has written nothing,
+    so that its error stays the one line on stderr.
+
+    Parameters
+    ----------
+    interval_s : float
+        Longest time between two lines while work goes on, seconds.
+    clock : callable
+        Monotonic seconds (``time.monotonic``).
+    write : callable
+        Takes one line (default: to stderr).
+    timer : bool
+        Start the thread that writes the lines due within a step; without it
+        lines are due only when :meth:`tick` or the reporter is called.
+    """
+
+    def __init__(self, interval_s: float = PLAIN_INTERVAL_S, *, clock: Callable[[], float] = time.monotonic,
+                 write: Callable[[str], None] | None = None, timer: bool = True) -> None:
+        self.interval_s = interval_s
+        self.clock = clock
+        self.write = write or (lambda line: click.echo(line, err=True))
+        self.start = clock()
+        self.last = self.start
+        self.stage = ""
+        self.done = self.total = 0
+        self.said = False  # whether the current stage has had its line
+        self.lock = threading.Lock()
+        self.stop = threading.Event()
+        self.thread: threading.Thread | None = None
+        if timer:
+            self.thread = threading.Thread(target=self._run, name="delineate-progress", daemon=True)
+            self.thread.start()
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        """Report that `done` of `total` steps of `stage` are finished."""
+        with self.lock:
+            if stage != self.stage:  # the next line is due an interval after the stage's start
+                self.stage, self.done, self.said, self.last = stage, 0, False, self.clock()
+            self.done, self.total = max(self.done, done), total
+            if not self.said and self.done > 0:
+                self._line()
+                return
+        self.tick()
+
+    def tick(self) -> None:
+        """Write a line if the last one is `interval_s` old and work goes on."""
+        with self.lock:
+            if self.clock() - self.last >= self.interval_s and not self._finished():
+                self._line()
+
+    def close(self) -> None:
+        """Stop the timer thread (the lines of later calls are still written)."""
+        self.stop.set()
+        if self.thread is not None and self.thread is not threading.current_thread():
+            self.thread.join()
+        self.thread = None
+
+    def _finished(self) -> bool:
+        return bool(self.total) and self.done >= self.total
+
+    def _text(self) -> str:
+        if not self.stage:
+            return "starting"
+        if self.total > 1:
+            share = "" if not self.said else f" ({100 * self.done // self.total} %)"
+            return f"{self.stage} {self.done}/{self.total}{share}"
+        return f"{self.stage} done" if self._finished() else f"{self.stage}, still running"
+
+    def _line(self) -> None:
+        now = self.clock()
+        text = self._text()
+        self.last, self.said = now, bool(self.stage)
+        self.write(f"delineate: {now - self.start:.0f} s: {text}")
+
+    def _run(self) -> None:
+        while not self.stop.wait(min(self.interval_s, 1.0)):
+            self.tick()
+
+
 class StageProgress:
-    """``progress(stage, done, total)`` for core's long work: a bar per stage on stderr.
+    """``progress(stage, done, total)`` for core's long work: bars on a terminal, plain lines off one.
 
     On a terminal each stage of more than one step gets a click progress bar
     (per tile, per strip) and a one-step stage a line (``stage ...``). When
-    stderr is not a terminal nothing is written, so that a user error stays
-    the one line on stderr, unless `lines` asks for the stage lines (for a
-    command whose errors all come before its work). Nothing with ``-q``.
-    Call :meth:`close` at the end (also after an error).
+    stderr is not a terminal (a scheduler's log) a :class:`PlainProgress`
+    writes a line per stage and one at least every :func:`plain_interval_s`
+    seconds within a long one. Nothing with ``-q``. Call :meth:`close` at the
+    end (also after an error).
     """
 
-    def __init__(self, quiet: bool, *, lines: bool = False) -> None:
+    def __init__(self, quiet: bool) -> None:
         self.tty = sys.stderr.isatty()
-        self.quiet = quiet or not (self.tty or lines)
+        self.quiet = quiet
         self.bar: Any = None
         self.stage = ""
         self.done = 0
+        self.plain: PlainProgress | None = None
+        if not self.quiet and not self.tty:
+            self.plain = PlainProgress(plain_interval_s())
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         """Report that `done` of `total` steps of `stage` are finished."""
         if self.quiet:
             return
+        if self.plain is not None:
+            self.plain(stage, done, total)
+            return
         if stage != self.stage:
-            self.close()
+            self.close_bar()
             self.stage, self.done = stage, 0
-            if self.tty and total > 1:
+            if total > 1:
                 self.bar = click.progressbar(length=total, label=stage, file=sys.stderr)
                 self.bar.__enter__()
             else:
@@ -76,10 +204,16 @@ class StageProgress:
             self.bar.update(done - self.done)
         self.done = max(self.done, done)
         if total and done >= total:
-            self.close()
+            self.close_bar()
 
-    def close(self) -> None:
-        """Finish the current bar."""
+    def close_bar(self) -> None:
+        """Finish the current bar (a terminal's)."""
         if self.bar is not None:
             self.bar.__exit__(None, None, None)
             self.bar = None
+
+    def close(self) -> None:
+        """Finish the current bar, or stop the plain lines."""
+        self.close_bar()
+        if self.plain is not None:
+            self.plain.close()

@@ -20,8 +20,9 @@ from typing import Any, Literal
 
 import click
 
-from delineate.app.cli.options import echo_json, input_file, note, overwrite_opt, quiet_opt
+from delineate.app.cli.options import StageProgress, echo_json, input_file, note, overwrite_opt, quiet_opt
 from delineate.core.fileio import atomic_write_json, check_output
+from delineate.core.stages import Stage
 
 _out = click.Path(dir_okay=False)
 
@@ -115,14 +116,20 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
     method: Literal["lmeds", "ransac"] = "ransac" if fundamental_method == "ransac" else "lmeds"
     params = StereoParams(n_matches=n_matches, semantic=not no_semantic, overlay_model=overlay_model,
                           fundamental_method=method)
-    result = run_stereo(left, right, fundamental=fundamental, params=params, dense=not no_dense)
-    writers: list[tuple[str, Callable[[], object]]] = [
-        (output, lambda: atomic_write_json(output, result.document(), overwrite=overwrite))]
-    if disparity:
-        writers.append((disparity, lambda: write_disparity(disparity, result, overwrite=overwrite)))
-    if overlay:
-        writers.append((overlay, lambda: write_stereo_overlay(overlay, result, overwrite=overwrite)))
-    _write_all(writers)
+    bars = StageProgress(quiet)  # off a terminal: a line per stage, and one every 30 s within
+    try:
+        bars(Stage.MATCHING, 0, 1)
+        result = run_stereo(left, right, fundamental=fundamental, params=params, dense=not no_dense)
+        bars(Stage.WRITING, 0, 1)
+        writers: list[tuple[str, Callable[[], object]]] = [
+            (output, lambda: atomic_write_json(output, result.document(), overwrite=overwrite))]
+        if disparity:
+            writers.append((disparity, lambda: write_disparity(disparity, result, overwrite=overwrite)))
+        if overlay:
+            writers.append((overlay, lambda: write_stereo_overlay(overlay, result, overwrite=overwrite)))
+        _write_all(writers)
+    finally:
+        bars.close()
     density = ("" if result.density is None
                else f", dense disparity on {100 * result.density:.1f} % of the pixels")
     note(f"{result.n_matches} certified matches{density} in {result.timings['total']:.1f} s → {output}",

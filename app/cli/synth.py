@@ -48,7 +48,7 @@ def synth(outdir: Path, seed: int, kind: str, size: int, resolution: float, rgb:
     if erase > 0 and kind != "grid":
         raise click.BadParameter(f"--erase applies to --kind grid only, not {kind}",
                                  param_hint="'--erase'")
-    progress = StageProgress(quiet, lines=True)  # its errors come before the work
+    progress = StageProgress(quiet)
     try:
         files = generate_scene(outdir, seed=seed, kind=kind, size=size, resolution=resolution,
                                rgb=rgb, erase=erase, overwrite=overwrite, progress=progress)

@@ -110,7 +110,7 @@ def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolut
     bars = StageProgress(quiet)
 
     def log(message: str) -> None:
-        bars.close()
+        bars.close_bar()
         note(message, quiet=quiet)
 
     try:
