@@ -75,18 +75,18 @@ def plain_interval_s() -> float:
 class PlainProgress:
     """``progress(stage, done, total)`` as plain lines, for a log (stderr not a terminal).
 
-    A stage gets its line once it has done something (its first step, or
-    the whole of a one-step stage), then one at least every `interval_s`
-    while work goes on (also within a single long step, from a timer
-    thread), each with the seconds since the start::
+    A line when a stage is done, and one at least every `interval_s` while
+    work goes on (also within a single long step, from a timer thread), each
+    with the seconds since the start::
 
-        delineate: 3 s: LD tiles 1/64
-        delineate: 33 s: LD tiles 40/64 (62 %)
-        delineate: 63 s: linking, still running
-        delineate: 64 s: writing outputs done
+        delineate: 30 s: LD tiles 40/64 (62 %)
+        delineate: 45 s: LD tiles 64/64 done
+        delineate: 75 s: linking, still running
+        delineate: 80 s: linking done
 
-    A stage that fails at once (an input it cannot read) has written nothing,
-    so that its error stays the one line on stderr.
+    A stage that fails before it is done and before the interval is up (on an
+    input it cannot read, say) has written nothing, so that its error stays
+    the one line on stderr.
 
     Parameters
     ----------
@@ -110,7 +110,6 @@ class PlainProgress:
         self.last = self.start
         self.stage = ""
         self.done = self.total = 0
-        self.said = False  # whether the current stage has had its line
         self.lock = threading.Lock()
         self.stop = threading.Event()
         self.thread: threading.Thread | None = None
@@ -122,9 +121,10 @@ class PlainProgress:
         """Report that `done` of `total` steps of `stage` are finished."""
         with self.lock:
             if stage != self.stage:  # the next line is due an interval after the stage's start
-                self.stage, self.done, self.said, self.last = stage, 0, False, self.clock()
+                self.stage, self.done, self.last = stage, 0, self.clock()
+            was_finished = self._finished()
             self.done, self.total = max(self.done, done), total
-            if not self.said and self.done > 0:
+            if self._finished() and not was_finished:
                 self._line()
                 return
         self.tick()
@@ -143,21 +143,20 @@ class PlainProgress:
         self.thread = None
 
     def _finished(self) -> bool:
-        return bool(self.total) and self.done >= self.total
+        return bool(self.stage) and self.total > 0 and self.done >= self.total
 
     def _text(self) -> str:
         if not self.stage:
             return "starting"
         if self.total > 1:
-            share = "" if not self.said else f" ({100 * self.done // self.total} %)"
-            return f"{self.stage} {self.done}/{self.total}{share}"
+            state = "done" if self._finished() else f"({100 * self.done // self.total} %)"
+            return f"{self.stage} {self.done}/{self.total} {state}"
         return f"{self.stage} done" if self._finished() else f"{self.stage}, still running"
 
     def _line(self) -> None:
         now = self.clock()
-        text = self._text()
-        self.last, self.said = now, bool(self.stage)
-        self.write(f"delineate: {now - self.start:.0f} s: {text}")
+        self.last = now
+        self.write(f"delineate: {now - self.start:.0f} s: {self._text()}")
 
     def _run(self) -> None:
         while not self.stop.wait(min(self.interval_s, 1.0)):
@@ -170,8 +169,8 @@ class StageProgress:
     On a terminal each stage of more than one step gets a click progress bar
     (per tile, per strip) and a one-step stage a line (``stage ...``). When
     stderr is not a terminal (a scheduler's log) a :class:`PlainProgress`
-    writes a line per stage and one at least every :func:`plain_interval_s`
-    seconds within a long one. Nothing with ``-q``. Call :meth:`close` at the
+    writes a line as each stage is done and one at least every
+    :func:`plain_interval_s` seconds within a long one. Nothing with ``-q``. Call :meth:`close` at the
     end (also after an error).
     """
 

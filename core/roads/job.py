@@ -42,7 +42,7 @@ from delineate.core import __version__
 from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.graph import RoadGraph
 from delineate.core.params import with_overrides
-from delineate.core.raster import ground_resolution
+from delineate.core.raster import ground_resolution, inspect_raster
 from delineate.core.roads.linker import LinkerParams, link_segments
 from delineate.core.roads.network import LinkerResult, PixelEdge
 from delineate.core.roads.pipeline import (
@@ -52,14 +52,15 @@ from delineate.core.roads.pipeline import (
     PackedMask,
     RoadSeg,
     delineate_segments,
+    min_side_px,
 )
 from delineate.core.roads.ragged import Polylines
 from delineate.core.roads.segments import StrongSegParams, segment_set
 from delineate.core.stages import Stage
 
 __all__ = ["DETECTORS", "OPERATING_POINTS", "OPERATING_POINT_TABLE", "RoadParams", "RoadsResult",
-           "detector_info", "extract_roads", "operating_point", "resolve_detector", "road_params",
-           "road_segments"]
+           "check_image_size", "detector_info", "extract_roads", "min_image_side_m", "operating_point",
+           "resolve_detector", "road_params", "road_segments"]
 
 
 
@@ -277,6 +278,53 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
     return replace(base, detector=chosen)
 
 
+def min_image_side_m(params: RoadParams) -> float:
+    """The shortest side, metres on the ground, of an image the road job can look for lines in.
+
+    The LD footprint (:func:`~delineate.core.roads.pipeline.min_side_px`) at
+    the LD resolution (and at the second one, when given); with a learned
+    detector also one block of the model's ``multiple`` at its working
+    resolution, the smallest image it works on (16 m for the shipped model).
+    """
+    learned = params.detector != "classic"
+    side = min_side_px(params.ld, learned=learned) * params.ld.resolution_m
+    if params.second_resolution_m is not None:
+        side = max(side, min_side_px(params.ld) * params.second_resolution_m)
+    if learned:
+        from delineate.core.roads.detector import load_model
+
+        model = load_model(None if params.detector == "learned" else params.detector)
+        side = max(side, model.multiple * model.resolution_m)
+    return side
+
+
+def check_image_size(image: str | Path, params: RoadParams, *, assume_crs: Any = None) -> None:
+    """Refuse an image too small, or too thin, for line detection at ``params``' resolution (header only).
+
+    Raises
+    ------
+    InvalidInputError
+        A side of the image is shorter than :func:`min_image_side_m`; the
+        message gives the minimum in metres and in pixels of the image.
+    """
+    info = inspect_raster(image, assume_crs=assume_crs)
+    pixel_m = info.ground_resolution_m
+    if pixel_m is None:
+        return  # no CRS: refused elsewhere
+    need_m = min_image_side_m(params)
+    h, w = info.grid.shape
+    short = [n * pixel_m < need_m * (1 - 1e-6) for n in (h, w)]
+    if not any(short):
+        return
+    what = "small" if all(short) else "thin"
+    detector = "the classic line detector" if params.detector == "classic" else "the learned detector"
+    need_px = math.ceil(need_m / pixel_m * (1 - 1e-6))
+    raise InvalidInputError(
+        f"{image}: the image is too {what} for line detection: {h} × {w} px ({h * pixel_m:.4g} × "
+        f"{w * pixel_m:.4g} m); with {detector} at {params.ld.resolution_m:g} m each side must be at "
+        f"least {need_m:g} m ({need_px} px of this image)")
+
+
 @dataclass(frozen=True, eq=False)
 class RoadsResult:
     """The road graph and what it was made from."""
@@ -396,8 +444,11 @@ def road_segments(image: str | Path, params: RoadParams, *, assume_crs: Any = No
 
     With a learned detector the image's road probability is computed first
     (tiled, into a temporary file removed afterwards) and LD's MASK and SF
-    work on it; else the line detector runs on the image.
+    work on it; else the line detector runs on the image. An image too small
+    for line detection is refused first (:func:`check_image_size`).
     """
+    check_image_size(image, params, assume_crs=assume_crs)
+
     def tile_progress(stage: str) -> Callable[[int, int], None]:
         return lambda done, total: progress(stage, done, total) if progress else None
 

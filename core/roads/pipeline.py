@@ -24,6 +24,7 @@ an untiled run.
 
 from __future__ import annotations
 
+import math
 import resource
 import time
 from collections.abc import Callable, Sequence
@@ -64,7 +65,7 @@ from delineate.core.roads.semantic_filter import (
 
 __all__ = [
     "GAP_FILLING", "RESCUABLE", "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments",
-    "ld_grid", "measure_normalization",
+    "ld_grid", "measure_normalization", "min_side_px",
 ]
 
 #: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
@@ -121,6 +122,22 @@ class LDParams:
         if not (self.filler_touch_m >= 0 and self.filler_end_px >= 0):
             raise InvalidParameterError(f"filler_touch_m and filler_end_px must be >= 0, got "
                                         f"{self.filler_touch_m}, {self.filler_end_px}")
+
+
+def min_side_px(p: LDParams, *, learned: bool = False) -> int:
+    """The fewest LD pixels an image needs on each side for line detection on it.
+
+    On the line detector's evidence a line is found and judged across its
+    width with its surround on both sides: the detector reaches 4σ of its
+    largest scale to each side (``mask.sigmas_px``) and the filter's cross
+    profiles ``sf.profile_half_px``; the wider of the two, both ways, plus the
+    centre pixel (19 px by default). On learned evidence a centre line needs
+    a pixel on each side of it: 3 px.
+    """
+    if learned:
+        return 3
+    reach = max(math.ceil(4 * max(p.mask.sigmas_px)), math.ceil(p.sf.profile_half_px))
+    return 2 * reach + 1
 
 
 @dataclass(frozen=True)

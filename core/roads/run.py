@@ -105,7 +105,10 @@ class RoadJob:
         return self.dem is not None or self.las is not None
 
     def check(self) -> None:
-        """Refuse bad elevation inputs from their headers, before any work."""
+        """Refuse an image too small for line detection, and bad elevation inputs, before any work."""
+        from delineate.core.roads.job import check_image_size
+
+        check_image_size(self.images[0], self.params or operating_point(), assume_crs=self.assume_crs)
         if self.refines:
             from delineate.core.roads.refine3d import check_inputs
 

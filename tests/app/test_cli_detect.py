@@ -50,7 +50,9 @@ def test_writes_the_probability_geotiff_on_the_models_grid(files, tmp_path):
     out = tmp_path / "prob.tif"
     r = run(str(files / "ortho.tif"), "-o", str(out), "--model", str(files / "line.onnx"))
     assert r.returncode == 0, r.stderr
-    summary = json.loads(r.stderr)
+    progress, summary_line = r.stderr.strip().splitlines()  # not a terminal: a line as the stage is done
+    assert progress.endswith(": road detector tiles done"), r.stderr
+    summary = json.loads(summary_line)
     assert summary["counts"]["tiles"] == 1 and summary["model"]["resolution_m"] == 1.0
     prob = read_raster(out)
     assert prob.data.dtype == np.uint8

@@ -30,24 +30,23 @@ def _reporter(interval_s: float = 30.0) -> tuple[PlainProgress, Clock, list[str]
     return PlainProgress(interval_s, clock=clock, write=lines.append, timer=False), clock, lines
 
 
-def test_a_line_per_stage_then_one_per_interval_with_the_share_done():
+def test_a_line_per_stage_done_and_one_per_interval_with_the_share_done():
     report, clock, lines = _reporter()
-    report("LD tiles", 0, 64)  # nothing done yet: nothing said
-    clock.now += 3
-    report("LD tiles", 1, 64)
-    for done in range(2, 31):
+    report("LD tiles", 0, 64)
+    for done in range(1, 30):
         clock.now += 1
-        report("LD tiles", done, 64)  # within the interval: nothing more
-    assert lines == ["delineate: 3 s: LD tiles 1/64"]
-    clock.now += 1  # 30 s after the last line
-    report("LD tiles", 31, 64)
-    assert lines[1:] == ["delineate: 33 s: LD tiles 31/64 (48 %)"]
-    clock.now += 40
-    report("LD tiles", 64, 64)  # finished, and said: no line for it
+        report("LD tiles", done, 64)  # within the interval: nothing
+    assert lines == []
+    clock.now += 1  # 30 s after the stage's start
+    report("LD tiles", 30, 64)
+    assert lines == ["delineate: 30 s: LD tiles 30/64 (46 %)"]
+    clock.now += 15
+    report("LD tiles", 64, 64)
+    report("LD tiles", 64, 64)  # said once
     report("linking", 0, 1)
     clock.now += 2
     report("linking", 1, 1)
-    assert lines[2:] == ["delineate: 75 s: linking done"]
+    assert lines[1:] == ["delineate: 45 s: LD tiles 64/64 done", "delineate: 47 s: linking done"]
 
 
 def test_a_long_single_step_says_it_still_runs_and_a_stage_failing_at_once_says_nothing():
@@ -63,11 +62,14 @@ def test_a_long_single_step_says_it_still_runs_and_a_stage_failing_at_once_says_
     clock.now += 0.1
     report.tick()
     assert lines[1:] == ["delineate: 60 s: linking, still running"]
-    report("linking", 1, 1)  # said already
+    clock.now += 5
+    report("linking", 1, 1)
+    assert lines[2:] == ["delineate: 65 s: linking done"]
     clock.now += 100
+    report.tick()  # nothing runs
+    report("evaluation", 0, 1)  # then it fails on a file it cannot read: its error stays alone
     report.tick()
-    report("evaluation", 0, 1)  # then it fails on a file it cannot read: the error stays alone
-    assert len(lines) == 2
+    assert len(lines) == 3
 
 
 def test_the_timer_writes_the_lines_due_within_a_step():
@@ -106,17 +108,20 @@ def test_piped_stderr_gets_one_line_per_stage_then_the_summary(scene, tmp_path):
     *progress, summary = r.stderr.strip().splitlines()
     assert all(LINE.match(line) for line in progress), r.stderr
     stages = [LINE.sub("", line) for line in progress]
-    # the run is far shorter than the interval: only the stages' first lines
-    assert stages == ["LD tiles 1/4", "linking done", "evaluation done", "writing outputs done"], r.stderr
+    # the run is far shorter than the interval: a line as each stage is done
+    assert stages == ["LD tiles 4/4 done", "linking done", "evaluation done", "writing outputs done"], \
+        r.stderr
     assert json.loads(summary)["output"] == str(tmp_path / "roads.geojson")
 
 
 def test_a_shorter_interval_from_the_environment_gives_lines_within_the_stages(scene, tmp_path):
     r = _roads(scene, tmp_path / "roads.geojson", env={PLAIN_INTERVAL_ENV: "0.01"})
     assert r.returncode == 0, r.stderr
-    progress = [line for line in r.stderr.strip().splitlines()[:-1] if not line.endswith(": starting")]
-    assert progress[0].endswith("LD tiles 1/4"), r.stderr
-    assert any(re.search(r"LD tiles [23]/4 \(\d+ %\)$", line) for line in progress), r.stderr
+    progress = r.stderr.strip().splitlines()[:-1]
+    assert all(LINE.match(line) for line in progress), r.stderr
+    assert any(line.endswith(": starting") for line in progress)  # reading the image's statistics
+    assert any(re.search(r"LD tiles [0-3]/4 \(\d+ %\)$", line) for line in progress), r.stderr
+    assert any(line.endswith("LD tiles 4/4 done") for line in progress), r.stderr
     quiet = _roads(scene, tmp_path / "quiet.geojson", "-q", env={PLAIN_INTERVAL_ENV: "0.01"})
     assert quiet.returncode == 0 and quiet.stderr == "", quiet.stderr
 

@@ -7,6 +7,7 @@ resource tracker, the forkserver, the pool's workers) is read from /proc.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -29,10 +30,8 @@ UTM = CRS.from_epsg(32619)
 def _children(pid: int) -> list[int]:
     out: list[int] = []
     for task in Path(f"/proc/{pid}/task").glob("*"):
-        try:
+        with contextlib.suppress(OSError):  # a thread that has just ended
             out += [int(c) for c in (task / "children").read_text().split()]
-        except OSError:
-            pass
     return out
 
 
@@ -60,7 +59,7 @@ def running(pids: list[int]) -> list[int]:
 
 
 def _default_signals() -> None:
-    """In the child: SIGINT and SIGTERM as a terminal or a job runner gives them, whatever this process ignores."""
+    """In the child: SIGINT and SIGTERM as a job runner gives them, whatever this process ignores."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
@@ -133,8 +132,8 @@ def test_a_worker_watch_ends_the_worker_when_its_owner_is_killed():
     parent (this process) stays, and only its owner dies, left a zombie.
     """
     owner = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    watcher = subprocess.Popen([sys.executable, "-c", "import sys; from delineate.core.parallel import _watch; "
-                                "_watch(int(sys.argv[1]), 0.1)", str(owner.pid)])
+    watch = "import sys; from delineate.core.parallel import _watch; _watch(int(sys.argv[1]), 0.1)"
+    watcher = subprocess.Popen([sys.executable, "-c", watch, str(owner.pid)])
     try:
         time.sleep(1.0)
         assert watcher.poll() is None  # it waits while its owner runs
