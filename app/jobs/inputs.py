@@ -197,6 +197,25 @@ def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
                 )
 
 
+def check_line_detection_size(inputs: Any, values: dict[str, Any]) -> None:
+    """Refuse a road job whose image is too small (or too thin) for line detection (422), as the job would.
+
+    `values` are the inputs with their files resolved to paths; the job's
+    parameters are worked out as the worker will (detector, resolution) and
+    :func:`delineate.core.roads.job.check_image_size` reads the image's header.
+    Other processes are left alone.
+    """
+    if not hasattr(inputs, "operating_point") or not values.get("image"):
+        return
+    from delineate.core.roads.job import check_image_size, road_params
+
+    params = road_params(values["image"], detector=values.get("detector", "auto"),
+                         point=values["operating_point"], resolution_m=values.get("resolution"),
+                         augmented=values.get("augmented", True),
+                         second_resolution_m=values.get("second_resolution"))
+    check_image_size(values["image"], params)
+
+
 def check_vector(path: Path, *, name: str, max_bytes: int, polygons: bool) -> None:
     """Check that a vector file is of an allowed kind and size and holds lines (or polygons)."""
     from delineate.core.vector import read_lines, read_polygons
@@ -284,6 +303,7 @@ def _check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any,
     pixels = 0
     uploads = []
     image_m: dict[str, float] = {}
+    sent_as: dict[str, str] = {}  # label → the href as the user sent it (for messages)
     for label, href in inputs.hrefs():
         assert isinstance(href, Href)
         field_name = label.split("[")[0]
@@ -302,6 +322,7 @@ def _check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any,
                 raise type(err)(f"{label}: {err}") from err
             if _UPLOAD_PATH.fullmatch(urlsplit(sent).path or ""):
                 uploads.append(str(path))
+        sent_as[label] = sent
         with as_sent(path, sent, settings.data_roots):
             if extra.get("x-media-type") == ONNX:
                 check_model(path, name=label)
@@ -320,6 +341,9 @@ def _check_inputs(inputs: Any, *, settings: Any, owner: str, store: Any,
         else:
             values[field_name] = str(path)
     check_resolutions(inputs, image_m)
+    if "image" in sent_as:
+        with as_sent(Path(values["image"]), sent_as["image"], settings.data_roots):
+            check_line_detection_size(inputs, values)
     return CheckedInputs(values, pixels, tuple(uploads), tuple(inline))
 
 

@@ -127,6 +127,37 @@ def test_all_nodata(tmp_path):
     _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "no valid pixels")
 
 
+@pytest.mark.parametrize(("shape", "what"), [((1, 5000), "too thin"), ((5000, 1), "too thin"),
+                                             ((1, 1), "too small")])
+@pytest.mark.parametrize(("detector", "need"), [("auto", "16 m (16 px of this image)"),  # learned at 1 m
+                                                ("classic", "76 m (76 px of this image)")])
+def test_an_image_too_small_for_line_detection_says_so_with_the_minimum(tmp_path, shape, what, detector,
+                                                                          need):
+    h, w = shape
+    path = write_raster(tmp_path / "odd.tif", np.full((h, w), 120, np.uint8),
+                        Grid(UTM, Affine(1, 0, 500_000, 0, -1, 4_500_000), w, h))
+    r = run(str(path), "-o", str(tmp_path / "o.geojson"), "--detector", detector)
+    _one_line_exit_2(r, what)
+    assert f"{h} × {w} px" in r.stderr and f"at least {need}" in r.stderr and "nodata" not in r.stderr
+    assert not (tmp_path / "o.geojson").exists()
+
+
+@pytest.mark.parametrize(("detector", "side"), [("classic", 76), ("learned", 16)])
+def test_an_image_at_the_minimum_runs_and_one_pixel_less_is_refused(tmp_path, detector, side):
+    grid = Grid(UTM, Affine(1, 0, 500_000, 0, -1, 4_500_000), 300, side)
+    rng = np.random.default_rng(1)
+    img = rng.integers(80, 100, (3, side, 300), dtype=np.uint8)
+    img[:, side // 2 - 3:side // 2 + 3] = 200  # a 6 m road along the strip
+    write_raster(tmp_path / "strip.tif", img, grid, colorinterp=["red", "green", "blue"])
+    r = run(str(tmp_path / "strip.tif"), "-o", str(tmp_path / "o.geojson"), "--detector", detector, "-q")
+    assert r.returncode == 0, r.stderr
+    assert RoadGraph.read_geojson(tmp_path / "o.geojson").metadata["stage"] == "graph"
+    thinner = Grid(UTM, grid.transform, 300, side - 1)
+    write_raster(tmp_path / "thinner.tif", img[:, :side - 1], thinner, colorinterp=["red", "green", "blue"])
+    _one_line_exit_2(run(str(tmp_path / "thinner.tif"), "-o", str(tmp_path / "t.geojson"), "--detector",
+                         detector), "too thin")
+
+
 def test_blank_image_gives_empty_collection_and_a_warning(tmp_path):
     path = write_raster(tmp_path / "blank.tif", np.full((128, 128), 77, np.uint8), _grid())
     out = tmp_path / "o.geojson"
@@ -183,16 +214,17 @@ def test_an_output_that_cannot_be_written_is_refused_before_the_work(tmp_path, s
 
 
 def test_a_tiny_image_gets_a_readable_picture(tmp_path):
-    """A 12 × 12 image: the picture is enlarged past the reader's 8× by repeating pixels, not refused."""
+    """A 20 × 20 image (just above the 38 m line detection needs at 2 m): the picture is enlarged past
+    the reader's 8× by repeating pixels, not refused."""
     import cv2
 
     from delineate.core.render import READABLE_SIDE
 
-    grid = Grid(UTM, Affine(2.0, 0, 500_000, 0, -2.0, 4_500_000), 12, 12)
-    img = np.full((12, 12), 90, np.uint8)
-    img[:, 6] = 200  # a light line down the middle
+    grid = Grid(UTM, Affine(2.0, 0, 500_000, 0, -2.0, 4_500_000), 20, 20)
+    img = np.full((20, 20), 90, np.uint8)
+    img[:, 10] = 200  # a light line down the middle
     write_raster(tmp_path / "tiny.tif", img, grid)
-    r = run(str(tmp_path / "tiny.tif"), "-o", str(tmp_path / "t.geojson"),
+    r = run(str(tmp_path / "tiny.tif"), "-o", str(tmp_path / "t.geojson"), "--resolution", "2",
             "--overlay", str(tmp_path / "t.png"), "--report", str(tmp_path / "t.json"), "-q")
     assert r.returncode == 0, r.stderr
     pic = cv2.imread(str(tmp_path / "t.png"))

@@ -132,6 +132,35 @@ def test_a_resolution_too_fine_for_the_raster_is_refused_at_submission(server, c
     assert files_under(server.data_dir) == before_files
 
 
+@pytest.fixture(scope="module")
+def thin(data_root) -> dict[str, Path]:
+    """Rasters of 1 m pixels with a CRS: 1 × 5000, 5000 × 1 and 1 × 1 px."""
+    paths = {}
+    for h, w in ((1, 5000), (5000, 1), (1, 1)):
+        path = paths[f"{h}x{w}"] = data_root / "thin" / f"thin_{h}x{w}.tif"
+        path.parent.mkdir(exist_ok=True)
+        with rasterio.open(path, "w", driver="GTiff", width=w, height=h, count=1, dtype="uint8",
+                           crs="EPSG:32618", transform=from_origin(500000, 4000000, 1, 1)) as ds:
+            ds.write(np.full((1, h, w), 100, np.uint8))
+    return paths
+
+
+def test_an_image_too_small_for_line_detection_is_refused_at_submission(server, thin):
+    assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
+                      timeout=300)
+    before_jobs, before_files = server.store().list_jobs(limit=1)[1], files_under(server.data_dir)
+    with server.client(ALPHA) as c:
+        for name, what in (("1x5000", "too thin"), ("5000x1", "too thin"), ("1x1", "too small")):
+            for extra, need in (({}, "at least 16 m (16 px of this image)"),  # auto: learned at 1 m
+                                ({"detector": "classic"}, "at least 76 m (76 px of this image)")):
+                r = submit(c, {"image": {"href": str(thin[name])}, **extra})
+                detail = is_problem(r, 422)["detail"]
+                assert what in detail and need in detail and "nodata" not in detail, detail
+                assert f"thin_{name}.tif" in detail
+    assert server.store().list_jobs(limit=1)[1] == before_jobs
+    assert files_under(server.data_dir) == before_files
+
+
 def test_errors_name_files_as_the_client_did(server, data_root, coarse):
     # a relative href is found under a data root: the answer names it as sent, not where it is
     with server.client(ALPHA) as c:

@@ -12,7 +12,7 @@ from scipy.spatial import cKDTree
 
 from delineate.core.evaluation import evaluate
 from delineate.core.graph import RoadGraph
-from delineate.core.roads.job import extract_roads, operating_point
+from delineate.core.roads.job import extract_roads, min_image_side_m, operating_point
 from delineate.core.synth import generate_scene
 from delineate.core.vector import read_lines, read_polygons, reproject
 
@@ -219,3 +219,17 @@ def test_gap_filling_reasons_per_operating_point_and_checked():
         RoadParams(gap_filling=("water",))
     params = json.loads(json.dumps(asdict(operating_point("complete"))))  # as the GeoJSON carries it
     assert params["gap_filling"] == ["too wide"]
+
+
+@pytest.mark.parametrize(("resolution_m", "second_m", "detector", "side_m"), [
+    (4.0, None, "classic", 76.0),  # 2 × ceil(4 × 2.2 px) + 1 = 19 LD px
+    (2.0, None, "classic", 38.0),
+    (2.0, 8.0, "classic", 152.0),  # the coarse pass needs its 19 px too
+    (2.0, None, "learned", 16.0),  # the shipped model's multiple, 16 px at 1 m
+    (8.0, None, "learned", 24.0),  # a centre line's 3 LD px
+])
+def test_the_shortest_side_line_detection_needs(resolution_m, second_m, detector, side_m):
+    from dataclasses import replace
+
+    p = replace(operating_point(resolution_m=resolution_m, second_resolution_m=second_m), detector=detector)
+    assert min_image_side_m(p) == pytest.approx(side_m)
