@@ -36,3 +36,47 @@ def test_existing_file_and_directory_rules_come_first(tmp_path):
     assert check_output(tmp_path / "o.json", overwrite=True) == tmp_path / "o.json"
     with pytest.raises(OutputExistsError, match="directory"):
         check_output(tmp_path, overwrite=True)
+
+
+def _chunks_then_interrupt(n: int):
+    for _ in range(n):
+        yield b"x" * 1024
+    raise KeyboardInterrupt  # Ctrl-C, or SIGTERM raised as Terminated, in the middle of a write
+
+
+def test_an_interrupted_write_leaves_neither_the_file_nor_its_temporary(tmp_path):
+    from delineate.core.fileio import atomic_write_chunks
+
+    old = tmp_path / "old.geojson"
+    old.write_text("before")
+    for target in (tmp_path / "new.geojson", old):
+        with pytest.raises(KeyboardInterrupt):
+            atomic_write_chunks(target, _chunks_then_interrupt(64), overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.geojson"]
+    assert old.read_text() == "before"
+
+
+def test_a_write_killed_midway_leaves_nothing_under_the_final_name(tmp_path):
+    """SIGKILL in the middle of a write (a real process): at most a hidden temporary file beside it."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "roads.geojson"
+    code = ("import sys, time\n"
+            "from delineate.core.fileio import atomic_write_chunks\n"
+            "def chunks():\n"
+            "    while True:\n"
+            "        yield b'x' * 65536\n"
+            "        time.sleep(0.01)\n"
+            "atomic_write_chunks(sys.argv[1], chunks())\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(out)])
+    deadline = time.monotonic() + 30
+    while not any(p.stat().st_size > 0 for p in tmp_path.iterdir()) and time.monotonic() < deadline:
+        time.sleep(0.02)  # the temporary file is growing
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    left = list(tmp_path.iterdir())
+    assert not out.exists()
+    assert len(left) == 1 and left[0].name.startswith(".roads.geojson.") and left[0].name.endswith(".part")
