@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from delineate.app.cli.options import echo_json, overwrite_opt, quiet_opt
+from delineate.app.cli.options import PlainProgress, echo_json, overwrite_opt, plain_interval_s, quiet_opt
 from delineate.core.fileio import atomic_write_bytes, check_folder, check_output
 
 EXTENSIONS = {
@@ -103,6 +103,8 @@ def _wait(http: Any, url: str, *, timeout: float, quiet: bool) -> dict[str, Any]
     deadline = time.monotonic() + timeout
     show = not quiet and sys.stderr.isatty()
     bar = click.progressbar(length=100, label="job", file=sys.stderr) if show else None
+    # off a terminal (a scheduler's log): a plain line at least every 30 s, and one when it is done
+    plain = PlainProgress(plain_interval_s()) if not quiet and not show else None
     done = 0
     try:
         if bar is not None:
@@ -110,6 +112,8 @@ def _wait(http: Any, url: str, *, timeout: float, quiet: bool) -> dict[str, Any]
         while True:
             status = _check(http.get(url)).json()
             pct = int(status.get("progress") or 0)
+            if plain is not None:
+                plain("job", 100 if status["status"] == "successful" else min(pct, 99), 100)
             if bar is not None and pct > done:
                 bar.label = (status.get("message") or "job")[:40]
                 bar.update(pct - done)
@@ -122,6 +126,8 @@ def _wait(http: Any, url: str, *, timeout: float, quiet: bool) -> dict[str, Any]
     finally:
         if bar is not None:
             bar.__exit__(None, None, None)
+        if plain is not None:
+            plain.close()
 
 
 @click.command(short_help="Submit a job to a Delineate server and wait for it.")

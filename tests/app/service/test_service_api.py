@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
 
@@ -95,6 +96,7 @@ def test_submit_command_waits_and_downloads(server, small, tmp_path):
     assert run.returncode == 0, run.stderr
     status = json.loads(run.stdout)
     assert status["status"] == "successful"
+    assert re.search(r"^delineate: \d+ s: job 100/100 done$", run.stderr, re.M), run.stderr  # not a terminal
     names = ["overlay.png", "report.json", "roads.geojson", "vertices.geojson"]
     assert sorted(p.name for p in out.iterdir()) == names
     with server.client(KEYS[0]) as c:
