@@ -92,6 +92,7 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
     progress(Stage.EVALUATION, 0, 1)
     report = evaluate_files(derived, reference, tolerance_m=tolerance_m,
                             dont_evaluate=dont_evaluate, apls_snap_m=apls_snap_m)
+    progress(Stage.EVALUATION, 1, 1)
     # everything is computed before anything is written: an error leaves no output behind
     piece_set = report.match.pieces() if (pieces or overlay) and report.match is not None else None
     png = None
@@ -100,6 +101,7 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
         progress("overlay picture", 0, 1)
         png = overlay_png(render_overlay(piece_set, crs=report.inputs.metric_crs, report=report,
                                          image=image))
+        progress("overlay picture", 1, 1)
     progress.close()
     doc = report.to_dict()
     if output is not None:
