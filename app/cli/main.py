@@ -19,7 +19,7 @@ import os
 import signal
 import sys
 from types import FrameType
-from typing import Any
+from typing import Any, NoReturn
 
 import click
 
@@ -62,6 +62,12 @@ def _on_sigterm(signum: int, frame: FrameType | None) -> None:
     raise Terminated()
 
 
+def _stopped(terminated: bool) -> NoReturn:
+    """The one line and the exit status of a run stopped by SIGTERM (143) or SIGINT (130)."""
+    click.echo("delineate: terminated" if terminated else "delineate: interrupted", err=True)
+    sys.exit(EXIT_TERMINATED if terminated else EXIT_INTERRUPTED)
+
+
 def fail(message: str) -> None:
     """Print one error line on stderr (no traceback)."""
     text = " ".join(str(message).split())
@@ -98,11 +104,12 @@ class DelineateGroup(click.Group):
         try:
             rv = super().main(*args, **kwargs)
         except _Stopped as exc:
-            click.echo("delineate: terminated" if exc.terminated else "delineate: interrupted", err=True)
-            sys.exit(EXIT_TERMINATED if exc.terminated else EXIT_INTERRUPTED)
+            _stopped(exc.terminated)
         except click.exceptions.Exit as exc:
             sys.exit(exc.exit_code)
-        except click.Abort:
+        except click.Abort as exc:
+            if isinstance(exc.__cause__, KeyboardInterrupt):  # a signal while the command was loading
+                _stopped(isinstance(exc.__cause__, Terminated))
             click.echo("delineate: aborted", err=True)
             sys.exit(1)
         except click.ClickException as exc:
@@ -111,10 +118,8 @@ class DelineateGroup(click.Group):
         except CoreError as exc:
             fail(str(exc))
             sys.exit(EXIT_USER_ERROR)
-        except KeyboardInterrupt as exc:  # while parsing, before the command ran
-            terminated = isinstance(exc, Terminated)
-            click.echo("delineate: terminated" if terminated else "delineate: interrupted", err=True)
-            sys.exit(EXIT_TERMINATED if terminated else EXIT_INTERRUPTED)
+        except KeyboardInterrupt as exc:  # before click took over
+            _stopped(isinstance(exc, Terminated))
         except BrokenPipeError:
             sys.exit(1)
         except Exception as exc:
