@@ -148,7 +148,8 @@ def thin(data_root) -> dict[str, Path]:
 def test_an_image_too_small_for_line_detection_is_refused_at_submission(server, thin):
     assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
                       timeout=300)
-    before_jobs, before_files = server.store().list_jobs(limit=1)[1], files_under(server.data_dir)
+    jobs, before_jobs = server.store().list_jobs(limit=1000)
+    before_ids, before_files = {job.id for job in jobs}, files_under(server.data_dir)
     with server.client(ALPHA) as c:
         for name, what in (("1x5000", "too thin"), ("5000x1", "too thin"), ("1x1", "too small")):
             for extra, need in (({}, "at least 16 m (16 px of this image)"),  # auto: learned at 1 m
@@ -158,7 +159,9 @@ def test_an_image_too_small_for_line_detection_is_refused_at_submission(server, 
                 assert what in detail and need in detail and "nodata" not in detail, detail
                 assert f"thin_{name}.tif" in detail
     assert server.store().list_jobs(limit=1)[1] == before_jobs
-    assert files_under(server.data_dir) == before_files
+    # no upload, no job folder: new files only of jobs made before (whose products may still come)
+    new = files_under(server.data_dir) - before_files
+    assert all(f.startswith("jobs/") and f.split("/")[1] in before_ids for f in new), new
 
 
 def test_errors_name_files_as_the_client_did(server, data_root, coarse):
