@@ -86,7 +86,7 @@ def die_with_parent(sig: int = signal.SIGKILL) -> bool:
 
 
 def owner_alive(pid: int) -> bool:
-    """Whether process `pid` still runs (a zombie, dead but not yet reaped, does not)."""
+    """Whether process `pid` of this host still runs (a zombie, dead but not yet reaped, does not)."""
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -94,10 +94,10 @@ def owner_alive(pid: int) -> bool:
     except PermissionError:
         return True
     try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:  # no /proc (not Linux), or it has just gone
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except (OSError, IndexError):  # no /proc (not Linux), or it has just gone
         return True
-    return stat.rpartition(")")[2].split()[:1] != ["Z"]
+    return state not in ("Z", "X")
 
 
 def guard_forkserver() -> None:

@@ -33,11 +33,11 @@ import uuid
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 from delineate.app.errors import ConflictError, QueueFullError
 from delineate.app.jobs.versions import GRAPH_SCHEMA, GraphVersion, GraphVersionStore
+from delineate.core.parallel import owner_alive
 
 __all__ = ["ACTIVE", "Callback", "GraphVersion", "Job", "JobStore", "Upload"]
 
@@ -162,19 +162,7 @@ def _dumps(value: Any) -> str:
 
 def _pid_alive(pid: int | None) -> bool:
     """Whether a process of this host runs (a zombie, never reaped by a dead parent, does not)."""
-    if not pid:
-        return False
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except (OSError, IndexError):
-        return True
-    return state not in ("Z", "X")
+    return bool(pid) and owner_alive(int(pid or 0))
 
 
 class JobStore(GraphVersionStore):
