@@ -1,8 +1,8 @@
 """The Processing algorithms: Extract roads, Evaluate roads, Trace road, Stereo matches.
 
 Each runs on a Delineate server (``SERVER``, its API key from a QGIS authentication
-configuration, ``AUTHCFG``) or, with no server given, locally when the ``delineate``
-package is importable in QGIS's Python. Output layers are made only after the
+configuration, ``AUTHCFG``) or, with no server given, on this machine in a Python that has
+the ``delineate`` package (:mod:`.local`). Output layers are made only after the
 whole result has arrived, so a failure leaves no partial layer behind; every
 failure is one line (a :class:`QgsProcessingException`), never a traceback.
 """
@@ -93,7 +93,7 @@ class Backend:
         self.client = client
 
     def where(self) -> str:
-        return self.client.base if self.client is not None else "this QGIS (the delineate package)"
+        return self.client.base if self.client is not None else f"this machine ({local.python()})"
 
     def describe(self, process: str) -> dict[str, Any]:
         return self.client.describe(process) if self.client is not None else local.describe(process)
@@ -151,8 +151,9 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
     def shortHelpString(self) -> str:
         return tr(self._help) + tr(
             "<p>Runs on the Delineate server given (its API key from the authentication configuration: the "
-            "key as the password of a Basic configuration); with no server, here, when the delineate package "
-            "is importable in QGIS's Python. Files the server cannot read are uploaded.</p>"
+            "key as the password of a Basic configuration); with no server, on this machine, in the Python "
+            "of the delineate/python setting (or DELINEATE_PYTHON) that has the delineate package. Files the "
+            "server cannot read are uploaded.</p>"
         )
 
     def add_server_parameters(self) -> None:
@@ -176,8 +177,8 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
         if not server:
             if not local.available():
                 raise DelineateError(
-                    "no Delineate server URL given, and the delineate package is not importable in "
-                    "QGIS's Python"
+                    f"no Delineate server URL given, and {local.python()} cannot import delineate "
+                    "(set DELINEATE_PYTHON or the delineate/python setting to a Python that has it)"
                 )
             return Backend(None)
         key = api_key_from_authcfg(self.parameterAsString(parameters, self.AUTHCFG, context) or "")

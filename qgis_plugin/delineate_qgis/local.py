@@ -1,56 +1,131 @@
-"""The work run in QGIS's own Python, when the ``delineate`` package is importable there.
+"""The work run on this machine, without a server: a Python with the ``delineate`` package.
 
-The same process declarations and runners as the service's workers
-(``delineate.schemas.processes``, ``delineate.app.jobs.processes``), so a local run
-checks the same bounds and writes the same files as a server would.
+The plugin never imports ``delineate`` into QGIS: QGIS's process holds its own builds of GDAL,
+GEOS, PROJ and NumPy, which clash with those of delineate's wheels. Each run is a child process,
+``PYTHON -m delineate.app.jobs.standalone REQUEST.json OUTDIR``, that checks the inputs against the
+same declarations as a server and runs the same runners (see that module for the protocol).
+
+``PYTHON`` is the environment variable ``DELINEATE_PYTHON``, else the QGIS setting
+``delineate/python``, else ``python3`` on the ``PATH``; it is used when it can import delineate.
 """
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
+import json
+import os
+import queue
+import shutil
+import signal
+import subprocess
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
 from .client import DelineateError
 
+SETTINGS_PYTHON = "delineate/python"
+MODULE = "delineate.app.jobs.standalone"
+#: interpreter path → whether it imports delineate (asked once per path)
+_CHECKED: dict[str, bool] = {}
+
+
+def python() -> str:
+    """The interpreter of local runs (it may lack delineate: :func:`available`)."""
+    chosen = os.environ.get("DELINEATE_PYTHON", "").strip()
+    if not chosen:
+        try:
+            from qgis.core import QgsSettings
+
+            chosen = str(QgsSettings().value(SETTINGS_PYTHON, "") or "").strip()
+        except ImportError:  # outside QGIS
+            chosen = ""
+    return chosen or shutil.which("python3") or "python3"
+
+
+def _environment() -> dict[str, str]:
+    """QGIS's environment without its own Python paths, which must not reach another Python."""
+    return {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+
 
 def available() -> bool:
-    """Whether the ``delineate`` package (with its service declarations) can be imported here."""
+    """Whether :func:`python` can import delineate's standalone runner."""
+    path = python()
+    if path not in _CHECKED:
+        try:
+            done = subprocess.run([path, "-c", f"import {MODULE}"], capture_output=True, timeout=120,
+                                  env=_environment(), stdin=subprocess.DEVNULL)
+            _CHECKED[path] = done.returncode == 0
+        except (OSError, subprocess.SubprocessError):
+            _CHECKED[path] = False
+    return _CHECKED[path]
+
+
+def _reader(stream: Any, lines: queue.Queue[str | None]) -> None:
+    for line in stream:
+        lines.put(line)
+    lines.put(None)
+
+
+def _call(request: dict[str, Any], outdir: Path, feedback: Any) -> dict[str, Any]:
+    """Run `request` in a child process: its result message.
+
+    Progress goes into `feedback`; a cancel there stops the child (SIGTERM).
+    """
+    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False, prefix="delineate-request-") as fh:
+        json.dump(request, fh)
     try:
-        return importlib.util.find_spec("delineate.schemas.processes") is not None
-    except (ImportError, ValueError):
-        return False
-
-
-class _Context:
-    """What a runner needs of a worker's job context: a folder, progress, cancel."""
-
-    def __init__(self, process: str, outdir: Path, feedback: Any) -> None:
-        from delineate.schemas.processes import PROCESSES
-
-        self.outdir, self.tile_px, self.executor = outdir, 1024, None
-        self.stages = PROCESSES[process].stages
-        self.feedback, self.said = feedback, ""
-
-    def progress(self, stage: str, done: int, total: int) -> None:
-        if self.feedback is None:
-            return
-        if self.feedback.isCanceled():
-            raise DelineateError("cancelled")
-        lo, hi = self.stages.get(stage, (0, 0))
-        self.feedback.setProgress(lo + (hi - lo) * (done / total if total else 1.0))
-        if stage != self.said:
-            self.feedback.pushInfo(str(stage))
-            self.said = stage
-
-
-def _problem(err: Exception) -> str:
-    errors = getattr(err, "errors", None)
-    if callable(errors):  # pydantic's ValidationError
-        return "; ".join(f"{'.'.join(str(p) for p in e.get('loc', []))}: {e.get('msg')}" for e in errors())
-    return " ".join(str(err).split()) or type(err).__name__
+        child = subprocess.Popen(
+            [python(), "-m", MODULE, fh.name, str(outdir)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            stdin=subprocess.DEVNULL, text=True, env=_environment(),
+        )
+    except OSError as err:
+        os.unlink(fh.name)
+        raise DelineateError(f"cannot start {python()}: {err.strerror or err}") from err
+    lines: queue.Queue[str | None] = queue.Queue()
+    errors: list[str] = []
+    threading.Thread(target=_reader, args=(child.stdout, lines), daemon=True).start()
+    threading.Thread(target=lambda: errors.extend(child.stderr or []), daemon=True).start()
+    result: dict[str, Any] = {}
+    stage = ""
+    try:
+        while True:
+            if feedback is not None and feedback.isCanceled():
+                child.send_signal(signal.SIGTERM)
+                child.wait(timeout=30)
+                raise DelineateError("cancelled")
+            try:
+                line = lines.get(timeout=0.2)
+            except queue.Empty:
+                continue
+            if line is None:
+                break
+            try:
+                message = json.loads(line)
+            except ValueError:
+                continue
+            if "progress" in message:
+                if feedback is not None:
+                    feedback.setProgress(float(message["progress"]))
+                    if message.get("stage") != stage:
+                        stage = str(message.get("stage"))
+                        feedback.pushInfo(stage)
+            else:
+                result = dict(message)
+        child.wait()
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.wait()
+        for stream in (child.stdout, child.stderr):
+            if stream is not None:
+                stream.close()
+        os.unlink(fh.name)
+    if child.returncode != 0 or "error" in result:
+        if errors and feedback is not None:
+            feedback.pushDebugInfo("".join(errors))
+        raise DelineateError(str(result.get("error") or f"{python()} -m {MODULE} exited {child.returncode}"))
+    return result
 
 
 def run(
@@ -61,41 +136,22 @@ def run(
     feedback: Any = None,
 ) -> dict[str, bytes]:
     """Run `process` here: the outputs' bytes by name, as a server's job would give them."""
-    from delineate.schemas.processes import PROCESSES
-
-    spec = PROCESSES[process]
-    try:
-        checked = spec.inputs.model_validate(
-            {**inputs, **{name: {"href": path} for name, path in files.items()}}
-        ).model_dump()
-    except ValueError as err:
-        raise DelineateError(f"{process}: {_problem(err)}") from err
-    for name in files:
-        checked[name] = str(Path(files[name]).resolve())
-    module, _, function = spec.runner.partition(":")
-    runner = getattr(importlib.import_module(module), function)
     with tempfile.TemporaryDirectory(prefix="delineate-qgis-") as tmp:
-        try:
-            written = runner(checked, _Context(process, Path(tmp), feedback))
-        except DelineateError:
-            raise
-        except Exception as err:  # one line, never a traceback: core's errors name the bad value
-            raise DelineateError(f"{process} failed: {_problem(err)}") from err
+        request = {"process": process, "inputs": inputs,
+                   "files": {name: os.path.abspath(path) for name, path in files.items()}}
+        written = _call(request, Path(tmp), feedback)["outputs"]
         return {name: (Path(tmp) / written[name]).read_bytes() for name in outputs if name in written}
 
 
 def trace(image: str, points: list[list[float]], resolution: float | None) -> dict[str, Any]:
     """The traced road through lon/lat `points` as a GeoJSON Feature."""
-    from delineate.app.jobs.editing import trace_feature
-
-    try:
-        return dict(trace_feature(Path(image), points, resolution=resolution))
-    except Exception as err:
-        raise DelineateError(f"trace failed: {_problem(err)}") from err
+    with tempfile.TemporaryDirectory(prefix="delineate-qgis-") as tmp:
+        request = {"trace": {"image": os.path.abspath(image), "points": points, "resolution": resolution}}
+        return dict(_call(request, Path(tmp), None)["feature"])
 
 
 def describe(process: str) -> dict[str, Any]:
     """The process's inputs as a server describes them (names only are used)."""
-    from delineate.schemas.processes import PROCESSES
-
-    return {"id": process, "inputs": {name: {} for name in PROCESSES[process].inputs.model_fields}}
+    with tempfile.TemporaryDirectory(prefix="delineate-qgis-") as tmp:
+        names = _call({"describe": process}, Path(tmp), None)["inputs"]
+    return {"id": process, "inputs": {name: {} for name in names}}

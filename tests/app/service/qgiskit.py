@@ -105,19 +105,23 @@ class Profile:
         assert run.returncode == 0, run.stderr
         return dict(json.loads(run.stdout.strip().splitlines()[-1]))
 
-    def qgis_process(self, *args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-        """``qgis_process ARGS`` with the profile, headless."""
-        return subprocess.run([self.binary, *args], capture_output=True, text=True, env=self.env,
-                              timeout=timeout, cwd=self.root)
+    def qgis_process(self, *args: str, timeout: float = 300,
+                     env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+        """``qgis_process ARGS`` with the profile, headless (`env`: variables added to the profile's)."""
+        return subprocess.run([self.binary, *args], capture_output=True, text=True,
+                              env={**self.env, **(env or {})}, timeout=timeout, cwd=self.root)
 
-    def run(self, algorithm: str, **params: Any) -> subprocess.CompletedProcess[str]:
-        """``qgis_process --json run ALGORITHM -- NAME=VALUE ...``."""
+    def run(self, algorithm: str, env: dict[str, str] | None = None,
+            **params: Any) -> subprocess.CompletedProcess[str]:
+        """``qgis_process --json run ALGORITHM -- NAME=VALUE ...`` (`env` as for :meth:`qgis_process`)."""
         args = [f"{name}={value}" for name, value in params.items()]
-        return self.qgis_process("--json", "run", algorithm, "--", *args)
+        return self.qgis_process("--json", "run", algorithm, "--", *args, env=env)
 
-    def python(self, script: str, *args: str, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-        """`script` in QGIS's Python, with the profile and the installed plugin importable."""
-        env = {**self.env, "PYTHONPATH": f"{self.plugins}:/usr/share/qgis/python/plugins"}
+    def python(self, script: str, *args: str, timeout: float = 300,
+               env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
+        """`script` in QGIS's Python, with the profile and the installed plugin importable (`env` as for
+        :meth:`qgis_process`)."""
+        env = {**self.env, **(env or {}), "PYTHONPATH": f"{self.plugins}:/usr/share/qgis/python/plugins"}
         return subprocess.run([SYSTEM_PYTHON, "-c", script, *args], capture_output=True, text=True, env=env,
                               timeout=timeout, cwd=self.root)
 

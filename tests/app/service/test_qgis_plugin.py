@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -293,8 +294,8 @@ def test_wrong_key_unreachable_server_and_no_server_fail_with_one_line(qgis, ser
     down = one_line_error(qgis.run("delineate:extractroads", SERVER=nowhere, AUTHCFG=qgis.good, **common))
     assert down.startswith(f"cannot reach the Delineate server {nowhere}: Connection refused"), down
     here = one_line_error(qgis.run("delineate:extractroads", SERVER="", **common))  # QGIS's own Python
-    assert here == ("no Delineate server URL given, and the delineate package is not importable in "
-                    "QGIS's Python"), here
+    assert here == ("no Delineate server URL given, and /usr/bin/python3 cannot import delineate (set "
+                    "DELINEATE_PYTHON or the delineate/python setting to a Python that has it)"), here
     with server.client(KEYS[0]) as c:
         assert c.get("/jobs").json()["numberMatched"] == before  # nothing was submitted
     assert not (tmp_path / "e.gpkg").exists()
@@ -437,3 +438,123 @@ def test_progress_follows_the_job_and_cancel_dismisses_it(qgis, server, large_sc
     stored = server.store().get(job_ids[0])
     assert stored is not None and stored.status == "dismissed"
     assert not (tmp_path / "e2.gpkg").exists() and (tmp_path / "e1.gpkg").exists()
+
+
+@pytest.fixture(scope="module")
+def here(tmp_path_factory) -> dict[str, str]:
+    """For local runs: the plugin's child is the test's Python, with this checkout's delineate first."""
+    python = tmp_path_factory.mktemp("here") / "python"
+    python.write_text(f"#!/bin/sh\nPYTHONPATH={REPO} exec {sys.executable} \"$@\"\n")
+    python.chmod(0o755)
+    return {"DELINEATE_PYTHON": str(python)}
+
+
+def test_extract_roads_here_gives_the_services_graph(qgis, server, scene, here, tmp_path):
+    common = {"INPUT": scene / "image.tif", "DEM": scene / "dem.tif", "DSM": scene / "dsm.tif",
+              "RESOLUTION": 4, "OPERATING_POINT": 0}
+    served_run = results_of(qgis.run("delineate:extractroads", SERVER=server.base, AUTHCFG=qgis.good,
+                                     EDGES=tmp_path / "served-e.gpkg", VERTICES=tmp_path / "served-v.gpkg",
+                                     **common))
+    job = latest_job(server, "road-extraction")
+    assert job["status"] == "successful"
+    done = finished(qgis.run("delineate:extractroads", SERVER="", EDGES=tmp_path / "e.gpkg",
+                             VERTICES=tmp_path / "v.gpkg", REPORT=tmp_path / "report.json", env=here,
+                             **common))
+    sent = [m for m in done["log"]["info"] if m.startswith("road-extraction on ")]
+    assert sent == [f"road-extraction on this machine ({here['DELINEATE_PYTHON']}): "
+                    "operating_point=conservative, resolution=4.0; files dem, dsm, image"]
+    stages = {"LD tiles", "linking", "3-D refinement", "writing outputs"}
+    assert stages <= set(done["log"]["info"])  # the child's stages, as they came
+    edges = served(server, job["jobID"], "roads")["features"]
+    assert edges and all(len(xyz) == 3 for f in edges for xyz in f["geometry"]["coordinates"])
+    assert_layer_is(tmp_path / "e.gpkg", edges)
+    assert_layer_is(tmp_path / "v.gpkg", served(server, job["jobID"], "vertices")["features"])
+    assert (done["results"]["EDGE_COUNT"], done["results"]["VERTEX_COUNT"]) == (
+        served_run["EDGE_COUNT"], served_run["VERTEX_COUNT"])
+    report = json.loads((tmp_path / "report.json").read_text())
+    theirs = served(server, job["jobID"], "report")
+    assert report.keys() == theirs.keys()
+    measured = ("worker_peak_rss_mb",)  # the memory a run took, not its result
+    assert ({k: v for k, v in report["counts"].items() if k not in measured}
+            == {k: v for k, v in theirs["counts"].items() if k not in measured})
+
+
+def test_evaluate_trace_and_stereo_here_as_on_the_server(qgis, server, scene, right_image, here, tmp_path):
+    reference = json.loads((scene / "reference.geojson").read_text())
+    lines = [f for f in reference["features"] if f["geometry"]["type"] == "LineString"]
+    moved = json.loads(json.dumps(lines[0]))  # 0.0005° north: a false and a missed road
+    moved["geometry"]["coordinates"] = [[x, y + 0.0005] for x, y, *_ in moved["geometry"]["coordinates"]]
+    derived = tmp_path / "derived.geojson"
+    derived.write_text(json.dumps({"type": "FeatureCollection", "features": [*lines[1:], moved]}))
+    evaluate = {"DERIVED": derived, "REFERENCE": scene / "reference.geojson", "TOLERANCE": 5}
+    figures = {}
+    for where, extra in (("served", {"SERVER": server.base, "AUTHCFG": qgis.good}), ("here", {"SERVER": ""})):
+        figures[where] = results_of(qgis.run("delineate:evaluateroads", env=here,
+                                             PIECES=tmp_path / f"{where}-pieces.gpkg", **evaluate, **extra))
+        figures[where].pop("PIECES")
+    assert 0 < figures["here"]["COMPLETENESS"] < 1 and figures["here"] == figures["served"]
+    assert read_layer(tmp_path / "here-pieces.gpkg") == read_layer(tmp_path / "served-pieces.gpkg")
+
+    line = max((f["geometry"]["coordinates"] for f in lines), key=len)
+    clicks = [line[len(line) * k // 8][:2] for k in (2, 4, 6)]
+    points = tmp_path / "clicks.geojson"
+    points.write_text(json.dumps({"type": "FeatureCollection", "features": [
+        {"type": "Feature", "properties": {"n": i}, "geometry": {"type": "Point", "coordinates": p}}
+        for i, p in enumerate(clicks)]}))
+    results_of(qgis.run("delineate:traceroad", INPUT=scene / "image.tif", POINTS=points, SERVER="",
+                        OUTPUT=tmp_path / "traced.gpkg", env=here))
+    with server.client(KEYS[0]) as c:
+        r = c.post("/v1/trace", json={"image": {"href": str(scene / "image.tif")}, "points": clicks})
+        assert r.status_code == 200, r.text
+    assert_layer_is(tmp_path / "traced.gpkg", [r.json()])
+
+    for where, extra in (("served", {"SERVER": server.base, "AUTHCFG": qgis.good}), ("here", {"SERVER": ""})):
+        results_of(qgis.run("delineate:stereomatches", LEFT=scene / "image.tif", RIGHT=right_image,
+                            OUTPUT=tmp_path / f"{where}-matches.gpkg", env=here, **extra))
+    names, geoms, rows = read_layer(tmp_path / "here-matches.gpkg")
+    assert rows and read_layer(tmp_path / "served-matches.gpkg") == (names, geoms, rows)
+
+
+def test_here_a_bad_input_ends_in_one_line_and_leaves_no_layer(qgis, scene, here, tmp_path):
+    with rasterio.open(scene / "dem.tif") as src:  # the scene's DEM moved 50 km east
+        profile, data = src.profile, src.read()
+    profile["transform"] = rasterio.Affine.translation(50_000, 0) * profile["transform"]
+    with rasterio.open(tmp_path / "far.tif", "w", **profile) as dst:
+        dst.write(data)
+    message = one_line_error(qgis.run("delineate:extractroads", INPUT=scene / "image.tif",
+                                      DEM=tmp_path / "far.tif", SERVER="", EDGES=tmp_path / "e.gpkg",
+                                      VERTICES=tmp_path / "v.gpkg", env=here))
+    assert message.startswith(f"{tmp_path / 'far.tif'} does not cover the roads (its extent "), message
+    assert not (tmp_path / "e.gpkg").exists() and not (tmp_path / "v.gpkg").exists()
+
+
+#: a local run cancelled once its child has reported progress: the child is stopped, nothing is left
+CANCEL_HERE = r"""
+import json, subprocess, sys, time
+from qgis.core import QgsApplication, QgsProcessingFeedback
+app = QgsApplication([], False)
+app.initQgis()
+from delineate_qgis import local
+from delineate_qgis.client import DelineateError
+feedback = QgsProcessingFeedback()
+feedback.progressChanged.connect(lambda value: feedback.cancel() if value > 0 else None)
+started = time.monotonic()
+try:
+    local.run("road-extraction", {"resolution": 2, "detector": "classic"}, {"image": sys.argv[1]}, ("roads",),
+              feedback)
+    failed = None
+except DelineateError as err:
+    failed = str(err)
+found = subprocess.run(["pgrep", "-f", "--", "-m [d]elineate.app.jobs.standalone"], capture_output=True, text=True)
+assert found.returncode in (0, 1), found.stderr  # 1: none
+left = found.stdout
+print(json.dumps({"failed": failed, "seconds": time.monotonic() - started, "left": left.split()}))
+app.exitQgis()
+"""
+
+
+def test_cancel_here_stops_the_child(qgis, large_scene, here, tmp_path):
+    run = qgis.python(CANCEL_HERE, str(large_scene / "image.tif"), env=here)
+    assert run.returncode == 0, run.stdout + run.stderr
+    seen = json.loads(run.stdout.strip().splitlines()[-1])
+    assert seen["failed"] == "cancelled" and seen["left"] == [], seen
