@@ -82,7 +82,8 @@ def test_module_level_imports_are_runtime_dependencies():
         for path in sorted((REPO / folder).rglob("*.py")):
             rel = path.relative_to(REPO).as_posix()
             extra = next((e for prefix, e in EXTRAS.items() if rel.startswith(prefix)), None)
-            allowed = runtime | (requirement_names(project["optional-dependencies"][extra]) if extra else set())
+            optional = requirement_names(project["optional-dependencies"][extra]) if extra else set()
+            allowed = runtime | optional
             for name in module_level_imports(path):
                 if name in sys.stdlib_module_names or name in ("delineate", "__future__"):
                     continue

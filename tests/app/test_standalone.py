@@ -1,4 +1,4 @@
-"""``python -m delineate.app.jobs.standalone``: one process run without a server (the QGIS plugin's local runs)."""
+"""``python -m delineate.app.jobs.standalone``: one process run without a server (QGIS's local runs)."""
 
 from __future__ import annotations
 
@@ -37,7 +37,7 @@ def test_a_road_extraction_writes_the_services_files_and_reports_progress(scene,
     assert code == 0, err
     *progress, result = said
     percents = [p["progress"] for p in progress]
-    assert percents == sorted(percents) and 0 <= percents[0] and percents[-1] <= 99
+    assert percents == sorted(percents) and percents[0] >= 0 and percents[-1] <= 99
     assert [p["stage"] for p in progress][-1] == "writing outputs"
     outputs = result["outputs"]
     assert {"roads", "vertices", "report"} <= set(outputs)

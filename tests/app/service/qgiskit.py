@@ -19,8 +19,9 @@ SYSTEM_PYTHON = "/usr/bin/python3"
 #: variables of the test's environment QGIS must not see (its profile, the virtualenv, the server's)
 OWN_SETTINGS = ("QGIS", "PYTHON", "VIRTUAL_ENV", "DELINEATE")
 
-#: creates Basic authentication configurations (the API key as the password) in the profile's
-#: authentication database, under the master password of QGIS_AUTH_PASSWORD_FILE; prints their ids
+#: creates authentication configurations in the profile's authentication database, under the master
+#: password of QGIS_AUTH_PASSWORD_FILE: Basic ones (the API key as the password) and, for arguments
+#: "EsriToken:KEY", ESRI token ones (the key as the token); prints their ids by argument
 MAKE_AUTHCFG = r"""
 import json, os, sys
 from qgis.core import QgsApplication, QgsAuthMethodConfig
@@ -31,15 +32,19 @@ if not manager.masterPasswordIsSet():
     with open(os.environ["QGIS_AUTH_PASSWORD_FILE"]) as fh:
         assert manager.setMasterPassword(fh.read().strip(), True), "cannot set the master password"
 ids = {}
-for key in sys.argv[1:]:
-    config = QgsAuthMethodConfig("Basic")
+for arg in sys.argv[1:]:
+    method, key = arg.split(":", 1) if arg.startswith("EsriToken:") else ("Basic", arg)
+    config = QgsAuthMethodConfig(method)
     config.setName("Delineate " + key[:5])
-    config.setConfig("username", "delineate")
-    config.setConfig("password", key)
+    if method == "Basic":
+        config.setConfig("username", "delineate")
+        config.setConfig("password", key)
+    else:
+        config.setConfig("token", key)
     ok = manager.storeAuthenticationConfig(config)
     ok = ok[0] if isinstance(ok, tuple) else ok
     assert ok and config.id(), "cannot store the authentication configuration"
-    ids[key] = config.id()
+    ids[arg] = config.id()
 print(json.dumps(ids))
 app.exitQgis()
 """
@@ -99,7 +104,7 @@ class Profile:
         assert run.returncode == 0, run.stdout + run.stderr
 
     def authcfg(self, *keys: str) -> dict[str, str]:
-        """Authentication configurations holding `keys`: their ids by key."""
+        """Authentication configurations holding `keys` (``EsriToken:KEY``: an ESRI token one), ids by key."""
         run = subprocess.run([SYSTEM_PYTHON, "-c", MAKE_AUTHCFG, *keys], capture_output=True, text=True,
                              env=self.env, timeout=120)
         assert run.returncode == 0, run.stderr

@@ -34,6 +34,7 @@ from qgiskit import (
 )
 from servicekit import Server, free_port
 
+from delineate.app.api.deps import key_owner
 from delineate.core.synth import generate_scene
 
 if qgis_absent():
@@ -545,7 +546,8 @@ try:
     failed = None
 except DelineateError as err:
     failed = str(err)
-found = subprocess.run(["pgrep", "-f", "--", "-m [d]elineate.app.jobs.standalone"], capture_output=True, text=True)
+found = subprocess.run(["pgrep", "-f", "--", "-m [d]elineate.app.jobs.standalone"], capture_output=True,
+                       text=True)
 assert found.returncode in (0, 1), found.stderr  # 1: none
 left = found.stdout
 print(json.dumps({"failed": failed, "seconds": time.monotonic() - started, "left": left.split()}))
@@ -558,3 +560,16 @@ def test_cancel_here_stops_the_child(qgis, large_scene, here, tmp_path):
     assert run.returncode == 0, run.stdout + run.stderr
     seen = json.loads(run.stdout.strip().splitlines()[-1])
     assert seen["failed"] == "cancelled" and seen["left"] == [], seen
+
+
+def test_an_esri_token_configuration_holds_the_key_too(qgis, server, scene, tmp_path):
+    token = qgis.authcfg(f"EsriToken:{KEYS[1]}")[f"EsriToken:{KEYS[1]}"]
+    reference = scene / "reference.geojson"
+    results = results_of(qgis.run("delineate:evaluateroads", DERIVED=reference, REFERENCE=reference,
+                                  SERVER=server.base, AUTHCFG=token, PIECES=tmp_path / "pieces.gpkg"))
+    assert results["COMPLETENESS"] == 1.0
+    with server.client(KEYS[1]) as c:  # the job is the token's key's, listed under it
+        jobs = c.get("/jobs", params={"processID": "evaluation", "limit": 1}).json()["jobs"]
+    assert jobs and jobs[0]["status"] == "successful"
+    stored = server.store().get(jobs[0]["jobID"])
+    assert stored is not None and stored.owner == key_owner(KEYS[1])
