@@ -135,6 +135,7 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
 
     SERVER = "SERVER"
     AUTHCFG = "AUTHCFG"
+    REPORT = "REPORT"
     _name = ""
     _title = ""
     _help = ""
@@ -169,6 +170,15 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
         self.addParameter(
             QgsProcessingParameterAuthConfig(
                 self.AUTHCFG, tr("API key (authentication configuration)"), optional=True
+            )
+        )
+
+    def add_report_parameter(self) -> None:
+        """The optional JSON report file (``REPORT``)."""
+        self.addParameter(
+            QgsProcessingParameterFileDestination(
+                self.REPORT, tr("Report (JSON)"), fileFilter="JSON (*.json)", optional=True,
+                createByDefault=False,
             )
         )
 
@@ -296,7 +306,7 @@ class ExtractRoads(DelineateAlgorithm):
 
     INPUT, DEM, DSM = "INPUT", "DEM", "DSM"
     RESOLUTION, OPERATING_POINT, DETECTOR = "RESOLUTION", "OPERATING_POINT", "DETECTOR"
-    EDGES, VERTICES, REPORT = "EDGES", "VERTICES", "REPORT"
+    EDGES, VERTICES = "EDGES", "VERTICES"
     _name, _title = "extractroads", "Extract roads"
     _help = (
         "<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
@@ -346,15 +356,7 @@ class ExtractRoads(DelineateAlgorithm):
                 self.VERTICES, tr("Road vertices"), QgsProcessing.TypeVectorPoint
             )
         )
-        self.addParameter(
-            QgsProcessingParameterFileDestination(
-                self.REPORT,
-                tr("Report (JSON)"),
-                fileFilter="JSON (*.json)",
-                optional=True,
-                createByDefault=False,
-            )
-        )
+        self.add_report_parameter()
         self.addOutput(QgsProcessingOutputNumber("EDGE_COUNT", tr("Edges")))
         self.addOutput(QgsProcessingOutputNumber("VERTEX_COUNT", tr("Vertices")))
 
@@ -445,7 +447,7 @@ class EvaluateRoads(DelineateAlgorithm):
     """Derived and reference road lines in; the report's figures and the TP/FP/FN pieces out."""
 
     DERIVED, REFERENCE, DONT_EVALUATE = "DERIVED", "REFERENCE", "DONT_EVALUATE"
-    TOLERANCE, APLS_SNAP, PIECES, REPORT = "TOLERANCE", "APLS_SNAP", "PIECES", "REPORT"
+    TOLERANCE, APLS_SNAP, PIECES = "TOLERANCE", "APLS_SNAP", "PIECES"
     FIGURES: ClassVar[dict[str, tuple[str, tuple[str, ...]]]] = {
         "COMPLETENESS": ("Completeness", ("completeness",)),
         "CORRECTNESS": ("Correctness", ("correctness",)),
@@ -500,15 +502,7 @@ class EvaluateRoads(DelineateAlgorithm):
                 self.PIECES, tr("TP/FP/FN pieces"), QgsProcessing.TypeVectorLine
             )
         )
-        self.addParameter(
-            QgsProcessingParameterFileDestination(
-                self.REPORT,
-                tr("Report (JSON)"),
-                fileFilter="JSON (*.json)",
-                optional=True,
-                createByDefault=False,
-            )
-        )
+        self.add_report_parameter()
         for key, (title, _) in self.FIGURES.items():
             self.addOutput(QgsProcessingOutputNumber(key, tr(title)))
 
