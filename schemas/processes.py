@@ -13,7 +13,16 @@ import base64
 import json
 from typing import Annotated, Any, Generic, Literal, TypeVar
 
-from pydantic import BaseModel, ConfigDict, Field, HttpUrl, field_validator, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    HttpUrl,
+    StrictInt,
+    WithJsonSchema,
+    field_validator,
+    model_validator,
+)
 
 from delineate.core.stages import Stage
 
@@ -21,6 +30,8 @@ from delineate.core.stages import Stage
 #: (tests/app/service/test_service_api.py checks that they agree with core.roads)
 RESOLUTION_RANGE_M = (2.0, 8.0)
 OPERATING_POINTS = ("conservative", "balanced", "complete")
+#: core.stereo's bounds of a fixed number of matches N (StereoParams.n_matches)
+STEREO_MATCHES_RANGE = (1, 100_000)
 
 #: Media types of the files the processes read and write.
 GEOTIFF = "image/tiff; application=geotiff"
@@ -125,6 +136,10 @@ class _Inputs(BaseModel):
 
 
 Resolution = Annotated[float, Field(ge=RESOLUTION_RANGE_M[0], le=RESOLUTION_RANGE_M[1])]
+#: "auto" or a fixed N; "auto" as a one-value enum (not JSON Schema's const): a process
+#: description's schemas are OpenAPI 3.0's
+MatchCount = (Annotated[Literal["auto"], WithJsonSchema({"type": "string", "enum": ["auto"]})]
+              | Annotated[StrictInt, Field(ge=STEREO_MATCHES_RANGE[0], le=STEREO_MATCHES_RANGE[1])])
 
 
 class RoadExtractionInputs(_Inputs):
@@ -203,6 +218,11 @@ class StereoMatchingInputs(_Inputs):
         "is taken as rectified (conjugates on the same row) and F is estimated from the matches.",
     )
     dense: bool = Field(True, description="Also compute the dense disparity.")
+    matches: MatchCount = Field(
+        "auto",
+        description="N, the initial matches sought in order of increasing ambiguity; auto: one per "
+        "candidate that passes the uniqueness test, so N follows the pair's area and texture.",
+    )
 
 
 class EvaluationInputs(_Inputs):

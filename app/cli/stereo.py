@@ -3,7 +3,7 @@
 Three commands under one name::
 
     delineate stereo LEFT RIGHT -o matches.json [--fundamental F.txt] [--disparity disp.tif]
-                     [--overlay F.png] [--matches N] [--fundamental-method lmeds|ransac]
+                     [--overlay F.png] [--matches auto|N] [--fundamental-method lmeds|ransac]
                      [--no-dense] [--no-semantic] [--overlay-model M] [--overwrite] [-q]
     delineate stereo train-overlay IMAGES... --labels LABELS... -o model.yml
     delineate stereo consistency IMG1 IMG2 IMG3 [...] [-o sct.json]
@@ -24,6 +24,33 @@ from delineate.app.cli.options import echo_json, input_file, note, overwrite_opt
 from delineate.core.fileio import atomic_write_json, check_output
 
 _out = click.Path(dir_okay=False)
+
+
+class _MatchCount(click.ParamType):
+    """``auto`` or a whole number of matches N within core's bounds."""
+
+    name = "auto|N"
+
+    def convert(self, value: Any, param: click.Parameter | None, ctx: click.Context | None) -> int | str:
+        from delineate.core.stereo.params import N_MATCHES_RANGE
+
+        if isinstance(value, int) and not isinstance(value, bool):
+            number = value
+        elif str(value).strip().lower() == "auto":
+            return "auto"
+        else:
+            try:
+                number = int(str(value).strip())
+            except ValueError:
+                self.fail(f"{value!r} is neither auto nor a whole number", param, ctx)
+        lo, hi = N_MATCHES_RANGE
+        if not lo <= number <= hi:
+            self.fail(f"{number} is not in the range {lo}<=x<={hi} (nor auto)", param, ctx)
+        return number
+
+
+_matches_help = ("N, the initial matches sought in order of increasing ambiguity; auto: one per "
+                 "candidate that passes the uniqueness test, so N follows the pair's area and texture")
 
 
 class _StereoGroup(click.Group):
@@ -83,8 +110,8 @@ def _write_all(writers: list[tuple[str, Callable[[], object]]]) -> None:
 @click.option("--disparity", type=_out, default=None,
               help="Dense disparity: float32 GeoTIFF (NaN unknown), or 16-bit PNG ×16 (0 unknown) for .png.")
 @click.option("--overlay", type=_out, default=None, help="PNG picture: matches and the scene sketch.")
-@click.option("--matches", "n_matches", type=click.IntRange(1, 100_000), default=300, show_default=True,
-              help="N, the initial matches sought in order of increasing ambiguity.")
+@click.option("--matches", "n_matches", type=_MatchCount(), default="auto", show_default=True,
+              help=_matches_help + ".")
 @click.option("--fundamental-method", type=click.Choice(["lmeds", "ransac"]), default="lmeds",
               show_default=True,
               help="Robust estimator of F when --fundamental is not given.")
@@ -96,8 +123,8 @@ def _write_all(writers: list[tuple[str, Callable[[], object]]]) -> None:
 @overwrite_opt
 @quiet_opt
 def match(left: str, right: str, output: str, fundamental: str | None, disparity: str | None,
-          overlay: str | None, n_matches: int, fundamental_method: str, no_dense: bool, no_semantic: bool,
-          overlay_model: str | None, overwrite: bool, quiet: bool) -> None:
+          overlay: str | None, n_matches: int | Literal["auto"], fundamental_method: str, no_dense: bool,
+          no_semantic: bool, overlay_model: str | None, overwrite: bool, quiet: bool) -> None:
     """Certified correspondences between LEFT and RIGHT (PNG/JPEG/TIFF, grey or RGB, same size).
 
     Writes matches.json: {"matches": [{"left": [x, y], "right": [x, y],
@@ -125,7 +152,8 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
     _write_all(writers)
     density = ("" if result.density is None
                else f", dense disparity on {100 * result.density:.1f} % of the pixels")
-    note(f"{result.n_matches} certified matches{density} in {result.timings['total']:.1f} s → {output}",
+    sought, seconds = result.counts["sought"], result.timings["total"]
+    note(f"{result.n_matches} certified matches (N = {sought}){density} in {seconds:.1f} s → {output}",
          quiet=quiet)
 
 
@@ -184,13 +212,13 @@ def train_overlay(images: tuple[str, ...], labels: tuple[str, ...], synthetic: i
 @stereo.command("consistency", short_help="Self-consistency test over three or more views.")
 @click.argument("images", nargs=-1, type=input_file)
 @click.option("-o", "--output", type=_out, default=None, help="JSON file for the report [default: stdout].")
-@click.option("--matches", "n_matches", type=click.IntRange(1, 100_000), default=300, show_default=True,
-              help="N per pair.")
+@click.option("--matches", "n_matches", type=_MatchCount(), default="auto", show_default=True,
+              help=_matches_help + ", per pair.")
 @click.option("--no-semantic", is_flag=True, default=False, help="Skip the scene sketch.")
 @overwrite_opt
 @quiet_opt
-def consistency(images: tuple[str, ...], output: str | None, n_matches: int, no_semantic: bool,
-                overwrite: bool, quiet: bool) -> None:
+def consistency(images: tuple[str, ...], output: str | None, n_matches: int | Literal["auto"],
+                no_semantic: bool, overwrite: bool, quiet: bool) -> None:
     """How often matches chained across pairs of IMAGES land on the same point (the paper's SCT).
 
     Every pair (i, j), i < j, is matched; each certified match of (i, j) is

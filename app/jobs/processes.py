@@ -71,12 +71,14 @@ def run_stereo_matching(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
 
     from delineate.core.fileio import atomic_write_json
     from delineate.core.stages import Stage
-    from delineate.core.stereo import run_stereo, write_disparity, write_stereo_overlay
+    from delineate.core.stereo import StereoParams, run_stereo, write_disparity, write_stereo_overlay
 
     ctx.progress(Stage.MATCHING, 0, 1)
     fundamental = inputs.get("fundamental")
     f = None if fundamental is None else np.asarray(fundamental, float).reshape(3, 3)
-    result = run_stereo(inputs["left"], inputs["right"], fundamental=f, dense=inputs.get("dense", True))
+    params = StereoParams(n_matches=inputs.get("matches", "auto"))
+    result = run_stereo(inputs["left"], inputs["right"], fundamental=f, params=params,
+                        dense=inputs.get("dense", True))
     ctx.progress(Stage.MATCHING, 1, 1)
     ctx.progress(Stage.WRITING, 0, 1)
     atomic_write_json(ctx.outdir / "matches.json", result.document())

@@ -6,9 +6,10 @@ The stages, in the order of Appendix 3 Figure 4:
 2. wavelet features and homogeneous regions (§4.1, §4.2 step 1);
 3. the scene sketch of both images (§4.4);
 4. the ambiguity matrix on the candidate lattice (§4.2);
-5. initial matching of about N pairs by increasing ambiguity (§4.3), the
-   right points refined to sub-pixel (:mod:`delineate.core.stereo.subpixel`, not in
-   the paper);
+5. initial matching of about N pairs by increasing ambiguity (§4.3), by
+   default one per candidate that passed the uniqueness test
+   (:func:`delineate.core.stereo.matching.auto_count`); the right points
+   refined to sub-pixel (:mod:`delineate.core.stereo.subpixel`, not in the paper);
 6. the filters: semantic, fundamental matrix, occlusion boundary,
    Mahalanobis (§4.4–4.7), then the dense model's consensus;
 7. the dense disparity map (§4.8).
@@ -38,7 +39,7 @@ from delineate.core.stereo.dense import dense_model, densify, disparity_range
 from delineate.core.stereo.features import FeatureImage, feature_image, wavelet_features
 from delineate.core.stereo.geometry import Epipolar
 from delineate.core.stereo.io import StereoImage, load_pair, read_fundamental
-from delineate.core.stereo.matching import initial_matches
+from delineate.core.stereo.matching import auto_count, initial_matches
 from delineate.core.stereo.overlay import LABELS, OverlayModel, load_model, scene_sketch
 from delineate.core.stereo.params import StereoParams
 from delineate.core.stereo.subpixel import refine_right
@@ -183,8 +184,10 @@ def _match(fl: FeatureImage, fr: FeatureImage, geom: Epipolar, p: StereoParams, 
     with clock.stage("uniqueness"):
         amb = ambiguity(fl, fr, xs, ys, geom, s1=p.s1, s2=p.s2, lam=p.subpixel_tolerance, border=p.border)
     counts["unambiguous"] = int(amb.unambiguous.sum())
+    n = auto_count(amb, fl.shape, per_px=p.auto_per_px) if p.n_matches == "auto" else p.n_matches
+    counts["sought"] = n
     with clock.stage("matching"):
-        init = initial_matches(fl, fr, amb, n=p.n_matches, s2=p.s2, step=p.candidate_step,
+        init = initial_matches(fl, fr, amb, n=n, s2=p.s2, step=p.candidate_step,
                                min_separation=p.min_separation)
     counts["examined"] = init.examined
     for reason, n in init.rejected.items():

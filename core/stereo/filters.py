@@ -142,20 +142,20 @@ def occlusion_filter(grey_left: np.ndarray, grey_right: np.ndarray, left: np.nda
     q = np.rint(right).astype(int)
     inside = np.all((p >= 8) & (p < [w - 8, h - 8]) & (q >= 8) & (q < [w - 8, h - 8]), axis=1)
     keep = np.zeros(len(p), bool)
+    idx = np.flatnonzero(inside)
+    if len(idx) == 0:
+        return keep
     off = np.arange(-8, 8)
-    for i in np.flatnonzero(inside):
-        (x1, y1), (x2, y2) = p[i], q[i]
-        a = gl[y1 + off[:, None], x1 + off[None, :]]
-        b = grey_right[y2 + off[:, None], x2 + off[None, :]]
-        d = np.abs(a - b) / norm[y1 + off[:, None], x1 + off[None, :]]    # step 2
-        ones = d > max(float(np.median(d)), floor)                          # about 50 % ones
-        n = int(ones.sum())
-        if n < 16:
-            keep[i] = True
-            continue
-        counts = ones.reshape(4, 4, 4, 4).sum(axis=(1, 3))                  # step 3: the 4 × 4 sub-blocks
-        expected = n / 16.0
-        keep[i] = float(((counts - expected) ** 2).sum() / expected) <= chi2_bound
+    ya, xa = p[idx, 1, None, None] + off[None, :, None], p[idx, 0, None, None] + off[None, None, :]
+    yb, xb = q[idx, 1, None, None] + off[None, :, None], q[idx, 0, None, None] + off[None, None, :]
+    d = np.abs(gl[ya, xa] - grey_right[yb, xb]) / norm[ya, xa]                     # step 2
+    level = np.maximum(np.median(d.reshape(len(idx), -1), axis=1), floor)
+    ones = d > level[:, None, None]                                                 # about 50 % ones
+    n = ones.sum(axis=(1, 2))
+    counts = ones.reshape(-1, 4, 4, 4, 4).sum(axis=(2, 4))                         # step 3: 4 × 4 sub-blocks
+    expected = np.maximum(n, 1) / 16.0
+    stat = ((counts - expected[:, None, None]) ** 2).sum(axis=(1, 2)) / expected
+    keep[idx] = (n < 16) | (stat <= chi2_bound)
     return keep
 
 

@@ -34,7 +34,7 @@ import numpy as np
 from delineate.core.stereo.features import FeatureImage, descriptor_at, query_weights
 from delineate.core.stereo.uniqueness import Ambiguity, weighted_sq_distances
 
-__all__ = ["InitialMatches", "Targets", "initial_matches", "matchable_targets"]
+__all__ = ["InitialMatches", "Targets", "auto_count", "initial_matches", "matchable_targets"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,6 +74,35 @@ class InitialMatches:
     index: np.ndarray
     examined: int
     rejected: dict[str, int]
+
+
+def auto_count(amb: Ambiguity, shape: tuple[int, int], *, per_px: float) -> int:
+    """N of ``n_matches="auto"``: one per unambiguous candidate, at most `per_px` per px of the longer side.
+
+    The candidates that passed the uniqueness test (§4.2 steps 8 and 10)
+    measure the pair itself: their number grows with the image's area and
+    its texture, and falls where the texture is homogeneous or repetitive.
+    The cap bounds the time: each match sought compares two descriptors
+    with every matchable point of both images (§4.3 steps 5–10), while the
+    band search compared each candidate with one band of epipolar lines as
+    long as the image's side; at the cap both cost about the same.
+
+    Parameters
+    ----------
+    amb : Ambiguity
+        The uniqueness evaluation of the candidates.
+    shape : (int, int)
+        ``(H, W)`` of the images.
+    per_px : float
+        Largest N per pixel of ``max(H, W)``.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    cap = int(per_px * max(shape))
+    return max(1, min(int(amb.unambiguous.sum()), cap))
 
 
 def matchable_targets(img: FeatureImage, step: int) -> Targets:

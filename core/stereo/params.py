@@ -7,7 +7,7 @@ from typing import Literal
 
 from delineate.core.errors import InvalidParameterError
 
-__all__ = ["StereoParams"]
+__all__ = ["N_MATCHES_RANGE", "StereoParams"]
 
 
 @dataclass(frozen=True)
@@ -16,9 +16,19 @@ class StereoParams:
 
     Attributes
     ----------
-    n_matches : int
+    n_matches : int or "auto"
         N, the number of initial matches sought in order of increasing
-        ambiguity (Appendix 3 §4.3: "a (nominal) value of 300").
+        ambiguity (Appendix 3 §4.3, where "a (nominal) value of 300" is
+        fixed). ``"auto"`` seeks one per candidate that passes the
+        uniqueness test (§4.2), so N follows the pair's area and its
+        texture, up to `auto_per_px` per pixel of the image's longer side.
+    auto_per_px : float
+        With ``n_matches="auto"``, N is at most this many per pixel of the
+        longer side (an epipolar line's length). Each match sought costs a
+        search of every matchable point of both images, the band search of
+        §4.2 one epipolar band per candidate; at this cap the first costs
+        about as much as the second, so the time grows with the area times
+        the side, not with the area squared.
     s1 : int
         Half-width of the epipolar band: the band holds the ``2·s1 + 1``
         epipolar lines (or rows) around the conjugate line (§4.2 step 3, "3–5").
@@ -91,7 +101,8 @@ class StereoParams:
         Largest image (width × height) accepted.
     """
 
-    n_matches: int = 300
+    n_matches: int | Literal["auto"] = "auto"
+    auto_per_px: float = 14.0
     s1: int = 3
     s2: int = 3
     subpixel_tolerance: float = 0.25
@@ -122,6 +133,7 @@ class StereoParams:
 
     def __post_init__(self) -> None:
         _check_ints(self)
+        _check_range("auto_per_px", self.auto_per_px, 0.1, 1000.0)
         _check_range("subpixel_tolerance", self.subpixel_tolerance, 0.0, 1.0)
         _check_range("homogeneity", self.homogeneity, 0.0, 100.0)
         _check_range("support_gamma", self.support_gamma, 0.0, 1000.0)
@@ -153,14 +165,22 @@ class StereoParams:
 
 #: Integer fields and their inclusive bounds.
 _INT_BOUNDS = {
-    "n_matches": (1, 100_000), "s1": (0, 50), "s2": (1, 50), "lattice_spacing": (1, 16),
+    "s1": (0, 50), "s2": (1, 50), "lattice_spacing": (1, 16),
     "candidate_step": (1, 8), "border": (4, 200), "min_separation": (0, 50),
     "consensus_radius": (0, 50), "census_radius": (1, 3), "disparity_margin": (0, 256),
     "max_pixels": (64, 100_000_000),
 }
 
 
+#: Bounds of a fixed N (``n_matches``).
+N_MATCHES_RANGE = (1, 100_000)
+
+
 def _check_ints(p: StereoParams) -> None:
+    n = p.n_matches
+    lo, hi = N_MATCHES_RANGE
+    if n != "auto" and (isinstance(n, bool) or not isinstance(n, int) or not lo <= n <= hi):
+        raise InvalidParameterError(f"n_matches must be \"auto\" or an integer in [{lo}, {hi}], got {n!r}")
     for f in fields(p):
         if f.name not in _INT_BOUNDS:
             continue
