@@ -377,21 +377,26 @@ def section_hra(d: Results) -> list[str]:
 def section_stereo(d: Results) -> list[str]:
     rows, dense = [], []
     for name, p in d.get("pairs", {}).items():
-        for key in ("ours", "ours_semantic", "ours_n300", "sift_lmeds"):
-            m = p[key]
-            rows.append([name, key, m["matches"], m["evaluated"], m["gross"], m["gross_pct"], m.get("time_s"),
-                         m.get("cpu_s")])
+        for key, m in p.items():
+            if not isinstance(m, dict) or "matches" not in m:
+                continue
+            rows.append([name, key, m.get("n_sought"), m["matches"], m["evaluated"], m["gross"],
+                         m["gross_pct"], m.get("time_s"), m.get("cpu_s")])
         ours, sgbm, eq = p["dense"]["ours"], p["dense"]["sgbm"], p["dense"]["equal_density"]
         dense.append([name, ours["density_pct"], ours["bad2_pct"], sgbm["density_pct"], sgbm["bad2_pct"],
                       eq["density_pct"], eq["ours_bad2_pct"], eq["sgbm_bad2_pct"]])
     pooled = [[k, v["matches"], v["evaluated"], v["gross"], v["gross_pct"]]
               for k, v in d.get("pooled", {}).items()]
     targets = [[k, v] for k, v in d.get("targets", {}).items()]
-    st = d.get("settings", {})
-    return [f"Middlebury pairs; N = {st.get('n_matches')}, {medians(st.get('repeat'))}, a gross "
-            f"error is more than {st.get('gross_error_px')} px from the ground truth.", "",
-            table(["pair", "method", "matches", "with ground truth", "gross", "gross %", "wall s", "CPU s"],
-                  rows), "",
+    st, machine = d.get("settings", {}), d.get("machine", {})
+    fixed = st.get("fixed")
+    compared = f" (fixed N = {fmt(fixed)} for comparison)" if fixed else ""
+    niced = f", nice {machine['nice']}" if machine.get("nice") else ""
+    return [f"Middlebury pairs; N = {st.get('n_matches')}{compared}, {medians(st.get('repeat'))}, a gross "
+            f"error is more than {st.get('gross_error_px')} px from the ground truth; "
+            f"{machine.get('cpus')} CPUs{niced}.", "",
+            table(["pair", "method", "N sought", "matches", "with ground truth", "gross", "gross %", "wall s",
+                   "CPU s"], rows), "",
             "Pooled:", "", table(["method", "matches", "with ground truth", "gross", "gross %"], pooled), "",
             "Dense disparity against OpenCV StereoSGBM (bad-2.0 = % of pixels more than 2 px off):", "",
             table(["pair", "ours density %", "ours bad-2 %", "SGBM density %", "SGBM bad-2 %",

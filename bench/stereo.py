@@ -1,31 +1,37 @@
-"""Benchmark of core.stereo on the four Middlebury pairs, against OpenCV SIFT and StereoGBM.
+"""Benchmark of core.stereo on the four Middlebury pairs, against OpenCV SIFT and StereoSGBM.
 
 For each pair (Tsukuba, Venus, Teddy, Cones; ground-truth disparity, a
 left pixel (x, y) matching right (x − d, y)):
 
-* ours — run_stereo with --matches N (default 800) and the scene sketch off
-  (the paper skips it for scenes that are not natural outdoor scenes,
-  Appendix 3 §4.4; these are indoor): certified matches, gross errors
-  (more than 2 px from the ground truth, over the matches whose left pixel
-  has one), wall-clock and CPU time (medians of --repeat runs);
-* ours_semantic — the same with the built-in scene sketch on (the default);
-* ours_n300 — the paper's N = 300 (the default), without the scene sketch:
-  matches, gross errors (the dense map is not kept; its model still runs
-  for the consensus filter);
-* SIFT — OpenCV SIFT, Lowe ratio 0.8, mutual best match, LMedS fundamental
-  matrix filter: matches, gross errors, time;
-* dense — our disparity map and OpenCV StereoSGBM (3-way, 3 × 3 blocks,
-  P1 = 8·3·9, P2 = 32·3·9, uniqueness 10, left–right 1 px, speckles 100/2,
-  the standard Middlebury disparity ranges, the images padded on the left by
-  that range so SGBM answers up to the border): density and bad-2.0 over the
-  ground-truth pixels, and both at equal density — the denser map cut down
-  to its most confident pixels (ours by the result's confidence, SGBM by its
-  left–right disagreement, then local disparity spread).
+* default — ``run_stereo(left, right)`` as a user runs it (N = "auto", the
+  scene sketch on, the dense map): N sought, certified matches, gross
+  errors (more than 2 px from the ground truth, over the matches whose left
+  pixel has one), wall-clock and CPU time (medians of --repeat runs), the
+  seconds per stage;
+* indoor — the same without the scene sketch (the paper skips it for
+  scenes that are not natural outdoor scenes, Appendix 3 §4.4; these are
+  indoor);
+* n300, n800, … — a fixed N (``--fixed``, the paper's nominal 300 first),
+  otherwise the defaults;
+* sift_lmeds — OpenCV SIFT, Lowe ratio 0.8, mutual best match, LMedS
+  fundamental-matrix inliers; sift_ratio_lmeds — the same without the
+  mutual check (SIFT + ratio test + LMedS as issue 29 counted it): matches,
+  gross errors, time;
+* dense — the indoor run's disparity map (the scene sketch, not made for
+  indoor scenes, leaves holes where it sees sky or water) and OpenCV
+  StereoSGBM (3-way, 3 × 3 blocks, P1 = 8·3·9, P2 = 32·3·9, uniqueness 10,
+  left–right 1 px, speckles 100/2, the standard Middlebury disparity
+  ranges, the images padded on the left by that range so SGBM answers up
+  to the border): density and bad-2.0 over the ground-truth pixels, and
+  both at equal density — the denser map cut down to its most confident
+  pixels (ours by the result's confidence, SGBM by its left–right
+  disagreement, then local disparity spread).
 
-Prints JSON. Cite: D. Scharstein, R. Szeliski, IJCV 47, 2002 (Tsukuba,
-Venus); CVPR 2003 (Teddy, Cones).
+Prints JSON, with the process's nice level (the machines are shared; run it
+under ``nice`` and the CPU time is the work done). Cite: D. Scharstein,
+R. Szeliski, IJCV 47, 2002 (Tsukuba, Venus); CVPR 2003 (Teddy, Cones).
 
-    python bench/stereo.py [--matches 800] [--repeat 3] [--data ../shared/data/stereo]
+    python bench/stereo.py [--fixed 300,800] [--repeat 3] [--data ../shared/data/stereo]
 """
 
 from __future__ import annotations
@@ -80,8 +86,8 @@ def gross_errors(left: np.ndarray, right: np.ndarray, gt: np.ndarray, valid: np.
             "gross_pct": round(100.0 * n_gross / max(int(ok.sum()), 1), 3)}
 
 
-def sift_lmeds(left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """SIFT, ratio 0.8, mutual best match, LMedS inliers."""
+def sift_lmeds(left: np.ndarray, right: np.ndarray, *, mutual: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """SIFT, ratio 0.8, mutual best match (unless `mutual` is False), LMedS inliers."""
     sift = cv2.SIFT_create()
     k1, d1 = sift.detectAndCompute(cv2.cvtColor(left, cv2.COLOR_BGR2GRAY), None)
     k2, d2 = sift.detectAndCompute(cv2.cvtColor(right, cv2.COLOR_BGR2GRAY), None)
@@ -89,7 +95,7 @@ def sift_lmeds(left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndar
     back = {m.queryIdx: m.trainIdx for m in bf.match(d2, d1)}
     good = [m[0] for m in bf.knnMatch(d1, d2, k=2)
             if len(m) == 2 and m[0].distance < 0.8 * m[1].distance
-            and back.get(m[0].trainIdx) == m[0].queryIdx]
+            and (not mutual or back.get(m[0].trainIdx) == m[0].queryIdx)]
     p1 = np.float64([k1[m.queryIdx].pt for m in good])
     p2 = np.float64([k2[m.trainIdx].pt for m in good])
     _, mask = cv2.findFundamentalMat(p1, p2, cv2.FM_LMEDS)
@@ -173,28 +179,33 @@ def timed(fn: Any, repeat: int) -> tuple[Any, dict[str, float]]:
     return out, {"time_s": round(statistics.median(wall), 3), "cpu_s": round(statistics.median(cpu), 3)}
 
 
-def bench_pair(folder: Path, name: str, n: int, repeat: int) -> dict[str, Any]:
+def ours(left: str, right: str, gt: np.ndarray, valid: np.ndarray, params: StereoParams,
+         repeat: int) -> tuple[Any, dict[str, Any]]:
+    """One configuration of run_stereo: its result and its row."""
+    result, t = timed(lambda: run_stereo(left, right, params=params), repeat)
+    return result, {"n_sought": result.counts["sought"], **gross_errors(result.left, result.right, gt, valid),
+                    **t, "stage_s": {k: round(v, 3) for k, v in result.timings.items()}}
+
+
+def bench_pair(folder: Path, name: str, fixed: list[int], repeat: int) -> dict[str, Any]:
     gt, valid = ground_truth(folder, name)
     left, right = (str(folder / "left.png"), str(folder / "right.png"))
     limg, rimg = cv2.imread(left), cv2.imread(right)
-    indoor = StereoParams(n_matches=n, semantic=False)
-    ours, t_ours = timed(lambda: run_stereo(left, right, params=indoor), repeat)
-    semantic = run_stereo(left, right, params=StereoParams(n_matches=n))
-    default_n = run_stereo(left, right, params=StereoParams(semantic=False), dense=False)
-    known = np.isfinite(semantic.disparity)
+    rows = {"default": ours(left, right, gt, valid, StereoParams(), repeat)[1]}
+    indoor, rows["indoor"] = ours(left, right, gt, valid, StereoParams(semantic=False), repeat)
+    for n in fixed:
+        rows[f"n{n}"] = ours(left, right, gt, valid, StereoParams(n_matches=n), repeat)[1]
     (p1, p2), t_sift = timed(lambda: sift_lmeds(limg, rimg), repeat)
-    return {
-        "ours": {**gross_errors(ours.left, ours.right, gt, valid), **t_ours,
-                 "stage_s": {k: round(v, 3) for k, v in ours.timings.items()}},
-        "ours_semantic": {**gross_errors(semantic.left, semantic.right, gt, valid),
-                          "time_s": round(semantic.timings["total"], 3),
-                          "dense_density_pct": round(100 * float(known[valid].mean()), 2),
-                          "dense_bad2_pct": bad2(semantic.disparity, gt, known & valid)},
-        "ours_n300": {**gross_errors(default_n.left, default_n.right, gt, valid),
-                      "time_s": round(default_n.timings["total"], 3)},
-        "sift_lmeds": {**gross_errors(p1, p2, gt, valid), **t_sift},
-        "dense": dense_scores(ours, gt, valid, limg, rimg, PAIRS[name][3]),
-    }
+    (q1, q2), t_ratio = timed(lambda: sift_lmeds(limg, rimg, mutual=False), repeat)
+    rows["sift_lmeds"] = {**gross_errors(p1, p2, gt, valid), **t_sift}
+    rows["sift_ratio_lmeds"] = {**gross_errors(q1, q2, gt, valid), **t_ratio}
+    return {"size_px": [int(gt.shape[1]), int(gt.shape[0])], **rows,
+            "dense": dense_scores(indoor, gt, valid, limg, rimg, PAIRS[name][3])}
+
+
+def methods(row: dict[str, Any]) -> list[str]:
+    """The match-producing entries of a pair's row."""
+    return [k for k, v in row.items() if isinstance(v, dict) and "matches" in v]
 
 
 def pooled(rows: dict[str, Any], key: str) -> dict[str, Any]:
@@ -205,12 +216,14 @@ def pooled(rows: dict[str, Any], key: str) -> dict[str, Any]:
 
 
 def targets(rows: dict[str, Any], pool: dict[str, Any]) -> dict[str, bool]:
+    """Issue 29's targets for the default run, and the dense map's against SGBM."""
     return {
-        "pooled_gross_le_0.5pct": pool["ours"]["gross_pct"] <= 0.5,
-        "matches_ge_sift_every_pair": all(r["ours"]["matches"] >= r["sift_lmeds"]["matches"]
-                                          for r in rows.values()),
-        "time_lt_5s_every_pair": all(r["ours"]["time_s"] < 5.0 for r in rows.values()),
-        "cpu_lt_5s_every_pair": all(r["ours"]["cpu_s"] < 5.0 for r in rows.values()),
+        "default_pooled_gross_le_0.5pct": pool["default"]["gross_pct"] <= 0.5,
+        "default_matches_ge_sift_every_pair": all(
+            r["default"]["matches"] >= max(r["sift_lmeds"]["matches"], r["sift_ratio_lmeds"]["matches"])
+            for r in rows.values()),
+        "default_time_le_5s_every_pair": all(r["default"]["time_s"] <= 5.0 for r in rows.values()),
+        "default_cpu_le_5s_every_pair": all(r["default"]["cpu_s"] <= 5.0 for r in rows.values()),
         "dense_bad2_le_sgbm_at_equal_density": all(
             r["dense"]["equal_density"]["ours_bad2_pct"] <= r["dense"]["equal_density"]["sgbm_bad2_pct"]
             for r in rows.values()),
@@ -220,18 +233,19 @@ def targets(rows: dict[str, Any], pool: dict[str, Any]) -> dict[str, bool]:
 def main() -> None:
     ap = argparse.ArgumentParser(description="Stereo benchmark on Middlebury (JSON on stdout).")
     ap.add_argument("--data", type=Path, default=DEFAULT_DATA)
-    ap.add_argument("--matches", type=int, default=800)
+    ap.add_argument("--fixed", default="300,800", help="Fixed N to compare (comma-separated).")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
     if not args.data.is_dir():
         sys.exit(f"no Middlebury data at {args.data}")
-    rows = {name: bench_pair(args.data / name, name, args.matches, args.repeat) for name in PAIRS}
-    pool = {k: pooled(rows, k) for k in ("ours", "ours_semantic", "ours_n300", "sift_lmeds")}
+    fixed = [int(v) for v in args.fixed.split(",") if v.strip()]
+    rows = {name: bench_pair(args.data / name, name, fixed, args.repeat) for name in PAIRS}
+    pool = {k: pooled(rows, k) for k in methods(next(iter(rows.values())))}
     out = {
         "benchmark": "delineate.core.stereo on Middlebury (Scharstein & Szeliski 2002, 2003)",
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version(), "opencv": cv2.__version__,
-                    "load_avg": [round(v, 2) for v in os.getloadavg()]},
-        "settings": {"n_matches": args.matches, "repeat": args.repeat, "gross_error_px": 2.0},
+                    "nice": os.nice(0), "load_avg": [round(v, 2) for v in os.getloadavg()]},
+        "settings": {"n_matches": "auto", "fixed": fixed, "repeat": args.repeat, "gross_error_px": 2.0},
         "pairs": rows,
         "pooled": pool,
         "targets": targets(rows, pool),
