@@ -111,6 +111,7 @@ def _write_all(writers: list[tuple[str, Callable[[], object]]]) -> None:
               help="Dense disparity: float32 GeoTIFF (NaN unknown), or 16-bit PNG ×16 (0 unknown) for .png.")
 @click.option("--overlay", type=_out, default=None, help="PNG picture: matches and the scene sketch.")
 @click.option("--matches", "n_matches", type=_MatchCount(), default="auto", show_default=True,
+              metavar="auto|N",
               help=_matches_help + ".")
 @click.option("--fundamental-method", type=click.Choice(["lmeds", "ransac"]), default="lmeds",
               show_default=True,
@@ -213,6 +214,7 @@ def train_overlay(images: tuple[str, ...], labels: tuple[str, ...], synthetic: i
 @click.argument("images", nargs=-1, type=input_file)
 @click.option("-o", "--output", type=_out, default=None, help="JSON file for the report [default: stdout].")
 @click.option("--matches", "n_matches", type=_MatchCount(), default="auto", show_default=True,
+              metavar="auto|N",
               help=_matches_help + ", per pair.")
 @click.option("--no-semantic", is_flag=True, default=False, help="Skip the scene sketch.")
 @overwrite_opt

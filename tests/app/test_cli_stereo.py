@@ -88,6 +88,27 @@ def test_png_disparity_fundamental_file_and_options(tmp_path, pair):
                             "--overwrite"), mentions="--no-dense")
 
 
+def test_matches_auto_is_the_default_and_n_is_fixed(tmp_path, pair):
+    _, left, right, _ = pair
+    counts = {}
+    for args in ((), ("--matches", "auto"), ("--matches", "AUTO"), ("--matches", "60")):
+        out = tmp_path / f"m{len(counts)}.json"
+        result = _run(left, right, "-o", out, "--no-dense", "--no-semantic", *args)
+        assert result.exit_code == 0, result.stderr
+        counts[args[1:] or ("default",)] = json.loads(out.read_text())["counts"]
+    auto = counts[("default",)]
+    assert auto["sought"] == auto["unambiguous"] > 60 and auto["initial"] <= auto["sought"]
+    assert counts[("auto",)]["sought"] == counts[("AUTO",)]["sought"] == auto["sought"]
+    assert counts[("60",)]["sought"] == counts[("60",)]["initial"] == 60
+    assert f"(N = {auto['sought']})" in _run(left, right, "-o", tmp_path / "n.json", "--no-dense").stderr
+    for bad, says in (("0", "range"), ("100001", "range"), ("many", "neither auto"), ("2.5", "neither auto")):
+        assert_user_error(_run(left, right, "-o", tmp_path / "x.json", "--matches", bad), mentions=says)
+        assert_user_error(_run("consistency", left, right, left, "--matches", bad), mentions=says)
+    assert not (tmp_path / "x.json").exists()
+    usage = _run("match", "--help").stdout
+    assert "--matches auto|N" in usage and "[default: auto]" in usage
+
+
 def _bad_inputs(folder: Path) -> dict[str, Path]:
     out = {"small": write_png(folder / "small.png", texture((100, 160), 4)),
            "blank": write_png(folder / "blank.png", np.full((120, 160, 3), 90, np.uint8)),

@@ -12,6 +12,7 @@ from servicekit import submit, wait_job
 
 from delineate.core.roads.job import OPERATING_POINTS
 from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
+from delineate.core.stereo.params import N_MATCHES_RANGE
 from delineate.schemas import processes as edge
 
 OGC = "http://www.opengis.net/spec/ogcapi-processes-1/1.0/conf/"
@@ -68,6 +69,7 @@ def test_edge_bounds_agree_with_core():
     assert edge.RESOLUTION_RANGE_M == RESOLUTION_RANGE_M
     assert edge.OPERATING_POINTS == OPERATING_POINTS
     assert edge.OperatingPoint.__args__ == OPERATING_POINTS
+    assert edge.STEREO_MATCHES_RANGE == N_MATCHES_RANGE
 
 
 def submit_cli(server, *args: str, key: str | None = KEYS[0]) -> subprocess.CompletedProcess[str]:

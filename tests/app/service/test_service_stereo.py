@@ -35,3 +35,27 @@ def test_stereo_job_writes_matches_disparity_and_overlay(server, pair):
         assert {"matches", "disparity"} <= set(results) <= {"matches", "disparity", "overlay"}
         assert isinstance(results["matches"], dict)
         assert c.get(results["disparity"]["href"]).content[:2] in (b"II", b"MM")
+
+
+def test_matches_input_is_auto_by_default_or_a_fixed_n(server, pair):
+    left, right = pair
+    files = {"left": {"href": str(left)}, "right": {"href": str(right)}, "dense": False}
+    with server.client(KEYS[0]) as c:
+        desc = c.get("/processes/stereo-matching").json()["inputs"]["matches"]
+        assert desc["minOccurs"] == 0 and desc["schema"]["default"] == "auto"
+        assert {"enum": ["auto"], "type": "string"} in desc["schema"]["anyOf"]
+        counts = {}
+        for n in ("auto", {"value": 50}):
+            r = submit(c, {**files, "matches": n}, process="stereo-matching")
+            assert r.status_code == 201, r.text
+            status = wait_job(c, r.json()["jobID"], timeout=180)
+            assert status["status"] == "successful", status
+            doc = c.get(f"/jobs/{status['jobID']}/results").json()["matches"]
+            counts[str(n)] = doc["counts"]
+        auto = counts["auto"]
+        assert auto["sought"] == auto["unambiguous"] > 50
+        assert counts["{'value': 50}"]["sought"] == 50
+        for bad in (0, 100_001, "many", 2.5, True):
+            r = submit(c, {**files, "matches": bad}, process="stereo-matching")
+            assert r.status_code in (400, 422), (bad, r.text)
+            assert r.headers["content-type"].startswith("application/problem+json")

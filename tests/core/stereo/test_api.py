@@ -65,7 +65,9 @@ def test_document_has_the_matches_json_layout(plane):
     counts = doc["counts"]
     chain = ["initial", "semantic", "fundamental", "occlusion", "mahalanobis", "consensus", "certified"]
     assert [counts[k] for k in chain] == sorted((counts[k] for k in chain), reverse=True)
-    assert counts["initial"] == 300 and counts["certified"] == r.n_matches
+    # N = "auto": one sought per candidate that passed the uniqueness test (under the cap of 14 per px)
+    assert counts["sought"] == min(counts["unambiguous"], 14 * 160) and counts["initial"] <= counts["sought"]
+    assert counts["certified"] == r.n_matches
     assert doc["timings"]["total"] > 0
     assert {"features", "uniqueness", "matching", "subpixel", "filters"} <= set(doc["timings"])
 
@@ -97,8 +99,37 @@ def test_layered_scene_has_no_gross_error_and_a_good_dense_map(layered):
 def test_n_is_the_number_of_initial_matches_sought(tmp_path):
     left, right = shifted_pair(tmp_path, d=4.0, seed=3)
     r = run_stereo(left, right, params=StereoParams(n_matches=40, semantic=False), dense=False)
-    assert r.counts["initial"] == 40
+    assert r.counts["sought"] == r.counts["initial"] == 40
     assert r.n_matches <= 40
+    assert r.counts["unambiguous"] > 40       # auto would have sought more
+
+
+def _sought(left, right, **kw):
+    r = run_stereo(left, right, params=StereoParams(semantic=False, **kw), dense=False)
+    return r.counts["sought"], r
+
+
+def test_auto_n_follows_the_area_and_the_texture(tmp_path):
+    wide, flat = tmp_path / "wide", tmp_path / "flat"
+    wide.mkdir(), flat.mkdir()
+    small = _sought(*shifted_pair(tmp_path, d=4.0, shape=(96, 128), seed=5))
+    big = _sought(*shifted_pair(wide, d=4.0, shape=(96, 256), seed=5))
+    assert big[0] > 1.6 * small[0] and big[1].n_matches > 1.6 * small[1].n_matches
+    # the same area with its right half homogeneous (a flat grey wall): about half the candidates
+    base = texture((96, 256 + 32), 5)
+    base[:, 16 + 128:] = 128
+    left, right = base[:, 16:16 + 256], shift(base, 4.0)[:, 16:16 + 256]
+    half = _sought(write_png(flat / "l.png", left), write_png(flat / "r.png", right))
+    assert half[1].counts["candidates"] < 0.65 * big[1].counts["candidates"]
+    assert half[0] < 0.7 * big[0] and half[1].n_matches < 0.7 * big[1].n_matches
+    for n, r in (small, big, half):
+        assert n == r.counts["unambiguous"] and r.counts["initial"] <= n
+
+
+def test_auto_n_is_capped_per_pixel_of_the_longer_side(tmp_path):
+    left, right = shifted_pair(tmp_path, d=4.0, shape=(96, 128), seed=5)
+    n, r = _sought(left, right, auto_per_px=0.5)
+    assert n == 64 and r.counts["unambiguous"] > 64 and r.counts["initial"] == 64
 
 
 def test_a_given_fundamental_matrix_searches_along_its_lines(tmp_path):
@@ -144,8 +175,12 @@ def test_bad_inputs(tmp_path, plane):
         run_stereo(left, junk)
     with pytest.raises(RasterIOError):
         run_stereo(left, tmp_path / "missing.png")
-    with pytest.raises(InvalidParameterError, match="n_matches"):
-        StereoParams(n_matches=0)
+    for bad in (0, 100_001, True, "many", 12.0):
+        with pytest.raises(InvalidParameterError, match="n_matches"):
+            StereoParams(n_matches=bad)
+    assert StereoParams().n_matches == "auto" and StereoParams(n_matches=1).n_matches == 1
+    with pytest.raises(InvalidParameterError, match="auto_per_px"):
+        StereoParams(auto_per_px=0)
 
 
 def test_write_disparity_geotiff_and_png(tmp_path, layered):
