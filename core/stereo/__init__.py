@@ -4,7 +4,7 @@ The public API, as the CLI (``delineate stereo``) and the HTTP service use it:
 
 * :func:`run_stereo` — match a pair, returning a :class:`StereoResult`
   (``.document()`` is the ``matches.json`` layout);
-* :class:`StereoParams` — every option, with the paper's defaults;
+* :class:`StereoParams` — every option, with the paper's defaults where it gives them (N is "auto");
 * :func:`write_disparity`, :func:`write_stereo_overlay` — the disparity
   file and the picture;
 * :func:`self_consistency` — the self-consistency test over three or more views;

@@ -230,7 +230,7 @@ def run_stereo(left: str | os.PathLike[str], right: str | os.PathLike[str], *,
         an array. Without it the pair is taken as rectified (conjugates on
         the same row) and F is estimated from the matches.
     params : StereoParams, optional
-        Defaults from the paper.
+        Default ``StereoParams()``: the paper's values where it gives them, N = "auto".
     dense : bool
         Also build the disparity map (§4.8).
 
