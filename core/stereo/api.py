@@ -184,10 +184,10 @@ def _match(fl: FeatureImage, fr: FeatureImage, geom: Epipolar, p: StereoParams, 
     with clock.stage("uniqueness"):
         amb = ambiguity(fl, fr, xs, ys, geom, s1=p.s1, s2=p.s2, lam=p.subpixel_tolerance, border=p.border)
     counts["unambiguous"] = int(amb.unambiguous.sum())
-    n = auto_count(amb, fl.shape, per_px=p.auto_per_px) if p.n_matches == "auto" else p.n_matches
-    counts["sought"] = n
+    sought = auto_count(amb, fl.shape, per_px=p.auto_per_px) if p.n_matches == "auto" else p.n_matches
+    counts["sought"] = sought
     with clock.stage("matching"):
-        init = initial_matches(fl, fr, amb, n=n, s2=p.s2, step=p.candidate_step,
+        init = initial_matches(fl, fr, amb, n=sought, s2=p.s2, step=p.candidate_step,
                                min_separation=p.min_separation)
     counts["examined"] = init.examined
     for reason, n in init.rejected.items():

@@ -85,7 +85,9 @@ def auto_count(amb: Ambiguity, shape: tuple[int, int], *, per_px: float) -> int:
     The cap bounds the time: each match sought compares two descriptors
     with every matchable point of both images (§4.3 steps 5–10), while the
     band search compared each candidate with one band of epipolar lines as
-    long as the image's side; at the cap both cost about the same.
+    long as the image's side; at the cap the first costs a small multiple
+    of the second, so the time grows with the area times the side rather
+    than with the area squared.
 
     Parameters
     ----------

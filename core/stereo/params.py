@@ -26,8 +26,8 @@ class StereoParams:
         With ``n_matches="auto"``, N is at most this many per pixel of the
         longer side (an epipolar line's length). Each match sought costs a
         search of every matchable point of both images, the band search of
-        §4.2 one epipolar band per candidate; at this cap the first costs
-        about as much as the second, so the time grows with the area times
+        §4.2 one epipolar band per candidate; at this cap the first costs a
+        small multiple of the second, so the time grows with the area times
         the side, not with the area squared.
     s1 : int
         Half-width of the epipolar band: the band holds the ``2·s1 + 1``
