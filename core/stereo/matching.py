@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from delineate.core.stereo.features import FeatureImage, descriptor_at, query_weights
-from delineate.core.stereo.uniqueness import Ambiguity, weighted_sq_distances
+from delineate.core.stereo.uniqueness import BANDS, Ambiguity, grouped_squares, weighted_sq_distances
 
 __all__ = ["InitialMatches", "Targets", "auto_count", "initial_matches", "matchable_targets"]
 
@@ -45,8 +45,10 @@ class Targets:
     ----------
     xy : (n, 2) ndarray of int
         Positions ``(x, y)``.
-    desc_t, desc2_t : (63, n) ndarray of float32
-        Descriptors (transposed, contiguous) and their squares.
+    desc_t : (63, n) ndarray of float32
+        Descriptors (transposed, contiguous).
+    desc2_t : (9, n) ndarray of float32
+        Their squares summed over the 7 bands of each lattice sample.
     index : (H, W) ndarray of int
         Target index of each pixel, −1 where none.
     """
@@ -115,14 +117,14 @@ def matchable_targets(img: FeatureImage, step: int) -> Targets:
     desc_t = np.ascontiguousarray(descriptor_at(img, ys, xs).T)
     index = np.full(img.shape, -1, np.int64)
     index[ys, xs] = np.arange(len(ys))
-    return Targets(np.c_[xs, ys], desc_t, desc_t * desc_t, index)
+    return Targets(np.c_[xs, ys], desc_t, grouped_squares(desc_t, BANDS), index)
 
 
 def _nearest_outside(P: np.ndarray, Wq: np.ndarray, tg: Targets, centre: np.ndarray, s2: int) -> np.ndarray:
     """Per query, the distance to the closest target outside the s2-disc around `centre`."""
     if len(tg.xy) == 0:
         return np.full(len(P), np.inf, np.float32)
-    D = weighted_sq_distances(P, Wq, tg.desc_t, tg.desc2_t)
+    D = weighted_sq_distances(P, Wq, tg.desc_t, tg.desc2_t, group=BANDS)
     h, w = tg.index.shape
     disc = np.array([(a, b) for a in range(-s2, s2 + 1) for b in range(-s2, s2 + 1)
                      if a * a + b * b < s2 * s2])

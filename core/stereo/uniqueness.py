@@ -46,7 +46,10 @@ import numpy as np
 from delineate.core.stereo.features import FeatureImage, descriptor_at, descriptor_rows, query_weights
 from delineate.core.stereo.geometry import Epipolar
 
-__all__ = ["Ambiguity", "ambiguity", "weighted_sq_distances"]
+__all__ = ["BANDS", "Ambiguity", "ambiguity", "grouped_squares", "weighted_sq_distances"]
+
+#: Channels per lattice sample of a descriptor, over which the support weight is constant.
+BANDS = 7
 
 #: The 8-neighbourhood, as (dr, dx).
 _N8 = np.array([(dr, dx) for dr in (-1, 0, 1) for dx in (-1, 0, 1) if dr or dx])
@@ -95,8 +98,8 @@ class Ambiguity:
         return np.asarray(np.isfinite(self.score))
 
 
-def weighted_sq_distances(P: np.ndarray, Wq: np.ndarray, Tt: np.ndarray, T2t: np.ndarray | None = None
-                          ) -> np.ndarray:
+def weighted_sq_distances(P: np.ndarray, Wq: np.ndarray, Tt: np.ndarray, T2t: np.ndarray | None = None, *,
+                          group: int = 1) -> np.ndarray:
     """(k, n) squared distances Σ_c w_c (p_c − t_c)² of k weighted queries to n targets.
 
     Parameters
@@ -105,15 +108,28 @@ def weighted_sq_distances(P: np.ndarray, Wq: np.ndarray, Tt: np.ndarray, T2t: np
         Query descriptors and their weights.
     Tt : (C, n) ndarray
         Targets, transposed (C-contiguous: BLAS is several times faster so).
-    T2t : (C, n) ndarray, optional
-        ``Tt * Tt``, when the caller has it.
+    T2t : (C // group, n) ndarray, optional
+        ``Tt * Tt`` summed over each group of channels, when the caller has it
+        (:func:`grouped_squares`).
+    group : int
+        The weights are the same over each run of this many channels (the 7
+        bands of one lattice sample of a descriptor): the Σ w t² term then
+        takes C / group columns of the product instead of C.
     """
-    T2t = Tt * Tt if T2t is None else T2t
+    T2t = grouped_squares(Tt, group) if T2t is None else T2t
     wp = Wq * P
-    D = np.concatenate([Wq, -2.0 * wp], axis=1) @ np.concatenate([T2t, Tt], axis=0)
+    D = np.concatenate([Wq[:, ::group], -2.0 * wp], axis=1) @ np.concatenate([T2t, Tt], axis=0)
     D += (wp * P).sum(1)[:, None]
     np.maximum(D, 0.0, out=D)
     return np.asarray(D)
+
+
+def grouped_squares(Tt: np.ndarray, group: int) -> np.ndarray:
+    """(C // group, n) sums of ``Tt * Tt`` over each run of `group` channels of (C, n) `Tt`."""
+    sq = Tt * Tt
+    if group == 1:
+        return sq
+    return np.ascontiguousarray(sq.reshape(sq.shape[0] // group, group, -1).sum(axis=1))
 
 
 def _inside(shape: tuple[int, int], border: int) -> np.ndarray:
@@ -143,7 +159,7 @@ def _band_volume(query: FeatureImage, target: FeatureImage, xs: np.ndarray, ys: 
         Tt = np.ascontiguousarray(descriptor_rows(target, lo, hi).reshape(-1, P.shape[1]).T)
         D = np.full((k, nr, w), np.inf, np.float32)
         if hi > lo:
-            sub = np.sqrt(weighted_sq_distances(P, Wq, Tt).reshape(k, hi - lo, w))
+            sub = np.sqrt(weighted_sq_distances(P, Wq, Tt, group=BANDS).reshape(k, hi - lo, w))
             D[:, lo - rows:hi - rows] = np.where(inside[lo:hi][None], sub, np.inf)
         return D
     # Curved bands (a given F): compare with the union of the group's bands once, then pick each band.
@@ -156,7 +172,7 @@ def _band_volume(query: FeatureImage, target: FeatureImage, xs: np.ndarray, ys: 
     rows_c = np.clip(rows_u, 0, h - 1)
     ok_u &= inside[rows_c, cols_u]
     Tt = np.ascontiguousarray(descriptor_at(target, rows_c, cols_u).T)
-    Du = np.sqrt(weighted_sq_distances(P, Wq, Tt))
+    Du = np.sqrt(weighted_sq_distances(P, Wq, Tt, group=BANDS))
     Du[:, ~ok_u] = np.inf
     idx = start[None, None, :] + rows - top[None, None, :]
     return np.asarray(Du[np.arange(k)[:, None, None], idx], np.float32)
