@@ -5,7 +5,7 @@ import pytest
 
 from delineate.core.stereo.features import feature_image, wavelet_features
 from delineate.core.stereo.geometry import Epipolar
-from delineate.core.stereo.uniqueness import ambiguity
+from delineate.core.stereo.uniqueness import ambiguity, grouped_squares, weighted_sq_distances
 
 from .pairs import shift, texture
 
@@ -77,3 +77,18 @@ def test_inputs_not_modified(plane):
     run(left, right, [80], [48])
     np.testing.assert_array_equal(left, a)
     np.testing.assert_array_equal(right, b)
+
+
+def test_weighted_distances_with_weights_shared_by_each_samples_bands():
+    # Σ_c w_c (p_c − t_c)², the weight the same over the 7 bands of each of the 9 lattice samples
+    rng = np.random.default_rng(4)
+    P = rng.normal(size=(5, 63)).astype(np.float32)
+    T = rng.normal(size=(11, 63)).astype(np.float32)
+    Wq = np.repeat(rng.uniform(0.1, 2.0, size=(5, 9)), 7, axis=1).astype(np.float32)
+    direct = (Wq[:, None, :] * (P[:, None, :] - T[None, :, :]) ** 2).sum(-1)
+    Tt = np.ascontiguousarray(T.T)
+    np.testing.assert_allclose(weighted_sq_distances(P, Wq, Tt, group=7), direct, rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(weighted_sq_distances(P, Wq, Tt, grouped_squares(Tt, 7), group=7), direct,
+                               rtol=1e-4, atol=1e-4)
+    np.testing.assert_allclose(weighted_sq_distances(P, Wq, Tt), direct, rtol=1e-4, atol=1e-4)
+    assert grouped_squares(Tt, 7).shape == (9, 11)
