@@ -32,9 +32,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from delineate.core.stereo.features import FeatureImage, descriptor_at, query_weights
-from delineate.core.stereo.uniqueness import Ambiguity, weighted_sq_distances
+from delineate.core.stereo.uniqueness import BANDS, Ambiguity, grouped_squares, weighted_sq_distances
 
-__all__ = ["InitialMatches", "Targets", "initial_matches", "matchable_targets"]
+__all__ = ["InitialMatches", "Targets", "auto_count", "initial_matches", "matchable_targets"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,8 +45,10 @@ class Targets:
     ----------
     xy : (n, 2) ndarray of int
         Positions ``(x, y)``.
-    desc_t, desc2_t : (63, n) ndarray of float32
-        Descriptors (transposed, contiguous) and their squares.
+    desc_t : (63, n) ndarray of float32
+        Descriptors (transposed, contiguous).
+    desc2_t : (9, n) ndarray of float32
+        Their squares summed over the 7 bands of each lattice sample.
     index : (H, W) ndarray of int
         Target index of each pixel, −1 where none.
     """
@@ -76,6 +78,37 @@ class InitialMatches:
     rejected: dict[str, int]
 
 
+def auto_count(amb: Ambiguity, shape: tuple[int, int], *, per_px: float) -> int:
+    """N of ``n_matches="auto"``: one per unambiguous candidate, at most `per_px` per px of the longer side.
+
+    The candidates that passed the uniqueness test (§4.2 steps 8 and 10)
+    measure the pair itself: their number grows with the image's area and
+    its texture, and falls where the texture is homogeneous or repetitive.
+    The cap bounds the time: each match sought compares two descriptors
+    with every matchable point of both images (§4.3 steps 5–10), while the
+    band search compared each candidate with one band of epipolar lines as
+    long as the image's side; at the cap the first costs a small multiple
+    of the second, so the time grows with the area times the side rather
+    than with the area squared.
+
+    Parameters
+    ----------
+    amb : Ambiguity
+        The uniqueness evaluation of the candidates.
+    shape : (int, int)
+        ``(H, W)`` of the images.
+    per_px : float
+        Largest N per pixel of ``max(H, W)``.
+
+    Returns
+    -------
+    int
+        At least 1.
+    """
+    cap = int(per_px * max(shape))
+    return max(1, min(int(amb.unambiguous.sum()), cap))
+
+
 def matchable_targets(img: FeatureImage, step: int) -> Targets:
     """The matchable points of an image on the lattice of `step` pixels."""
     lattice = np.zeros(img.shape, bool)
@@ -84,14 +117,14 @@ def matchable_targets(img: FeatureImage, step: int) -> Targets:
     desc_t = np.ascontiguousarray(descriptor_at(img, ys, xs).T)
     index = np.full(img.shape, -1, np.int64)
     index[ys, xs] = np.arange(len(ys))
-    return Targets(np.c_[xs, ys], desc_t, desc_t * desc_t, index)
+    return Targets(np.c_[xs, ys], desc_t, grouped_squares(desc_t, BANDS), index)
 
 
 def _nearest_outside(P: np.ndarray, Wq: np.ndarray, tg: Targets, centre: np.ndarray, s2: int) -> np.ndarray:
     """Per query, the distance to the closest target outside the s2-disc around `centre`."""
     if len(tg.xy) == 0:
         return np.full(len(P), np.inf, np.float32)
-    D = weighted_sq_distances(P, Wq, tg.desc_t, tg.desc2_t)
+    D = weighted_sq_distances(P, Wq, tg.desc_t, tg.desc2_t, group=BANDS)
     h, w = tg.index.shape
     disc = np.array([(a, b) for a in range(-s2, s2 + 1) for b in range(-s2, s2 + 1)
                      if a * a + b * b < s2 * s2])
