@@ -621,7 +621,7 @@ class TraceRoad(DelineateAlgorithm):
 class StereoMatches(DelineateAlgorithm):
     """Two rasters in; the certified matches as points at their left position."""
 
-    LEFT, RIGHT, OUTPUT = "LEFT", "RIGHT", "OUTPUT"
+    LEFT, RIGHT, MATCHES, OUTPUT = "LEFT", "RIGHT", "MATCHES", "OUTPUT"
     _name, _title = "stereomatches", "Stereo matches"
     _help = (
         "<p>Certified stereo correspondences between two images. Each match is a point at its left "
@@ -632,6 +632,16 @@ class StereoMatches(DelineateAlgorithm):
     def initAlgorithm(self, config: Any = None) -> None:
         self.addParameter(QgsProcessingParameterRasterLayer(self.LEFT, tr("Left image")))
         self.addParameter(QgsProcessingParameterRasterLayer(self.RIGHT, tr("Right image")))
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.MATCHES,
+                tr("Matches sought (empty: as many as the pair's size and texture allow)"),
+                QgsProcessingParameterNumber.Integer,
+                optional=True,
+                minValue=1,
+                maxValue=100000,
+            )
+        )
         self.add_server_parameters()
         self.addParameter(
             QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Matches"), QgsProcessing.TypeVectorPoint)
@@ -646,8 +656,15 @@ class StereoMatches(DelineateAlgorithm):
             "left": self.raster_file(parameters, self.LEFT, context),
             "right": self.raster_file(parameters, self.RIGHT, context),
         }
+        inputs: dict[str, Any] = {"dense": False}
+        if parameters.get(self.MATCHES) not in (None, ""):  # empty: the server's own default (auto)
+            if "matches" not in backend.describe("stereo-matching").get("inputs", {}):
+                raise DelineateError(
+                    f"the stereo matching of {backend.where()} has no matches input: leave it empty"
+                )
+            inputs["matches"] = self.parameterAsInt(parameters, self.MATCHES, context)
         got = backend.run(
-            "stereo-matching", {"dense": False}, {k: v for k, v in files.items() if v}, ("matches",), feedback
+            "stereo-matching", inputs, {k: v for k, v in files.items() if v}, ("matches",), feedback
         )
         matches = _geojson(got.get("matches", b"{}"), "matches").get("matches") or []
         extent = left_layer.extent()

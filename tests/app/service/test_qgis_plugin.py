@@ -573,3 +573,16 @@ def test_an_esri_token_configuration_holds_the_key_too(qgis, server, scene, tmp_
     assert jobs and jobs[0]["status"] == "successful"
     stored = server.store().get(jobs[0]["jobID"])
     assert stored is not None and stored.owner == key_owner(KEYS[1])
+
+
+def test_stereo_matches_sends_a_chosen_count(qgis, server, scene, right_image, tmp_path):
+    run = qgis.run("delineate:stereomatches", LEFT=scene / "image.tif", RIGHT=right_image, MATCHES=40,
+                   SERVER=server.base, AUTHCFG=qgis.good, OUTPUT=tmp_path / "matches.gpkg")
+    results_of(run)
+    job = latest_job(server, "stereo-matching")
+    stored = server.store().get(job["jobID"])
+    assert stored is not None and stored.inputs["matches"] == 40
+    served_doc = served(server, job["jobID"], "matches")
+    assert served_doc["counts"]["sought"] == 40
+    rows = read_layer(tmp_path / "matches.gpkg")[2]
+    assert len(rows) == len(served_doc["matches"]) > 0
