@@ -1,8 +1,8 @@
 """The Processing algorithms: Extract roads, Evaluate roads, Trace road, Stereo matches.
 
 Each runs on a Delineate server (``SERVER``, its API key from a QGIS authentication
-configuration, ``AUTHCFG``) or, with no server given, locally when the ``delineate``
-package is importable in QGIS's Python. Output layers are made only after the
+configuration, ``AUTHCFG``) or, with no server given, on this machine in a Python that has
+the ``delineate`` package (:mod:`.local`). Output layers are made only after the
 whole result has arrived, so a failure leaves no partial layer behind; every
 failure is one line (a :class:`QgsProcessingException`), never a traceback.
 """
@@ -93,7 +93,7 @@ class Backend:
         self.client = client
 
     def where(self) -> str:
-        return self.client.base if self.client is not None else "this QGIS (the delineate package)"
+        return self.client.base if self.client is not None else f"this machine ({local.python()})"
 
     def describe(self, process: str) -> dict[str, Any]:
         return self.client.describe(process) if self.client is not None else local.describe(process)
@@ -135,6 +135,7 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
 
     SERVER = "SERVER"
     AUTHCFG = "AUTHCFG"
+    REPORT = "REPORT"
     _name = ""
     _title = ""
     _help = ""
@@ -151,8 +152,9 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
     def shortHelpString(self) -> str:
         return tr(self._help) + tr(
             "<p>Runs on the Delineate server given (its API key from the authentication configuration: the "
-            "key as the password of a Basic configuration); with no server, here, when the delineate package "
-            "is importable in QGIS's Python. Files the server cannot read are uploaded.</p>"
+            "key as the password of a Basic configuration); with no server, on this machine, in the Python "
+            "of the delineate/python setting (or DELINEATE_PYTHON) that has the delineate package. Files the "
+            "server cannot read are uploaded.</p>"
         )
 
     def add_server_parameters(self) -> None:
@@ -171,13 +173,22 @@ class DelineateAlgorithm(QgsProcessingAlgorithm):
             )
         )
 
+    def add_report_parameter(self) -> None:
+        """The optional JSON report file (``REPORT``)."""
+        self.addParameter(
+            QgsProcessingParameterFileDestination(
+                self.REPORT, tr("Report (JSON)"), fileFilter="JSON (*.json)", optional=True,
+                createByDefault=False,
+            )
+        )
+
     def backend(self, parameters: dict[str, Any], context: QgsProcessingContext) -> Backend:
         server = (self.parameterAsString(parameters, self.SERVER, context) or "").strip()
         if not server:
             if not local.available():
                 raise DelineateError(
-                    "no Delineate server URL given, and the delineate package is not importable in "
-                    "QGIS's Python"
+                    f"no Delineate server URL given, and {local.python()} cannot import delineate "
+                    "(set DELINEATE_PYTHON or the delineate/python setting to a Python that has it)"
                 )
             return Backend(None)
         key = api_key_from_authcfg(self.parameterAsString(parameters, self.AUTHCFG, context) or "")
@@ -295,7 +306,7 @@ class ExtractRoads(DelineateAlgorithm):
 
     INPUT, DEM, DSM = "INPUT", "DEM", "DSM"
     RESOLUTION, OPERATING_POINT, DETECTOR = "RESOLUTION", "OPERATING_POINT", "DETECTOR"
-    EDGES, VERTICES, REPORT = "EDGES", "VERTICES", "REPORT"
+    EDGES, VERTICES = "EDGES", "VERTICES"
     _name, _title = "extractroads", "Extract roads"
     _help = (
         "<p>The road network of an orthophoto as a topological graph: edges (lines with every attribute of "
@@ -345,15 +356,7 @@ class ExtractRoads(DelineateAlgorithm):
                 self.VERTICES, tr("Road vertices"), QgsProcessing.TypeVectorPoint
             )
         )
-        self.addParameter(
-            QgsProcessingParameterFileDestination(
-                self.REPORT,
-                tr("Report (JSON)"),
-                fileFilter="JSON (*.json)",
-                optional=True,
-                createByDefault=False,
-            )
-        )
+        self.add_report_parameter()
         self.addOutput(QgsProcessingOutputNumber("EDGE_COUNT", tr("Edges")))
         self.addOutput(QgsProcessingOutputNumber("VERTEX_COUNT", tr("Vertices")))
 
@@ -444,7 +447,7 @@ class EvaluateRoads(DelineateAlgorithm):
     """Derived and reference road lines in; the report's figures and the TP/FP/FN pieces out."""
 
     DERIVED, REFERENCE, DONT_EVALUATE = "DERIVED", "REFERENCE", "DONT_EVALUATE"
-    TOLERANCE, APLS_SNAP, PIECES, REPORT = "TOLERANCE", "APLS_SNAP", "PIECES", "REPORT"
+    TOLERANCE, APLS_SNAP, PIECES = "TOLERANCE", "APLS_SNAP", "PIECES"
     FIGURES: ClassVar[dict[str, tuple[str, tuple[str, ...]]]] = {
         "COMPLETENESS": ("Completeness", ("completeness",)),
         "CORRECTNESS": ("Correctness", ("correctness",)),
@@ -499,15 +502,7 @@ class EvaluateRoads(DelineateAlgorithm):
                 self.PIECES, tr("TP/FP/FN pieces"), QgsProcessing.TypeVectorLine
             )
         )
-        self.addParameter(
-            QgsProcessingParameterFileDestination(
-                self.REPORT,
-                tr("Report (JSON)"),
-                fileFilter="JSON (*.json)",
-                optional=True,
-                createByDefault=False,
-            )
-        )
+        self.add_report_parameter()
         for key, (title, _) in self.FIGURES.items():
             self.addOutput(QgsProcessingOutputNumber(key, tr(title)))
 
@@ -626,7 +621,7 @@ class TraceRoad(DelineateAlgorithm):
 class StereoMatches(DelineateAlgorithm):
     """Two rasters in; the certified matches as points at their left position."""
 
-    LEFT, RIGHT, OUTPUT = "LEFT", "RIGHT", "OUTPUT"
+    LEFT, RIGHT, MATCHES, OUTPUT = "LEFT", "RIGHT", "MATCHES", "OUTPUT"
     _name, _title = "stereomatches", "Stereo matches"
     _help = (
         "<p>Certified stereo correspondences between two images. Each match is a point at its left "
@@ -637,6 +632,16 @@ class StereoMatches(DelineateAlgorithm):
     def initAlgorithm(self, config: Any = None) -> None:
         self.addParameter(QgsProcessingParameterRasterLayer(self.LEFT, tr("Left image")))
         self.addParameter(QgsProcessingParameterRasterLayer(self.RIGHT, tr("Right image")))
+        self.addParameter(
+            QgsProcessingParameterNumber(
+                self.MATCHES,
+                tr("Matches sought (empty: as many as the pair's size and texture allow)"),
+                QgsProcessingParameterNumber.Integer,
+                optional=True,
+                minValue=1,
+                maxValue=100000,
+            )
+        )
         self.add_server_parameters()
         self.addParameter(
             QgsProcessingParameterFeatureSink(self.OUTPUT, tr("Matches"), QgsProcessing.TypeVectorPoint)
@@ -651,8 +656,15 @@ class StereoMatches(DelineateAlgorithm):
             "left": self.raster_file(parameters, self.LEFT, context),
             "right": self.raster_file(parameters, self.RIGHT, context),
         }
+        inputs: dict[str, Any] = {"dense": False}
+        if parameters.get(self.MATCHES) not in (None, ""):  # empty: the server's own default (auto)
+            if "matches" not in backend.describe("stereo-matching").get("inputs", {}):
+                raise DelineateError(
+                    f"the stereo matching of {backend.where()} has no matches input: leave it empty"
+                )
+            inputs["matches"] = self.parameterAsInt(parameters, self.MATCHES, context)
         got = backend.run(
-            "stereo-matching", {"dense": False}, {k: v for k, v in files.items() if v}, ("matches",), feedback
+            "stereo-matching", inputs, {k: v for k, v in files.items() if v}, ("matches",), feedback
         )
         matches = _geojson(got.get("matches", b"{}"), "matches").get("matches") or []
         extent = left_layer.extent()
