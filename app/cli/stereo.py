@@ -144,7 +144,7 @@ def match(left: str, right: str, output: str, fundamental: str | None, disparity
     method: Literal["lmeds", "ransac"] = "ransac" if fundamental_method == "ransac" else "lmeds"
     params = StereoParams(n_matches=n_matches, semantic=not no_semantic, overlay_model=overlay_model,
                           fundamental_method=method)
-    bars = StageProgress(quiet)  # off a terminal: a line per stage, and one every 30 s within
+    bars = StageProgress(quiet)  # off a terminal: a line as each stage is done, one every 30 s within
     try:
         bars(Stage.MATCHING, 0, 1)
         result = run_stereo(left, right, fundamental=fundamental, params=params, dense=not no_dense)
