@@ -4782,6 +4782,18 @@ components:
           title: Dense
           description: Also compute the dense disparity.
           default: true
+        matches:
+          anyOf:
+          - type: string
+            enum:
+            - auto
+          - type: integer
+            maximum: 100000.0
+            minimum: 1.0
+          title: Matches
+          description: 'N, the initial matches sought in order of increasing ambiguity; auto: one per
+            candidate that passes the uniqueness test, so N follows the pair''s area and texture.'
+          default: auto
       additionalProperties: false
       type: object
       required:

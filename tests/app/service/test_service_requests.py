@@ -122,14 +122,18 @@ def test_a_resolution_too_fine_for_the_raster_is_refused_at_submission(server, c
     # jobs of earlier tests still running would write their files meanwhile
     assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
                       timeout=300)
-    before_jobs, before_files = server.store().list_jobs(limit=1)[1], files_under(server.data_dir)
+    jobs, before_jobs = server.store().list_jobs(limit=1000)
+    before_ids, before_files = {job.id for job in jobs}, files_under(server.data_dir)
     with server.client(ALPHA) as c:
         for extra in ({"resolution": 8}, {"resolution": 8, "second_resolution": 4}):
             r = submit(c, {"image": {"href": str(coarse)}, **extra})
             detail = is_problem(r, 422)["detail"]
             assert "300 m" in detail and "resolution" in detail
     assert server.store().list_jobs(limit=1)[1] == before_jobs
-    assert files_under(server.data_dir) == before_files
+    # no upload, no job folder: new files only of jobs made before (a dismissed job's worker may
+    # still be writing)
+    new = files_under(server.data_dir) - before_files
+    assert all(f.startswith("jobs/") and f.split("/")[1] in before_ids for f in new), new
 
 
 @pytest.fixture(scope="module")
