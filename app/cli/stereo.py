@@ -66,13 +66,13 @@ class _StereoGroup(click.Group):
 
 @click.group(cls=_StereoGroup, short_help="Certified stereo matches and dense disparity of an image pair.")
 def stereo() -> None:
-    r"""Stereo matching after Wang & Fischler (SRI report §6, Appendix 3).
+    """Stereo matching after Wang & Fischler (SRI report §6, Appendix 3).
 
     \b
     delineate stereo LEFT RIGHT -o matches.json [options]   (= stereo match ...)
     delineate stereo train-overlay IMAGES... --labels LABELS... -o model.yml
     delineate stereo consistency IMG1 IMG2 IMG3 [...]
-    """
+    """  # noqa: D301 (click keeps a paragraph after a line of \b, the backspace character, unwrapped)
 
 
 def _unique_outputs(paths: list[str], inputs: list[str], overwrite: bool) -> None:

@@ -216,3 +216,11 @@ def test_the_installed_command_end_to_end(tmp_path, pair):
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
     assert "Traceback" not in bad.stderr and not (tmp_path / "b.json").exists()
+
+
+def test_the_groups_help_lists_its_commands_one_a_line():
+    result = CliRunner().invoke(cli, ["stereo", "--help"])
+    assert result.exit_code == 0
+    assert "\\b" not in result.output
+    lines = [line.strip() for line in result.output.splitlines()]
+    assert "delineate stereo consistency IMG1 IMG2 IMG3 [...]" in lines
