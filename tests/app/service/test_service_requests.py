@@ -118,22 +118,34 @@ def test_an_idempotency_key_of_a_dismissed_job_makes_a_new_job(server, small):
         c.delete(f"/jobs/{fresh.json()['jobID']}")
 
 
+class NothingMade:
+    """Checks that what runs inside makes no job and no file: no upload, no job folder; new files
+    only of jobs made before (a dismissed job's worker may still be writing its outputs)."""
+
+    def __init__(self, server) -> None:
+        self.server = server
+
+    def __enter__(self) -> None:
+        # jobs of earlier tests still running would write their files meanwhile
+        assert eventually(lambda: self.server.store().list_jobs(status=("accepted", "running"),
+                                                                limit=1)[1] == 0, timeout=300)
+        jobs, self.count = self.server.store().list_jobs(limit=1000)
+        self.ids, self.files = {job.id for job in jobs}, files_under(self.server.data_dir)
+
+    def __exit__(self, *exc) -> None:
+        if exc[0] is not None:
+            return
+        assert self.server.store().list_jobs(limit=1)[1] == self.count
+        new = files_under(self.server.data_dir) - self.files
+        assert all(f.startswith("jobs/") and f.split("/")[1] in self.ids for f in new), new
+
+
 def test_a_resolution_too_fine_for_the_raster_is_refused_at_submission(server, coarse):
-    # jobs of earlier tests still running would write their files meanwhile
-    assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
-                      timeout=300)
-    jobs, before_jobs = server.store().list_jobs(limit=1000)
-    before_ids, before_files = {job.id for job in jobs}, files_under(server.data_dir)
-    with server.client(ALPHA) as c:
+    with NothingMade(server), server.client(ALPHA) as c:
         for extra in ({"resolution": 8}, {"resolution": 8, "second_resolution": 4}):
             r = submit(c, {"image": {"href": str(coarse)}, **extra})
             detail = is_problem(r, 422)["detail"]
             assert "300 m" in detail and "resolution" in detail
-    assert server.store().list_jobs(limit=1)[1] == before_jobs
-    # no upload, no job folder: new files only of jobs made before (a dismissed job's worker may
-    # still be writing)
-    new = files_under(server.data_dir) - before_files
-    assert all(f.startswith("jobs/") and f.split("/")[1] in before_ids for f in new), new
 
 
 @pytest.fixture(scope="module")
@@ -150,11 +162,7 @@ def thin(data_root) -> dict[str, Path]:
 
 
 def test_an_image_too_small_for_line_detection_is_refused_at_submission(server, thin):
-    assert eventually(lambda: server.store().list_jobs(status=("accepted", "running"), limit=1)[1] == 0,
-                      timeout=300)
-    jobs, before_jobs = server.store().list_jobs(limit=1000)
-    before_ids, before_files = {job.id for job in jobs}, files_under(server.data_dir)
-    with server.client(ALPHA) as c:
+    with NothingMade(server), server.client(ALPHA) as c:
         for name, what in (("1x5000", "too thin"), ("5000x1", "too thin"), ("1x1", "too small")):
             for extra, need in (({}, "at least 16 m (16 px of this image)"),  # auto: learned at 1 m
                                 ({"detector": "classic"}, "at least 76 m (76 px of this image)")):
@@ -162,10 +170,6 @@ def test_an_image_too_small_for_line_detection_is_refused_at_submission(server, 
                 detail = is_problem(r, 422)["detail"]
                 assert what in detail and need in detail and "nodata" not in detail, detail
                 assert f"thin_{name}.tif" in detail
-    assert server.store().list_jobs(limit=1)[1] == before_jobs
-    # no upload, no job folder: new files only of jobs made before (whose products may still come)
-    new = files_under(server.data_dir) - before_files
-    assert all(f.startswith("jobs/") and f.split("/")[1] in before_ids for f in new), new
 
 
 def test_errors_name_files_as_the_client_did(server, data_root, coarse):
