@@ -3,12 +3,21 @@
 A writer either leaves the complete file at its final path or nothing at all:
 data goes to a hidden temporary file beside the target, which is renamed over
 the target only once it is complete (``os.replace`` is atomic on POSIX).
+
+A process killed outright (SIGKILL, a job runner's timeout) cannot remove
+its temporary files. Their names therefore carry the writer's host and
+process id, and the next writer of the same file (or of the same kind of
+temporary folder) on the same host removes those whose process is gone.
+Two hosts of the same name writing to one shared folder from different
+process-id spaces are not told apart.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shutil
+import socket
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
@@ -17,7 +26,67 @@ from typing import Any
 from delineate.core.errors import OutputExistsError, OutputNotWritableError
 
 __all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "atomic_write_text",
-           "check_folder", "check_output"]
+           "check_folder", "check_output", "owned_temp_dir", "part_file"]
+
+
+def _owner() -> str:
+    """The writer's part of a temporary file's name: ``HOST-PID`` of this process."""
+    return f"{socket.gethostname()}-{os.getpid()}"
+
+
+def _gone(pid: int) -> bool:
+    """Whether no process `pid` runs on this host (one of another user still counts as running)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:
+        return False
+    return False
+
+
+def _remove_orphans(folder: Path, prefix: str, *, suffix: str = "") -> None:
+    """Remove the entries ``PREFIX + HOST-PID.* + SUFFIX`` of `folder` whose process on this host is gone."""
+    mine = f"{prefix}{socket.gethostname()}-"
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return
+    for entry in entries:
+        if not (entry.name.startswith(mine) and entry.name.endswith(suffix)):
+            continue
+        pid = entry.name[len(mine):].split(".", 1)[0]
+        if not pid.isdigit() or int(pid) == os.getpid() or not _gone(int(pid)):
+            continue
+        try:
+            if entry.is_dir(follow_symlinks=False):
+                shutil.rmtree(entry.path, ignore_errors=True)
+            else:
+                os.unlink(entry.path)
+        except OSError:
+            pass  # another writer removed it first, or it is not ours to remove
+
+
+def part_file(out: Path) -> Path:
+    """A new empty hidden temporary file beside `out`: ``.NAME.HOST-PID.RANDOM.part``.
+
+    The temporary files of `out` left by writers of this host that were
+    killed are removed first.
+    """
+    _remove_orphans(out.parent, f".{out.name}.", suffix=".part")
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.{_owner()}.", suffix=".part", dir=out.parent)
+    os.close(fd)
+    return Path(tmp)
+
+
+def owned_temp_dir(prefix: str) -> tempfile.TemporaryDirectory[str]:
+    """A temporary folder ``PREFIX + HOST-PID.RANDOM`` in the system's temporary folder, removed on exit.
+
+    Folders of the same prefix left by processes of this host that were
+    killed are removed first.
+    """
+    _remove_orphans(Path(tempfile.gettempdir()), prefix)
+    return tempfile.TemporaryDirectory(prefix=f"{prefix}{_owner()}.")
 
 
 def check_output(path: str | os.PathLike[str], *, overwrite: bool, probe: bool = True) -> Path:
@@ -104,9 +173,9 @@ def atomic_write_chunks(path: str | os.PathLike[str], chunks: Iterable[bytes], *
     """
     out = check_output(path, overwrite=overwrite, probe=False)  # writing is the test
     out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent)
+    tmp = part_file(out)
     try:
-        with os.fdopen(fd, "wb") as fh:
+        with open(tmp, "wb") as fh:
             for chunk in chunks:
                 fh.write(chunk)
             fh.flush()

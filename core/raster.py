@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager, suppress
@@ -56,6 +55,7 @@ from delineate.core.errors import (
     RasterIOError,
     ResourceLimitError,
 )
+from delineate.core.fileio import part_file
 
 __all__ = [
     "Grid",
@@ -809,10 +809,7 @@ class RasterWriter:
 
     def __enter__(self) -> RasterWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{self.path.name}.", suffix=".part",
-                                        dir=self.path.parent)
-        os.close(fd)
-        self._tmp = Path(tmp_name)
+        self._tmp = part_file(self.path)
         profile: dict[str, Any] = {
             "driver": "GTiff", "width": self.grid.width, "height": self.grid.height,
             "count": self.count, "dtype": self.dtype.name, "BIGTIFF": "IF_SAFER",

@@ -23,7 +23,6 @@ The whole job with 3-D refinement, evaluation and files is
 from __future__ import annotations
 
 import math
-import tempfile
 import time
 import tomllib
 from collections.abc import Callable
@@ -40,6 +39,7 @@ from shapely import LineString
 
 from delineate.core import __version__
 from delineate.core.errors import InvalidInputError, InvalidParameterError
+from delineate.core.fileio import owned_temp_dir
 from delineate.core.graph import RoadGraph
 from delineate.core.params import with_overrides
 from delineate.core.raster import ground_resolution, inspect_raster
@@ -468,7 +468,7 @@ def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_c
     from delineate.core.roads.detector import load_model, write_road_probability
 
     model = load_model(None if detector == "learned" else detector)
-    folder = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="delineate-prob-")))
+    folder = Path(stack.enter_context(owned_temp_dir("delineate-prob-")))
     out = folder / "probability.tif"
     write_road_probability(image, out, model=model, dtype="uint8", assume_crs=assume_crs, workers=workers,
                            executor=executor, progress=progress)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from delineate.core.errors import OutputExistsError, OutputNotWritableError
@@ -80,3 +82,74 @@ def test_a_write_killed_midway_leaves_nothing_under_the_final_name(tmp_path):
     left = list(tmp_path.iterdir())
     assert not out.exists()
     assert len(left) == 1 and left[0].name.startswith(".roads.geojson.") and left[0].name.endswith(".part")
+    assert str(proc.pid) in left[0].name
+
+    # the next write of that file, on this host, removes what the killed writer left
+    atomic_write_text(out, "done", overwrite=True)
+    assert [p.name for p in tmp_path.iterdir()] == ["roads.geojson"]
+    assert out.read_text() == "done"
+
+
+def _sleeper():
+    import subprocess
+    import sys
+
+    return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+
+
+def test_only_the_temporary_files_of_gone_writers_of_this_host_are_removed(tmp_path):
+    import socket
+
+    host = socket.gethostname()
+    live, dead = _sleeper(), _sleeper()
+    dead.kill()
+    dead.wait()
+    try:
+        names = {
+            "gone": f".roads.geojson.{host}-{dead.pid}.abc.part",
+            "running": f".roads.geojson.{host}-{live.pid}.abc.part",
+            "other host": f".roads.geojson.{host}x-{dead.pid}.abc.part",
+            "other file": f".roads.gpkg.{host}-{dead.pid}.abc.part",
+            "not a part": f".roads.geojson.{host}-{dead.pid}.abc.txt",
+            "old style": ".roads.geojson.abc123.part",
+        }
+        for name in names.values():
+            (tmp_path / name).write_text("x")
+        atomic_write_text(tmp_path / "roads.geojson", "y")
+        left = {p.name for p in tmp_path.iterdir()}
+        assert left == {"roads.geojson", *names.values()} - {names["gone"]}
+    finally:
+        live.kill()
+        live.wait()
+
+
+def test_a_temporary_folder_of_a_killed_process_is_removed_by_the_next_one(tmp_path, monkeypatch):
+    import signal
+    import subprocess
+    import sys
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    code = ("import sys, time, tempfile\n"
+            "tempfile.tempdir = sys.argv[1]\n"
+            "from delineate.core.fileio import owned_temp_dir\n"
+            "with owned_temp_dir('delineate-prob-') as d:\n"
+            "    open(d + '/probability.tif', 'w').write('x')\n"
+            "    print(d, flush=True)\n"
+            "    time.sleep(60)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    killed = Path(proc.stdout.readline().strip())
+    assert killed.parent == tmp_path and (killed / "probability.tif").exists()
+
+    from delineate.core.fileio import owned_temp_dir
+
+    with owned_temp_dir("delineate-prob-") as mine:
+        assert killed.exists()  # its process still runs
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+    proc.stdout.close()
+    assert killed.exists()  # nothing could remove it
+    with owned_temp_dir("delineate-prob-") as mine:
+        assert not killed.exists()
+        assert Path(mine).is_dir()
+    assert list(tmp_path.iterdir()) == []

@@ -23,7 +23,7 @@ import numpy as np
 from rasterio.windows import Window
 
 from delineate.core.errors import InvalidParameterError
-from delineate.core.fileio import check_output
+from delineate.core.fileio import check_output, owned_temp_dir
 from delineate.core.raster import Grid, Raster, RasterWriter, read_raster
 from delineate.core.roads.detector.brightness import Brightness
 from delineate.core.roads.detector.model import ModelInfo, RoadModel, default_model_path, load_model
@@ -186,7 +186,7 @@ def road_probability(
                  assume_crs=assume_crs, workers=workers, executor=executor, threads=threads)
     run: dict[str, Any] = {"workers": workers, "executor": executor, "progress": progress}
     if grid is not None and grid != plan.grid:
-        with tempfile.TemporaryDirectory(prefix="delineate-prob-") as folder, \
+        with owned_temp_dir("delineate-prob-") as folder, \
                 _on_working_grid(plan, folder, **run) as tmp:
             r = read_raster(tmp, grid=grid)
         return Raster(data=np.nan_to_num(r.data, nan=0.0), grid=grid, valid=r.valid, colorinterp=("gray",),
