@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from delineate.core.errors import OutputExistsError, OutputNotWritableError
+from delineate.core.parallel import owner_alive
 
 __all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "atomic_write_text",
            "check_folder", "check_output", "owned_temp_dir", "part_file"]
@@ -32,17 +33,6 @@ __all__ = ["atomic_write_bytes", "atomic_write_chunks", "atomic_write_json", "at
 def _owner() -> str:
     """The writer's part of a temporary file's name: ``HOST-PID`` of this process."""
     return f"{socket.gethostname()}-{os.getpid()}"
-
-
-def _gone(pid: int) -> bool:
-    """Whether no process `pid` runs on this host (one of another user still counts as running)."""
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:
-        return False
-    return False
 
 
 def _remove_orphans(folder: Path, prefix: str, *, suffix: str = "") -> None:
@@ -56,7 +46,7 @@ def _remove_orphans(folder: Path, prefix: str, *, suffix: str = "") -> None:
         if not (entry.name.startswith(mine) and entry.name.endswith(suffix)):
             continue
         pid = entry.name[len(mine):].split(".", 1)[0]
-        if not pid.isdigit() or int(pid) == os.getpid() or not _gone(int(pid)):
+        if not pid.isdigit() or int(pid) == os.getpid() or owner_alive(int(pid)):
             continue
         try:
             if entry.is_dir(follow_symlinks=False):
