@@ -105,9 +105,9 @@ def test_the_cli_with_dem_and_dsm(tmp_path):
     widths = [5.0, 6.7, 7.3, 9.0, 11.0]
     scene = draw(tmp_path, widths, res=1.0, size_m=360, look=look, curve_m=6.0, seed=2, trees=2)
     out = tmp_path / "roads.geojson"
-    r = subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", str(scene.image), "--dem",
-                        str(scene.dem), "--dsm", str(scene.dsm), "-o", str(out)], capture_output=True,
-                       text=True, timeout=300)
+    r = subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", str(scene.image), "--detector",
+                        "classic", "--dem", str(scene.dem), "--dsm", str(scene.dsm), "-o", str(out)],
+                       capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     summary = json.loads(r.stderr.strip().splitlines()[-1])
     assert summary["hra"]["counts"]["edges"] >= 3
