@@ -141,9 +141,9 @@ def foreign_cli(tmp: Path) -> dict:
                      trees=3)
         out = tmp / f"cli{i}" / "roads.geojson"
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", str(scene.image), "--dem",
-                        str(scene.dem), "--dsm", str(scene.dsm), "-o", str(out), "-q"], check=True,
-                       cwd=tmp)  # the package on the path, not the working directory's
+        subprocess.run([sys.executable, "-m", "delineate.app.cli", "roads", str(scene.image), "--detector",
+                        "classic", "--dem", str(scene.dem), "--dsm", str(scene.dsm), "-o", str(out), "-q"],
+                       check=True, cwd=tmp)  # the package on the path, not the working directory's
         seconds = time.perf_counter() - t0
         m, t = width_pairs(RoadGraph.read_geojson(out), scene)
         rows.append({"scene": name, "widths_m": CLI_WIDTHS, **_rounded(scores(m, t)),
