@@ -89,20 +89,22 @@ def evaluate(derived: str, reference: str, tolerance_m: float, dont_evaluate: st
         from delineate.core.evaluation.overlay import image_grid
         image_grid(image)  # fail on a bad image before the evaluation runs
     progress = StageProgress(quiet)
-    progress(Stage.EVALUATION, 0, 1)
-    report = evaluate_files(derived, reference, tolerance_m=tolerance_m,
-                            dont_evaluate=dont_evaluate, apls_snap_m=apls_snap_m)
-    progress(Stage.EVALUATION, 1, 1)
-    # everything is computed before anything is written: an error leaves no output behind
-    piece_set = report.match.pieces() if (pieces or overlay) and report.match is not None else None
-    png = None
-    if overlay is not None and piece_set is not None:
-        from delineate.core.evaluation.overlay import overlay_png, render_overlay
-        progress("overlay picture", 0, 1)
-        png = overlay_png(render_overlay(piece_set, crs=report.inputs.metric_crs, report=report,
-                                         image=image))
-        progress("overlay picture", 1, 1)
-    progress.close()
+    try:  # the progress lines stop with the work, also when it fails
+        progress(Stage.EVALUATION, 0, 1)
+        report = evaluate_files(derived, reference, tolerance_m=tolerance_m,
+                                dont_evaluate=dont_evaluate, apls_snap_m=apls_snap_m)
+        progress(Stage.EVALUATION, 1, 1)
+        # everything is computed before anything is written: an error leaves no output behind
+        piece_set = report.match.pieces() if (pieces or overlay) and report.match is not None else None
+        png = None
+        if overlay is not None and piece_set is not None:
+            from delineate.core.evaluation.overlay import overlay_png, render_overlay
+            progress("overlay picture", 0, 1)
+            png = overlay_png(render_overlay(piece_set, crs=report.inputs.metric_crs, report=report,
+                                             image=image))
+            progress("overlay picture", 1, 1)
+    finally:
+        progress.close()
     doc = report.to_dict()
     if output is not None:
         atomic_write_json(output, doc, overwrite=overwrite)

@@ -4,6 +4,7 @@ import json
 import shutil
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 import cv2
@@ -128,6 +129,8 @@ def test_bad_inputs_give_one_line_and_exit_2(files, case, mentions, side):
     result = _run(*args, "-o", out, "--pieces", tmp / "p.geojson", "--overlay", tmp / "o.png")
     assert_user_error(result, mentions=mentions)
     assert not out.exists() and not (tmp / "p.geojson").exists() and not (tmp / "o.png").exists()
+    # the progress lines (stderr is no terminal here) stopped with the failed work
+    assert [t for t in threading.enumerate() if t.name == "delineate-progress"] == []
 
 
 @pytest.mark.parametrize(("extra", "mentions"), [
