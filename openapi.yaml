@@ -4500,11 +4500,11 @@ components:
           anyOf:
           - type: number
             maximum: 8.0
-            minimum: 2.0
+            minimum: 1.0
           - nullable: true
           title: Resolution
-          description: LD ground resolution, metres per pixel; default 2 with the learned detector, 4
-            with the classic one.
+          description: LD ground resolution, metres per pixel (1–8 with the learned detector, 2–8 with
+            the classic one); default 1 with the learned detector, 4 with the classic one.
         operating_point:
           type: string
           enum:
@@ -4582,7 +4582,7 @@ components:
           anyOf:
           - type: number
             maximum: 8.0
-            minimum: 2.0
+            minimum: 1.0
           - nullable: true
           title: Resolution
         second_resolution:

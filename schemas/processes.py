@@ -28,7 +28,9 @@ from delineate.core.stages import Stage
 
 #: core's bounds, repeated here so that the API process does not import the algorithms
 #: (tests/app/service/test_service_api.py checks that they agree with core.roads)
-RESOLUTION_RANGE_M = (2.0, 8.0)
+RESOLUTION_RANGE_M = (1.0, 8.0)
+#: the line detector's (the classic detector's LD resolutions, and the second resolution's)
+LINE_DETECTOR_RANGE_M = (2.0, 8.0)
 OPERATING_POINTS = ("conservative", "balanced", "complete")
 #: core.stereo's bounds of a fixed number of matches N (StereoParams.n_matches)
 STEREO_MATCHES_RANGE = (1, 100_000)
@@ -136,6 +138,7 @@ class _Inputs(BaseModel):
 
 
 Resolution = Annotated[float, Field(ge=RESOLUTION_RANGE_M[0], le=RESOLUTION_RANGE_M[1])]
+LineDetectorResolution = Annotated[float, Field(ge=LINE_DETECTOR_RANGE_M[0], le=LINE_DETECTOR_RANGE_M[1])]
 #: "auto" or a fixed N; "auto" as a one-value enum (not JSON Schema's const): a process
 #: description's schemas are OpenAPI 3.0's
 MatchCount = (Annotated[Literal["auto"], WithJsonSchema({"type": "string", "enum": ["auto"]})]
@@ -177,12 +180,12 @@ class RoadExtractionInputs(_Inputs):
         json_schema_extra={"x-media-type": ONNX},
     )
     resolution: Resolution | None = Field(
-        None, description="LD ground resolution, metres per pixel; default 2 with the learned detector, 4 "
-        "with the classic one."
+        None, description="LD ground resolution, metres per pixel (1–8 with the learned detector, 2–8 with "
+        "the classic one); default 1 with the learned detector, 4 with the classic one."
     )
     operating_point: OperatingPoint = Field("balanced", description="Trade completeness for correctness.")
     augmented: bool = Field(True, description="The augmented linker (focused search along dead ends).")
-    second_resolution: Resolution | None = Field(
+    second_resolution: LineDetectorResolution | None = Field(
         None, description="Also delineate at this resolution (conservative) and superimpose."
     )
     dem_units: Literal["m", "ft", "us-ft"] | None = Field(
@@ -197,6 +200,10 @@ class RoadExtractionInputs(_Inputs):
             raise ValueError("second_resolution must differ from resolution")
         if self.second_resolution is not None and self.detector not in ("auto", "classic"):
             raise ValueError("second_resolution applies to the classic detector")
+        classic = self.detector == "classic" or self.second_resolution is not None
+        if classic and self.resolution is not None and self.resolution < LINE_DETECTOR_RANGE_M[0]:
+            raise ValueError(f"the classic line detector works at {LINE_DETECTOR_RANGE_M[0]:g}–"
+                             f"{LINE_DETECTOR_RANGE_M[1]:g} m per pixel, got resolution {self.resolution:g}")
         return self
 
 

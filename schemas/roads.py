@@ -6,7 +6,13 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from delineate.schemas.processes import Href, OperatingPoint, Resolution, RoadExtractionInputs
+from delineate.schemas.processes import (
+    Href,
+    LineDetectorResolution,
+    OperatingPoint,
+    Resolution,
+    RoadExtractionInputs,
+)
 
 DETECTORS = ("auto", "learned", "classic")
 
@@ -27,7 +33,7 @@ class RoadsRequest(BaseModel):
     dsm: str | None = Field(None, min_length=1, max_length=4096)
     reference: str | None = Field(None, min_length=1, max_length=4096)
     resolution: Resolution | None = None
-    second_resolution: Resolution | None = None
+    second_resolution: LineDetectorResolution | None = None
     operating_point: OperatingPoint = "balanced"
     detector: str = Field("auto", min_length=1, max_length=4096,
                           description="auto, learned, classic, or a model file (data root or upload).")

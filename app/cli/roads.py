@@ -19,7 +19,7 @@ from delineate.core.fileio import check_folder, check_output
 from delineate.core.parallel import default_workers
 from delineate.core.raster import inspect_raster
 from delineate.core.roads.job import DETECTORS, OPERATING_POINTS, road_params
-from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
+from delineate.core.roads.pipeline import LINE_DETECTOR_RANGE_M, RESOLUTION_RANGE_M
 from delineate.core.roads.run import Output, RoadFiles, RoadJob, run_road_job
 
 _out = click.Path(dir_okay=False)
@@ -32,8 +32,8 @@ _out = click.Path(dir_okay=False)
               show_default=True,
               help="'graph': the linked road graph; 'segments': stop after the semantic filter.")
 @click.option("--resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=None,
-              help="LD ground resolution in metres per pixel (2–8); default 2 with the learned detector, "
-                   "4 with the classic one.")
+              help="LD ground resolution in metres per pixel (1–8 with the learned detector, 2–8 with "
+                   "the classic one); default 1 with the learned detector, 4 with the classic one.")
 @click.option("--detector", default="auto", show_default=True, metavar="auto|learned|classic|PATH.onnx",
               help="Road evidence: the learned model (for images of 1.5 m or finer under auto), the "
                    "classic line detector, or a road model file.")
@@ -42,7 +42,7 @@ _out = click.Path(dir_okay=False)
               show_default=True, help="Trade completeness for correctness (conservative) or back.")
 @click.option("--basic", is_flag=True, default=False,
               help="The basic linker: no focused search along dead ends (augmented SNL is the default).")
-@click.option("--second-resolution", type=click.FloatRange(*RESOLUTION_RANGE_M), default=None,
+@click.option("--second-resolution", type=click.FloatRange(*LINE_DETECTOR_RANGE_M), default=None,
               help="Also delineate at this resolution (finer for narrow roads, coarser for wide ones) "
                    "and add the roads it finds branching off the network (multi-resolution).")
 @click.option("--pixel-crs", default=None, metavar="CRS",

@@ -168,9 +168,10 @@ def raster_header(path: Path, *, name: str, max_pixels: int, need_crs: bool) -> 
 def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
     """Refuse a `resolution` (or `second_resolution`) the job could not read its images at.
 
-    Core reads an image at most ``MAX_UPSAMPLING`` times finer than its pixels; the
-    job would fail on it, so it is refused before the job is made (422). Without a
-    `resolution` the job's default for the detector and the image is checked.
+    Core reads an image at most ``MAX_UPSAMPLING`` times finer than its pixels, and
+    the classic line detector works at 2–8 m only; the job would fail, so such a
+    resolution is refused before the job is made (422). Without a `resolution` the
+    job's default for the detector and the image is checked.
     """
     from delineate.core.raster import MAX_UPSAMPLING
     from delineate.core.roads.job import (
@@ -178,17 +179,24 @@ def check_resolutions(inputs: Any, image_m: dict[str, float]) -> None:
         LEARNED_FINEST_IMAGE_M,
         LEARNED_LD_RESOLUTION_M,
     )
+    from delineate.core.roads.pipeline import LINE_DETECTOR_RANGE_M
 
     detector = getattr(inputs, "detector", "classic")
+    multi = getattr(inputs, "second_resolution", None) is not None
     for field in ("resolution", "second_resolution"):
         for label, src_m in image_m.items():
             res = getattr(inputs, field, None)
+            # the detector the job picks: the classic one for a second resolution and, under auto,
+            # on coarse images
+            coarse = detector == "classic" or multi or (detector == "auto" and src_m > LEARNED_FINEST_IMAGE_M)
             if res is None and field == "resolution" and hasattr(inputs, "resolution"):
-                # the job's default: the classic detector's on coarse images under auto
-                coarse = detector == "classic" or (detector == "auto" and src_m > LEARNED_FINEST_IMAGE_M)
-                res = CLASSIC_LD_RESOLUTION_M if coarse else LEARNED_LD_RESOLUTION_M
+                res = CLASSIC_LD_RESOLUTION_M if coarse else LEARNED_LD_RESOLUTION_M  # the job's default
             if res is None:
                 continue
+            if label == "image" and coarse and res < LINE_DETECTOR_RANGE_M[0]:
+                raise InvalidInputError(
+                    f"{field}: the image gets the classic line detector, which works at "
+                    f"{LINE_DETECTOR_RANGE_M[0]:g}–{LINE_DETECTOR_RANGE_M[1]:g} m per pixel, not {res:g} m")
             if res * MAX_UPSAMPLING < src_m:
                 raise InvalidInputError(
                     f"{field}: {res:g} m is more than {MAX_UPSAMPLING:g}× finer than the {src_m:g} m "

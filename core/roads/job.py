@@ -51,6 +51,7 @@ from delineate.core.roads.pipeline import (
     LDResult,
     PackedMask,
     RoadSeg,
+    check_line_detector_resolution,
     delineate_segments,
     min_side_px,
 )
@@ -171,7 +172,8 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
     ----------
     name : {"conservative", "balanced", "complete"}
     resolution_m : float
-        LD resolution in metres per pixel (2–8).
+        LD resolution in metres per pixel (1–8; the line detector's 2–8 is checked by
+        :func:`road_params`).
     augmented : bool
         The augmented linker (focused search along dead ends, Appendix 2 §3.1).
     second_resolution_m : float, optional
@@ -201,8 +203,9 @@ def operating_point(name: str = "balanced", *, resolution_m: float = 4.0, augmen
 DETECTORS = ("auto", "learned", "classic")
 #: ``auto`` takes the learned detector for images this fine or finer (metres per pixel).
 LEARNED_FINEST_IMAGE_M = 1.5
-#: Default LD resolution (metres per pixel) on learned evidence and on the line detector's.
-LEARNED_LD_RESOLUTION_M = 2.0
+#: Default LD resolution (metres per pixel) on learned evidence (the shipped model's own grid)
+#: and on the line detector's.
+LEARNED_LD_RESOLUTION_M = 1.0
 CLASSIC_LD_RESOLUTION_M = 4.0
 
 
@@ -255,10 +258,16 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
     point : str
         The operating point.
     resolution_m : float, optional
-        LD resolution, metres per pixel; default :data:`LEARNED_LD_RESOLUTION_M`
-        on learned evidence, :data:`CLASSIC_LD_RESOLUTION_M` otherwise.
+        LD resolution, metres per pixel (1–8 on learned evidence, 2–8 for the
+        line detector); default :data:`LEARNED_LD_RESOLUTION_M` on learned
+        evidence, :data:`CLASSIC_LD_RESOLUTION_M` otherwise.
     augmented, second_resolution_m
         As :func:`operating_point`; a second resolution makes ``auto`` the classic detector.
+
+    Raises
+    ------
+    InvalidParameterError
+        A resolution under 2 m for the line detector (or as in :func:`operating_point`).
 
     On learned evidence the ``learned`` table of ``operating_points.toml`` is
     applied on top of the point (the network rules' and strong segs' bounds).
@@ -268,6 +277,10 @@ def road_params(image: str | Path, *, detector: str = "auto", point: str = "bala
     chosen = resolve_detector(image, detector, assume_crs=assume_crs)
     if resolution_m is None:
         resolution_m = CLASSIC_LD_RESOLUTION_M if chosen == "classic" else LEARNED_LD_RESOLUTION_M
+    if chosen == "classic":
+        for res in (resolution_m, second_resolution_m):
+            if res is not None:
+                check_line_detector_resolution(res)
     base = operating_point(point, resolution_m=resolution_m, augmented=augmented,
                            second_resolution_m=second_resolution_m)
     if chosen != "classic":

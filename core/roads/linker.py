@@ -26,8 +26,8 @@ no road isolated, §6) to throw out what cannot be road. Its bounds are
 
 Our rules beside the report's, each in its group: ``bridge`` (long gaps between
 dead ends), ``duplicates``, ``tail_trim``, ``hook``, ``hairpin`` before
-linking; ``parallel_merge``, ``zip`` and ``junction_fit`` on the graph. The
-caller turns the result (pixels) into map coordinates.
+linking; ``parallel_merge``, ``zip``, ``junction_merge`` and ``junction_fit`` on the
+graph. The caller turns the result (pixels) into map coordinates.
 """
 
 from __future__ import annotations
@@ -54,6 +54,7 @@ from delineate.core.roads.network import (
     drop_small_components,
     end_directions,
     hairpin_pairs,
+    merge_close_junctions,
     merge_parallel_edges,
     prune_spurs,
     refine_junctions,
@@ -1096,6 +1097,10 @@ def link_segments(segs: SegmentSet, mask: object, shape: tuple[int, int], *,
     if p.zip.within_px > 0:
         net, counts["arms_unzipped"] = zip_shared_arms(
             net, within_px=p.zip.within_px, min_run_px=p.zip.min_run_px, max_run_px=p.zip.max_run_px)
+    counts["junctions_merged"] = 0
+    if p.junction_merge.within_m > 0:
+        net, counts["junctions_merged"] = merge_close_junctions(net, within_px=p.junction_merge.within_m
+                                                                / p.resolution_m)
     counts["junctions_refined"] = 0
     if p.junction_fit.far_px > 0:
         net, counts["junctions_refined"] = refine_junctions(net, near_px=p.junction_fit.near_px,

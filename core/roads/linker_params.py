@@ -317,6 +317,28 @@ class JunctionFitParams:
 
 
 @dataclass(frozen=True)
+class JunctionMergeParams:
+    """Two junctions joined by a short edge are one crossing (ours).
+
+    See :func:`~delineate.core.roads.network.merge_close_junctions`: the centre
+    lines of a crossing wider than a pixel or two split it into two three-way
+    vertices a road's width apart.
+
+    Attributes
+    ----------
+    within_m : float
+        Longest edge between two junctions (vertices of three or more arms)
+        that is merged away, metres; 0 turns it off.
+    """
+
+    within_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.within_m < math.inf:
+            raise InvalidParameterError(f"junction_merge.within_m must be >= 0 (finite), got {self.within_m}")
+
+
+@dataclass(frozen=True)
 class TailTrimParams:
     """A seg's end that runs on beside another seg is cut back to where it departs (ours).
 
@@ -426,7 +448,7 @@ class LinkerParams:
         Use the focused and bridge searches from the second round on (the augmented SNL).
     vertices, touch, continuation, tangent, focused, bridge, evidence, pruning
         The rules of the report (see each group).
-    duplicates, parallel_merge, junction_fit, tail_trim, zip, hairpin, hook
+    duplicates, parallel_merge, junction_merge, junction_fit, tail_trim, zip, hairpin, hook
         Our rules (see each group).
     """
 
@@ -443,6 +465,7 @@ class LinkerParams:
     pruning: PruningParams = field(default_factory=PruningParams)
     duplicates: DuplicateParams = field(default_factory=DuplicateParams)
     parallel_merge: ParallelMergeParams = field(default_factory=ParallelMergeParams)
+    junction_merge: JunctionMergeParams = field(default_factory=JunctionMergeParams)
     junction_fit: JunctionFitParams = field(default_factory=JunctionFitParams)
     tail_trim: TailTrimParams = field(default_factory=TailTrimParams)
     zip: ZipParams = field(default_factory=ZipParams)

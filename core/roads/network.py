@@ -25,6 +25,9 @@ about road networks (SRI report, Appendix 2 §2, §3, §6):
 * :func:`zip_shared_arms` — two arms that leave a junction along one line
   for a few pixels are one stretch traced twice: the junction moves to
   where they part (ours);
+* :func:`merge_close_junctions` — two junctions joined by an edge shorter
+  than a road is wide are one crossing: thinning a crossing a few pixels
+  wide makes two three-way vertices (ours);
 * :func:`refine_junctions` — a junction moves to where the straight lines
   its arms follow a little way out meet (ours: the paper's vertex is where
   the seg ends were clustered, and an arm traced into a road obliquely or
@@ -48,8 +51,8 @@ from delineate.core.linework import arc_lengths, build_line_graph
 
 __all__ = [
     "LinkerResult", "PixelEdge", "Seg2", "build_network", "cluster_ends", "drop_small_components",
-    "end_direction", "end_directions", "hairpin_pairs",
-    "merge_parallel_edges", "prune_spurs", "refine_junctions", "split_at_arc", "zip_shared_arms",
+    "end_direction", "end_directions", "hairpin_pairs", "merge_close_junctions", "merge_parallel_edges",
+    "prune_spurs", "refine_junctions", "split_at_arc", "zip_shared_arms",
 ]
 
 
@@ -694,6 +697,68 @@ def _reshaped(rc: np.ndarray, start: np.ndarray | None, end: np.ndarray | None, 
     out = np.vstack([*head, inner, *tail]) if len(inner) else np.vstack([*head, *tail])
     keep = np.r_[True, np.hypot(*np.diff(out, axis=0).T) > 1e-9]
     return out[keep]
+
+
+def merge_close_junctions(net: LinkerResult, *, within_px: float) -> tuple[LinkerResult, int]:
+    """Merge each two junctions joined by an edge shorter than `within_px` into one.
+
+    The centre lines of a crossing of roads several pixels wide (the thinned
+    road region of a probability at 1 m, say) are two three-way vertices a
+    road's width apart joined by a short edge, not one four-way vertex. Such an
+    edge (not a loop, both ends of degree three or more, no other edge between
+    the same two vertices) goes, shortest first, each vertex merged at most
+    once per call: the vertex moves to the middle of the edge and the other
+    arms' first pixels (as far as the vertex moved, at most a third of an arm)
+    are bent straight to it. Ours, not the paper's.
+
+    Returns
+    -------
+    (LinkerResult, int)
+        The graph and the number of edges merged away.
+    """
+    if within_px <= 0 or not net.edges:
+        return net, 0
+    degree = np.zeros(len(net.nodes), int)
+    pairs: dict[tuple[int, int], int] = {}
+    for e in net.edges:
+        degree[e.u] += 1
+        degree[e.v] += 1
+        key = (min(e.u, e.v), max(e.u, e.v))
+        pairs[key] = pairs.get(key, 0) + 1
+    short = sorted((e.length_px, i) for i, e in enumerate(net.edges)
+                   if e.u != e.v and degree[e.u] >= 3 and degree[e.v] >= 3 and e.length_px < within_px
+                   and pairs[(min(e.u, e.v), max(e.u, e.v))] == 1)
+    nodes = np.array(net.nodes, float, copy=True)
+    into: dict[int, int] = {}  # merged vertex → the vertex it became
+    moved: dict[int, float] = {}  # vertex → how far it moved (pixels)
+    gone: set[int] = set()
+    for _, i in short:
+        e = net.edges[i]
+        if e.u in moved or e.v in moved:
+            continue
+        arc = arc_lengths(e.rc)
+        mid = np.array([np.interp(arc[-1] / 2, arc, e.rc[:, 0]), np.interp(arc[-1] / 2, arc, e.rc[:, 1])])
+        moved[e.u] = float(np.hypot(*(mid - nodes[e.u])))
+        moved[e.v] = float(np.hypot(*(mid - nodes[e.v])))
+        nodes[e.u] = mid
+        into[e.v] = e.u
+        gone.add(i)
+    if not gone:
+        return net, 0
+    edges = []
+    for i, e in enumerate(net.edges):
+        if i in gone:
+            continue
+        u, v = into.get(e.u, e.u), into.get(e.v, e.v)
+        start = nodes[u] if e.u in moved else None
+        end = nodes[v] if e.v in moved else None
+        rc = e.rc
+        if start is not None or end is not None:
+            cut = max(moved.get(e.u, 0.0) if start is not None else 0.0,
+                      moved.get(e.v, 0.0) if end is not None else 0.0, 1.0)
+            rc = _reshaped(e.rc, start, end, cut)
+        edges.append(PixelEdge(u, v, rc, e.sources, e.seg_indices, e.evidence))
+    return LinkerResult(nodes, tuple(edges), dict(net.counts)), len(gone)
 
 
 def refine_junctions(net: LinkerResult, *, near_px: float, far_px: float, max_move_px: float,

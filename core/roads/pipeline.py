@@ -3,8 +3,9 @@
 The chain of the low-resolution linear delineation (report §4.1.3 steps 1–3;
 Appendix 1 §4.1–4.3):
 
-1. read the orthophoto at the LD resolution (default 4 m, 2–8 m allowed) on
-   a metric grid, RGB → panchromatic, robust stretch to [0, 1];
+1. read the orthophoto at the LD resolution (default 4 m; the line detector
+   works at 2–8 m, the report's imagery, learned evidence at 1–8 m) on a
+   metric grid, RGB → panchromatic, robust stretch to [0, 1];
 2. MASK (:func:`delineate.core.roads.line_mask.line_mask`);
 3. bounded spanning forest (:func:`delineate.core.roads.mst.spanning_forest`);
 4. RPATHS (:func:`delineate.core.roads.paths.parse_paths`);
@@ -64,12 +65,24 @@ from delineate.core.roads.semantic_filter import (
 )
 
 __all__ = [
-    "GAP_FILLING", "RESCUABLE", "LDParams", "LDResult", "PackedMask", "RoadSeg", "delineate_segments",
-    "ld_grid", "measure_normalization", "min_side_px",
+    "GAP_FILLING", "LINE_DETECTOR_RANGE_M", "RESCUABLE", "LDParams", "LDResult", "PackedMask", "RoadSeg",
+    "check_line_detector_resolution", "delineate_segments", "ld_grid", "measure_normalization",
+    "min_side_px",
 ]
 
-#: Allowed LD resolutions (metres per pixel), as the issue and the paper's 2–8 m imagery.
-RESOLUTION_RANGE_M = (2.0, 8.0)
+#: Allowed LD resolutions (metres per pixel): down to the learned detector's own 1 m grid.
+RESOLUTION_RANGE_M = (1.0, 8.0)
+#: LD resolutions of the line detector (metres per pixel): the report's 2–8 m imagery.
+LINE_DETECTOR_RANGE_M = (2.0, 8.0)
+
+
+def check_line_detector_resolution(resolution_m: float) -> None:
+    """Refuse an LD resolution the line detector does not work at (:data:`LINE_DETECTOR_RANGE_M`)."""
+    lo, hi = LINE_DETECTOR_RANGE_M
+    if not lo <= resolution_m <= hi:
+        raise InvalidParameterError(
+            f"the classic line detector works at {lo:g}–{hi:g} m per pixel, got {resolution_m:g} m "
+            f"(finer resolutions are for the learned detector's evidence)")
 
 
 @dataclass(frozen=True)
@@ -79,8 +92,8 @@ class LDParams:
     Attributes
     ----------
     resolution_m : float
-        Ground resolution of the LD grid (2–8 m; roads should come out
-        2–5 px wide).
+        Ground resolution of the LD grid, metres per pixel: 2–8 for the line
+        detector (roads should come out 2–5 px wide), 1–8 on learned evidence.
     tile_px, halo_px : int
         Tile core size and the context read around it.
     mask, mst, paths, sf
@@ -659,9 +672,11 @@ def delineate_segments(
     ------
     RasterIOError, CRSError, InvalidInputError, InvalidParameterError
         As the raster module raises them; EmptyInputError for an image with
-        no valid pixel.
+        no valid pixel; InvalidParameterError for the line detector under 2 m.
     """
     p = params or LDParams()
+    if evidence is None:
+        check_line_detector_resolution(p.resolution_m)
     t_wall = time.perf_counter()
     crs_text = None if assume_crs is None else str(assume_crs)
     grid = ld_grid(path, resolution_m=p.resolution_m, assume_crs=crs_text)

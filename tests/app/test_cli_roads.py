@@ -171,10 +171,20 @@ def test_five_bands(tmp_path):
     _one_line_exit_2(run(str(path), "-o", str(tmp_path / "o.geojson")), "5 data bands")
 
 
-@pytest.mark.parametrize("res", ["1", "9"])
-def test_resolution_outside_2_to_8(tmp_path, res, scene):
+@pytest.mark.parametrize("res", ["0.5", "9"])
+def test_resolution_outside_1_to_8(tmp_path, res, scene):
     _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(tmp_path / "o.geojson"), "--resolution", res),
                      "--resolution")
+
+
+def test_the_classic_detector_under_2_m_is_refused(tmp_path, scene):
+    out = tmp_path / "o.geojson"
+    for extra in (["--detector", "classic"], ["--second-resolution", "4"]):
+        _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(out), "--resolution", "1", *extra),
+                         "line detector works at 2–8 m")
+        assert not out.exists()
+    _one_line_exit_2(run(str(scene / "image.tif"), "-o", str(out), "--second-resolution", "1"),
+                     "--second-resolution")
 
 
 def test_sixteen_bit_and_float(tmp_path, scene):

@@ -12,7 +12,7 @@ from conftest import KEYS
 from servicekit import submit, wait_job
 
 from delineate.core.roads.job import OPERATING_POINTS
-from delineate.core.roads.pipeline import RESOLUTION_RANGE_M
+from delineate.core.roads.pipeline import LINE_DETECTOR_RANGE_M, RESOLUTION_RANGE_M
 from delineate.core.stereo.params import N_MATCHES_RANGE
 from delineate.schemas import processes as edge
 
@@ -54,8 +54,10 @@ def test_process_list_and_descriptions(server):
     }
     assert set(roads["outputs"]) >= {"roads", "report", "overlay"}
     res = roads["inputs"]["resolution"]
-    # no default: 2 m on the learned detector's evidence, 4 m on the line detector's
-    assert (res["schema"]["minimum"], res["schema"]["maximum"]) == (2.0, 8.0)
+    # no default: 1 m on the learned detector's evidence, 4 m on the line detector's (2–8 m only)
+    assert (res["schema"]["minimum"], res["schema"]["maximum"]) == (1.0, 8.0)
+    second = roads["inputs"]["second_resolution"]["schema"]  # the line detector's
+    assert (second["minimum"], second["maximum"]) == (2.0, 8.0)
     assert "default" not in res["schema"]
     detector = roads["inputs"]["detector"]["schema"]
     assert detector["oneOf"][0]["enum"] == ["auto", "learned", "classic"] and detector["default"] == "auto"
@@ -68,6 +70,7 @@ def test_process_list_and_descriptions(server):
 
 def test_edge_bounds_agree_with_core():
     assert edge.RESOLUTION_RANGE_M == RESOLUTION_RANGE_M
+    assert edge.LINE_DETECTOR_RANGE_M == LINE_DETECTOR_RANGE_M
     assert edge.OPERATING_POINTS == OPERATING_POINTS
     assert edge.OperatingPoint.__args__ == OPERATING_POINTS
     assert edge.STEREO_MATCHES_RANGE == N_MATCHES_RANGE

@@ -148,6 +148,16 @@ def test_a_resolution_too_fine_for_the_raster_is_refused_at_submission(server, c
             assert "300 m" in detail and "resolution" in detail
 
 
+def test_the_classic_detector_under_2_m_is_refused_at_submission(server, small):
+    image = {"href": str(small / "image.tif")}  # 2 m: the classic detector's under auto
+    with NothingMade(server), server.client(ALPHA) as c:
+        r = submit(c, {"image": image, "detector": "classic", "resolution": 1})
+        assert "line detector works at 2–8 m" in is_problem(r, 422)["detail"]
+        r = submit(c, {"image": image, "resolution": 1})
+        detail = is_problem(r, 422)["detail"]
+        assert "classic line detector" in detail and "not 1 m" in detail
+
+
 @pytest.fixture(scope="module")
 def thin(data_root) -> dict[str, Path]:
     """Rasters of 1 m pixels with a CRS: 1 × 5000, 5000 × 1 and 1 × 1 px."""

@@ -226,6 +226,7 @@ def test_gap_filling_reasons_per_operating_point_and_checked():
     (2.0, None, "classic", 38.0),
     (2.0, 8.0, "classic", 152.0),  # the coarse pass needs its 19 px too
     (2.0, None, "learned", 16.0),  # the shipped model's multiple, 16 px at 1 m
+    (1.0, None, "learned", 16.0),
     (8.0, None, "learned", 24.0),  # a centre line's 3 LD px
 ])
 def test_the_shortest_side_line_detection_needs(resolution_m, second_m, detector, side_m):

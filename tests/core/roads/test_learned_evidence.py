@@ -83,7 +83,8 @@ def test_a_seg_is_scored_by_its_mean_probability_and_judged_by_it_and_its_length
 def test_the_graph_on_learned_evidence_finds_the_roads_with_their_junction(files):
     image, roads, model = files
     params = road_params(image, detector=str(model))
-    assert params.detector == str(model) and params.ld.resolution_m == 2.0
+    assert params.detector == str(model) and params.ld.resolution_m == 1.0  # the model's own grid
+    assert params.ld.probability.low_factor == 0.45  # the learned table's hysteresis
     result = extract_roads(image, params=params)
     rep = evaluate(result.graph.lines(), roads, tolerance_m=4.0)
     assert rep.completeness > 0.95 and rep.correctness > 0.95
@@ -100,7 +101,12 @@ def test_the_classic_detector_ignores_any_model(files):
     image, _, _ = files
     params = road_params(image, detector="classic")
     assert params.detector == "classic" and params.ld.resolution_m == 4.0
+    assert params.ld.probability.low_factor == 0.6  # the learned table stays off
     assert "detector" not in extract_roads(image, params=params).graph.metadata
+    for kw in ({"resolution_m": 1.0}, {"resolution_m": 4.0, "second_resolution_m": 1.0}):
+        with pytest.raises(InvalidParameterError, match="line detector works at 2–8 m"):
+            road_params(image, detector="classic", **kw)
+    assert road_params(image, detector=str(files[2]), resolution_m=1.0).ld.resolution_m == 1.0
 
 
 def test_auto_takes_the_learned_detector_for_fine_images_only(files, tmp_path):

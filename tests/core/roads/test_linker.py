@@ -22,6 +22,7 @@ from delineate.core.roads.linker_params import (
     HairpinParams,
     HookParams,
     JunctionFitParams,
+    JunctionMergeParams,
     ParallelMergeParams,
     PruningParams,
     TailTrimParams,
@@ -33,6 +34,7 @@ from delineate.core.roads.network import (
     LinkerResult,
     PixelEdge,
     cluster_ends,
+    merge_close_junctions,
     merge_parallel_edges,
     refine_junctions,
     zip_shared_arms,
@@ -493,6 +495,49 @@ def test_a_junction_moves_at_most_its_bound_and_only_across_parallel_arms():
     assert moved == 1
     np.testing.assert_allclose(out.nodes[0], [52, 50], atol=1e-6)
     assert all(np.allclose(e.rc[0], out.nodes[0]) for e in out.edges)
+
+
+def _two_ts(gap: float) -> LinkerResult:
+    """A road along row 50; a cross road from the north meets it at col 50, from the south at 50 + gap."""
+    b = 50.0 + gap
+    nodes = np.array([[50.0, 50.0], [50.0, b], [50, 0], [50, 120], [0, 50], [100, b]])
+    edges = (PixelEdge(0, 1, _line(50, 50, 50, b), ("seg",), (0,), 1.0),
+             PixelEdge(0, 2, _line(50, 50, 50, 0), ("seg",), (0,), 1.0),
+             PixelEdge(1, 3, _line(50, b, 50, 120), ("seg",), (0,), 1.0),
+             PixelEdge(0, 4, _line(50, 50, 0, 50), ("seg",), (1,), 1.0),
+             PixelEdge(1, 5, _line(50, b, 100, b), ("seg",), (2,), 1.0))
+    return LinkerResult(nodes, edges, {})
+
+
+def test_two_junctions_a_road_width_apart_are_one_crossing():
+    out, merged = merge_close_junctions(_two_ts(6.0), within_px=10.0)
+    assert merged == 1 and len(out.edges) == 4
+    assert {e.u for e in out.edges} | {e.v for e in out.edges} == {0, 2, 3, 4, 5}  # vertex 1 is gone
+    np.testing.assert_allclose(out.nodes[0], [50, 53], atol=1e-9)  # the middle of the short edge
+    for e in out.edges:  # every arm starts at the merged vertex and keeps its far end
+        at = e.rc[0] if e.u == 0 else e.rc[-1]
+        np.testing.assert_allclose(at, out.nodes[0], atol=1e-9)
+        assert e.length_px > 40
+    # farther apart than the bound, or the rule off: the two T-junctions stay
+    for gap, within in ((12.0, 10.0), (6.0, 0.0)):
+        net = _two_ts(gap)
+        out, merged = merge_close_junctions(net, within_px=within)
+        assert merged == 0 and out is net
+
+
+def test_a_crossing_wide_in_the_mask_becomes_one_vertex_in_the_linker():
+    # at 1 m, two T-junctions 12 px apart, as the thinned region of a wide crossing may make them
+    # (beyond the 5 px a vertex clusters)
+    segs = [_line(100, 0, 100, 199), _line(0, 94, 100, 94), _line(100, 106, 199, 106)]
+    for within_m, fours in ((0.0, 0), (14.0, 1)):
+        params = LinkerParams(resolution_m=1.0, pruning=NO_PRUNING,
+                              junction_merge=JunctionMergeParams(within_m=within_m))
+        res = link_segments(SegmentSet.of(segs), _mask(segs), SHAPE, params=params)
+        deg = _degrees(res)
+        assert (deg == 4).sum() == fours and (deg == 3).sum() == 2 - 2 * fours
+        assert res.counts["junctions_merged"] == fours
+    with pytest.raises(InvalidParameterError, match="junction_merge"):
+        JunctionMergeParams(within_m=-1.0)
 
 
 @pytest.mark.parametrize(("near", "far"), [(10.0, 3.0), (0.0, 10.0), (3.0, float("inf"))])

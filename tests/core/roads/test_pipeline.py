@@ -103,9 +103,15 @@ def test_five_bands_and_bad_resolution(tmp_path):
     path = write_raster(tmp_path / "five.tif", np.zeros((5, 64, 64), np.uint8), grid)
     with pytest.raises(InvalidInputError):
         delineate_segments(path)
-    for bad in (1.0, 9.0):
+    for bad in (0.5, 9.0):
         with pytest.raises(InvalidParameterError):
             LDParams(resolution_m=bad)
+
+
+def test_the_line_detector_refuses_a_grid_finer_than_2_m(drawn):
+    path, _ = drawn
+    with pytest.raises(InvalidParameterError, match="line detector works at 2–8 m"):
+        delineate_segments(path, params=LDParams(resolution_m=1.0))
 
 
 def test_input_file_not_modified(drawn):
