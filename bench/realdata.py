@@ -18,8 +18,10 @@ bench/results/realdata.json.
   at 1 m with no georeferencing, partly white no-data, and OSM centre lines
   rasterised ~7 px wide. We wrap each tile into a GeoTIFF (EPSG:32619, 1 m,
   an internal mask for the no-data) as a user would, turn the label mask into
-  centre lines (scikit-image skeleton → our own MST/RPATHS parser), and give
-  the no-data as a don't-evaluate region.
+  centre lines (scikit-image skeleton → our own MST/RPATHS parser, T-junction
+  ends joined to their road and split crossings merged, so that the reference
+  is the connected network the OSM lines were), and give the no-data as a
+  don't-evaluate region. The naive model's lines are made the same way.
 * SpaceNet 3 Las Vegas (CC BY-SA 4.0, imagery Maxar): a 0.3 m pan-sharpened
   chip with 38 labelled centre lines, used as is.
 
@@ -69,14 +71,51 @@ def available() -> bool:
     return SHARED.exists()
 
 
+#: A centre line's end this close to another (pixels) meets it: the skeleton's own junction pixel
+#: and RPATHS' trimming of a branch's last pixels at a fork leave it up to this far away.
+JOIN_PX = 5.0
+#: Two junctions of the centre lines joined by a shorter edge (metres) are one crossing.
+CROSSING_M = 10.0
+
+
 def mask_centrelines(mask: np.ndarray, grid: Grid) -> list[shapely.LineString]:
-    """Centre lines of a rasterised road mask, in the grid's CRS."""
+    """Centre lines of a rasterised road mask, in the grid's CRS, as a road network.
+
+    Skeleton → spanning forest → RPATHS; an end within :data:`JOIN_PX` of another
+    line is joined to it (a T-junction the skeleton and RPATHS leave a few pixels
+    open), and two junctions less than :data:`CROSSING_M` apart are one
+    crossing (thinning a crossing of roads several pixels wide makes two
+    three-way vertices), as a road map has them.
+    """
+    from delineate.core.roads.network import Seg2, build_network, merge_close_junctions
+
     skel = skeletonize(mask)
     forest = spanning_forest(skel, params=MSTParams(max_gap_px=1.5, direction_weight=0.0))
     paths = parse_paths(forest, params=PathParams(prune_px=8.0, min_length_px=10.0, max_turn_deg=60.0))
+    rcs = [p.rc.astype(float) for p in paths]
+    shapes = [shapely.LineString(rc) for rc in rcs]
+    tree = shapely.STRtree(shapes)
+    joined = []
+    for i, rc in enumerate(rcs):
+        ends = [rc[0], rc[-1]]
+        for k, end in enumerate(list(ends)):
+            point = shapely.Point(end)
+            near = [j for j in tree.query(point.buffer(JOIN_PX)) if j != i]
+            if not near:
+                continue
+            j = min(near, key=lambda j: shapes[j].distance(point))
+            d = shapes[j].distance(point)
+            if 1e-6 < d <= JOIN_PX:
+                foot = np.asarray(shapes[j].interpolate(shapes[j].project(point)).coords[0])
+                ends[k] = foot
+        head = [ends[0]] if ends[0] is not rc[0] else []
+        tail = [ends[1]] if ends[1] is not rc[-1] else []
+        joined.append(np.vstack([*head, rc, *tail]))
+    net = build_network([Seg2(rc) for rc in joined])
+    net, _ = merge_close_junctions(net, within_px=CROSSING_M / abs(grid.transform.a))
     lines = []
-    for p in paths:
-        x, y = grid.xy(p.rc[:, 0], p.rc[:, 1])
+    for e in net.edges:
+        x, y = grid.xy(e.rc[:, 0], e.rc[:, 1])
         lines.append(shapely.LineString(np.column_stack([x, y])).simplify(0.5))
     return lines
 
