@@ -330,7 +330,7 @@ class ExtractRoads(DelineateAlgorithm):
                 tr("Line-finding resolution (m per pixel; empty: the detector's default)"),
                 QgsProcessingParameterNumber.Double,
                 optional=True,
-                minValue=2.0,
+                minValue=1.0,  # 1–8 m with the learned detector, 2–8 m with the classic one
                 maxValue=8.0,
             )
         )
