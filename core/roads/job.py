@@ -43,6 +43,7 @@ from delineate.core.fileio import owned_temp_dir
 from delineate.core.graph import RoadGraph
 from delineate.core.params import with_overrides
 from delineate.core.raster import ground_resolution, inspect_raster
+from delineate.core.roads.edge_probability import probability_percentiles
 from delineate.core.roads.linker import LinkerParams, link_segments
 from delineate.core.roads.network import LinkerResult, PixelEdge
 from delineate.core.roads.pipeline import (
@@ -83,7 +84,9 @@ class GradeParams:
 
     confidence = link factor × (base + w_support × MASK support + w_snr × min(1, SNR / snr_full)
     + w_consistency × contrast consistency), clipped to [0, 1]; on learned evidence
-    confidence = link factor × support × the mean road probability of its segs.
+    confidence = link factor × support × the road probability the edge stays above along all
+    but `low_percentile` % of its length (its weakest stretch: a mean hides a stretch where
+    the detector saw no road).
 
     Attributes
     ----------
@@ -99,6 +102,11 @@ class GradeParams:
         Widths outside this range, metres, are flagged as unusual.
     min_confidence : float
         Below this confidence an edge is flagged.
+    low_percentile : float
+        On learned evidence: the percentile (0–100) of the probability along an edge that
+        its confidence takes.
+    lateral_m : float
+        The probability at a point of an edge is the largest within this many metres across it.
     """
 
     base: float = 0.15
@@ -111,10 +119,15 @@ class GradeParams:
     min_support: float = 0.5
     width_m: tuple[float, float] = (3.0, 16.0)
     min_confidence: float = 0.5
+    low_percentile: float = 10.0
+    lateral_m: float = 2.0
 
     def __post_init__(self) -> None:
         if not self.snr_full > 0 or self.width_m[0] > self.width_m[1]:
             raise InvalidParameterError("need snr_full > 0 and width_m as (low, high)")
+        if not (0 <= self.low_percentile <= 100 and 0 <= self.lateral_m < 50):
+            raise InvalidParameterError("need 0 <= low_percentile <= 100 and 0 <= lateral_m < 50, got "
+                                        f"{self.low_percentile}, {self.lateral_m}")
 
 
 @dataclass(frozen=True)
@@ -416,15 +429,25 @@ def extract_roads(
     """
     p = params or road_params(image, assume_crs=assume_crs)
     t0 = time.perf_counter()
+    # LD hands on only the gap-filling segs this linker could take
+    ld_params = replace(p.ld, filler_touch_m=p.linker.touch.distance_m,
+                        filler_end_px=p.linker.continuation.search_px)
+    with ExitStack() as stack:  # the learned probability lives until the edges are graded
+        ld, evidence = _road_segments(image, replace(p, ld=ld_params), stack, assume_crs=assume_crs,
+                                      workers=workers, executor=executor, keep_debug=keep_debug,
+                                      progress=progress)
+        return _link_and_grade(image, p, ld, evidence, t0, assume_crs=assume_crs, workers=workers,
+                               executor=executor, progress=progress)
+
+
+def _link_and_grade(image: str | Path, p: RoadParams, ld: LDResult, evidence: Path | None, t0: float, *,
+                    assume_crs: Any, workers: int, executor: Any,
+                    progress: Callable[[str, int, int], None] | None) -> RoadsResult:
+    """The second resolution, SNL and the graded graph of :func:`extract_roads`."""
 
     def tile_progress(stage: str) -> Callable[[int, int], None]:
         return lambda done, total: progress(stage, done, total) if progress else None
 
-    # LD hands on only the gap-filling segs this linker could take
-    ld_params = replace(p.ld, filler_touch_m=p.linker.touch.distance_m,
-                        filler_end_px=p.linker.continuation.search_px)
-    ld = road_segments(image, replace(p, ld=ld_params), assume_crs=assume_crs, workers=workers,
-                       executor=executor, keep_debug=keep_debug, progress=progress)
     seg_rcs = [s.rc for s in ld.segments]
     if p.second_resolution_m is not None:
         coarse_params = replace(operating_point("conservative", resolution_m=p.second_resolution_m).ld,
@@ -440,7 +463,7 @@ def extract_roads(
     if progress:
         progress(Stage.LINKING, 1, 1)
     t2 = time.perf_counter()
-    graph = _to_graph(linked, ld, p, source=str(image))
+    graph = _to_graph(linked, ld, p, source=str(image), evidence=evidence)
     timings = {"ld_s": t1 - t0, "linking_s": t2 - t1, "graph_s": time.perf_counter() - t2,
                "total_s": time.perf_counter() - t0}
     if p.detector != "classic":
@@ -460,19 +483,28 @@ def road_segments(image: str | Path, params: RoadParams, *, assume_crs: Any = No
     work on it; else the line detector runs on the image. An image too small
     for line detection is refused first (:func:`check_image_size`).
     """
+    with ExitStack() as stack:
+        return _road_segments(image, params, stack, assume_crs=assume_crs, workers=workers,
+                              executor=executor, keep_debug=keep_debug, progress=progress)[0]
+
+
+def _road_segments(image: str | Path, params: RoadParams, stack: ExitStack, *, assume_crs: Any, workers: int,
+                   executor: Any, keep_debug: bool,
+                   progress: Callable[[str, int, int], None] | None) -> tuple[LDResult, Path | None]:
+    """:func:`road_segments`, and the probability raster it used (removed when `stack` closes)."""
     check_image_size(image, params, assume_crs=assume_crs)
 
     def tile_progress(stage: str) -> Callable[[int, int], None]:
         return lambda done, total: progress(stage, done, total) if progress else None
 
-    with ExitStack() as stack:
-        learned: dict[str, Any] = {}
-        if params.detector != "classic":
-            learned = _probability(image, params.detector, stack, assume_crs=assume_crs, workers=workers,
-                                   executor=executor, progress=tile_progress(Stage.DETECTION))
-        return delineate_segments(image, params=params.ld, assume_crs=assume_crs, workers=workers,
-                                  executor=executor, keep_debug=keep_debug,
-                                  progress=tile_progress(Stage.LD_TILES), **learned)
+    learned: dict[str, Any] = {}
+    if params.detector != "classic":
+        learned = _probability(image, params.detector, stack, assume_crs=assume_crs, workers=workers,
+                               executor=executor, progress=tile_progress(Stage.DETECTION))
+    ld = delineate_segments(image, params=params.ld, assume_crs=assume_crs, workers=workers,
+                            executor=executor, keep_debug=keep_debug,
+                            progress=tile_progress(Stage.LD_TILES), **learned)
+    return ld, learned.get("evidence")
 
 
 def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_crs: Any, workers: int,
@@ -539,8 +571,12 @@ def _mask_supports(rcs: list[np.ndarray], mask: PackedMask) -> np.ndarray:
 
 
 def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float,
-           dead_end: bool, p: RoadParams) -> dict[str, Any]:
-    """Width, confidence, dubious flags and evidence of one edge (`support`: its MASK support)."""
+           dead_end: bool, p: RoadParams, low: float | None = None) -> dict[str, Any]:
+    """Width, confidence, dubious flags and evidence of one edge.
+
+    `support` is its MASK support; `low`, on learned evidence, the road probability its
+    length stays above but for ``grading.low_percentile`` % (:mod:`~delineate.core.roads.edge_probability`).
+    """
     members = [segs[i] for i in e.seg_indices if 0 <= i < len(segs)]
     weights = np.array([s.scores.length_px for s in members]) if members else np.zeros(0)
     width = float(np.average([s.scores.width_m for s in members], weights=weights)) if members else None
@@ -554,7 +590,7 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
     probability = (float(np.average([s.scores.probability for s in members], weights=weights))
                    if members else 0.0)
     if p.detector != "classic":
-        confidence = link_factor * support * probability
+        confidence = link_factor * support * (probability if low is None else low)
     else:
         confidence = link_factor * (g.base + g.w_support * support + g.w_snr * min(1.0, snr / g.snr_full)
                                     + g.w_consistency * consistency)
@@ -575,10 +611,12 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
             "confidence": round(confidence, 3), "dubious": bool(flags), "flags": flags,
             "mask_support": round(support, 3), "snr": round(snr, 2) if math.isfinite(snr) else None,
             **({"probability": round(probability, 3)} if p.detector != "classic" else {}),
+            **({"probability_low": round(low, 3)} if low is not None else {}),
             "link": sorted(set(linked)), "segs": list(e.seg_indices)}
 
 
-def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str) -> RoadGraph:
+def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str,
+              evidence: Path | None = None) -> RoadGraph:
     grid = ld.grid
     assert grid.crs is not None
     res = ground_resolution(grid) or p.ld.resolution_m
@@ -597,9 +635,15 @@ def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str)
         x, y = grid.xy(np.array([linked.nodes[n][0]]), np.array([linked.nodes[n][1]]))
         ids[n] = g.add_vertex((float(x[0]), float(y[0])))
     supports = _mask_supports([e.rc for e in linked.edges], ld.mask)
+    lines = [np.column_stack(grid.xy(e.rc[:, 0], e.rc[:, 1])) for e in linked.edges]
+    lows: list[float | None] = [None] * len(lines)
+    if evidence is not None and lines:
+        gp = p.grading
+        lows = list(probability_percentiles(evidence, lines, grid.crs, percentile=gp.low_percentile,
+                                            lateral_m=gp.lateral_m))
     for i, e in enumerate(linked.edges):
-        x, y = grid.xy(e.rc[:, 0], e.rc[:, 1])
-        attrs = _grade(e, ld.segments, float(supports[i]), res, bool(deg[e.u] == 1 or deg[e.v] == 1), p)
-        g.add_edge(ids[e.u], ids[e.v], LineString(np.column_stack([x, y])), edge_id=i, **attrs)
+        attrs = _grade(e, ld.segments, float(supports[i]), res, bool(deg[e.u] == 1 or deg[e.v] == 1), p,
+                       low=lows[i])
+        g.add_edge(ids[e.u], ids[e.v], LineString(lines[i]), edge_id=i, **attrs)
     g.metadata["version"] = __version__
     return g

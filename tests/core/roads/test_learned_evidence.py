@@ -93,7 +93,9 @@ def test_the_graph_on_learned_evidence_finds_the_roads_with_their_junction(files
     meta = result.graph.metadata
     assert meta["detector"]["kind"] == "learned" and meta["detector"]["path"] == model.name  # no server path
     for *_, d in result.graph.edges():
-        assert 0.5 < d["probability"] <= 1 and 0 <= d["confidence"] <= d["probability"]
+        assert 0.5 < d["probability"] <= 1 and 0.5 < d["probability_low"] <= 1
+        # the weakest stretch's probability, times the MASK support (and a link's factor)
+        assert d["confidence"] == pytest.approx(d["mask_support"] * d["probability_low"], abs=2e-3) or d["link"]
     assert all(s.scores.probability > 0.5 for s in result.ld.segments)
 
 
