@@ -8,7 +8,8 @@ model (the same probability thresholded at the model's threshold and
 skeletonized, no LD/SF/SNL) and the scikit-image ridge baseline:
 completeness, correctness, F1, APLS; on the graphs also whether confidence
 means something (share of the length of edges of confidence ≥ 0.8 that lies
-within 8 m of a true road; share of the wrong length flagged dubious); and
+within 8 m of a true road; shares of the wrong and of the right length flagged
+dubious); and
 the detector's throughput. Prints JSON; ``make bench-realdata`` writes it to
 bench/results/realdata.json.
 
@@ -212,7 +213,7 @@ def confidence_check(graph: Any, tile: RealTile) -> dict[str, Any]:
     near = shapely.union_all(ref).buffer(TOLERANCE_M) if ref else shapely.Polygon()
     dont = (shapely.union_all(reproject(tile.dont_evaluate, tile.reference_crs, graph.crs))
             if tile.dont_evaluate else None)
-    conf_len = conf_ok = wrong = wrong_flagged = 0.0
+    conf_len = conf_ok = wrong = wrong_flagged = right = right_flagged = 0.0
     for *_, d in graph.edges():
         line = d["geometry"] if dont is None else d["geometry"].difference(dont)
         length = line.length
@@ -221,12 +222,15 @@ def confidence_check(graph: Any, tile: RealTile) -> dict[str, Any]:
             conf_len += length
             conf_ok += ok
         wrong += length - ok
+        right += ok
         if d.get("dubious"):
             wrong_flagged += length - ok
+            right_flagged += ok
     return {"confident_length_m": round(conf_len, 1),
             "confident_correct": round(conf_ok / conf_len, 4) if conf_len else None,
             "wrong_length_m": round(wrong, 1),
-            "wrong_flagged_dubious": round(wrong_flagged / wrong, 4) if wrong else None}
+            "wrong_flagged_dubious": round(wrong_flagged / wrong, 4) if wrong else None,
+            "right_flagged_dubious": round(right_flagged / right, 4) if right else None}
 
 
 def naive_lines(tile: RealTile, model: Any) -> tuple[list[Any], Any]:

@@ -284,7 +284,7 @@ def section_realdata(d: Results) -> list[str]:
            f"{fmt(model.get('resolution_m'))} m, threshold {fmt(model.get('threshold'), 2)}); "
            f"tolerance {fmt(d.get('tolerance_m'), 0)} m. `confident`: share of the length of edges "
            "with confidence ≥ 0.8 within the tolerance of a true road; `dubious`: share of the wrong "
-           "length flagged dubious. The held-out training tiles chose the `learned` table of "
+           "length flagged dubious; `dubious (right)`: share of the right length flagged dubious. The held-out training tiles chose the `learned` table of "
            "operating_points.toml: they are not unseen in that sense.", "",
            table(["data", "setting", "tolerance", *SCORE_HEADERS], realdata_rows(d, with_training=True)), ""]
     rows = []
@@ -297,11 +297,12 @@ def section_realdata(d: Results) -> list[str]:
             conf = b.get("confidence") or {}
             rows.append([name if key == "default" else "", label, *scores(b),
                          conf.get("confident_correct"), conf.get("wrong_flagged_dubious"),
-                         b.get("edges"), b.get("seconds")])
+                         conf.get("right_flagged_dubious"), b.get("edges"), b.get("seconds")])
         if "beats_naive" in t:
-            rows.append(["", "graph beats the naive model (F1 and APLS)", *[""] * len(SCORES), "", "",
+            rows.append(["", "graph beats the naive model (F1 and APLS)", *[""] * len(SCORES), "", "", "",
                          "", fmt(t["beats_naive"])])
-    out += [table(["tile", "setting", *SCORE_HEADERS, "confident", "dubious", "edges", "seconds"], rows), ""]
+    out += [table(["tile", "setting", *SCORE_HEADERS, "confident", "dubious", "dubious (right)", "edges",
+                   "seconds"], rows), ""]
     if "training_validation_beats_naive" in d:
         out += [f"Held-out training tiles where the graph beats the naive model in both F1 and APLS: "
                 f"{fmt(d['training_validation_beats_naive'])} of them.", ""]

@@ -15,7 +15,7 @@ from delineate.core.linework import build_line_graph
 from delineate.core.raster import Grid
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
-import realdata  # noqa: E402
+import realdata
 
 
 def test_a_rasterised_crossing_and_t_junction_are_one_connected_network():

@@ -146,7 +146,8 @@ def _real_row(f1: float, apls: float, **extra: object) -> dict:
 def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_path: Path) -> None:
     def tile(f1: float) -> dict:
         return {"default": _real_row(f1, 0.6, detector="learned", resolution_m=2.0, edges=40, seconds=3.0,
-                                     confidence={"confident_correct": 0.93, "wrong_flagged_dubious": 0.71}),
+                                     confidence={"confident_correct": 0.93, "wrong_flagged_dubious": 0.71,
+                                                 "right_flagged_dubious": 0.2}),
                 "classic": _real_row(0.3, 0.05, detector="classic", resolution_m=4.0),
                 "naive": _real_row(0.8, 0.4), "skimage_baseline": _real_row(0.35, 0.01), "beats_naive": True}
     real = {"tolerance_m": 8.0, "model": {"path": "/x/roads_1m.onnx", "version": "v1", "resolution_m": 1.0,
@@ -171,7 +172,7 @@ def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_pat
     doc = (tmp_path / "docs" / "benchmarks.md").read_text()
     assert doc.index("## Real imagery") < doc.index("## Accuracy")
     assert _row(doc, "1 held-out training tiles (mean)")[5] == "0.700"
-    assert _row(doc.split("## Real imagery")[1], "massachusetts/a")[-4:] == ["0.930", "0.710", "40", "3.000"]
+    assert _row(doc.split("## Real imagery")[1], "massachusetts/a")[-5:] == ["0.930", "0.710", "0.200", "40", "3.000"]
     assert "2.500 Mpx/s" in doc
 
 
