@@ -284,7 +284,8 @@ def section_realdata(d: Results) -> list[str]:
            f"{fmt(model.get('resolution_m'))} m, threshold {fmt(model.get('threshold'), 2)}); "
            f"tolerance {fmt(d.get('tolerance_m'), 0)} m. `confident`: share of the length of edges "
            "with confidence ≥ 0.8 within the tolerance of a true road; `dubious`: share of the wrong "
-           "length flagged dubious; `dubious (right)`: share of the right length flagged dubious. The held-out training tiles chose the `learned` table of "
+           "length flagged dubious; `dubious (right)`: share of the right length flagged dubious. "
+           "The held-out training tiles chose the `learned` table of "
            "operating_points.toml: they are not unseen in that sense.", "",
            table(["data", "setting", "tolerance", *SCORE_HEADERS], realdata_rows(d, with_training=True)), ""]
     rows = []

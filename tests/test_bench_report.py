@@ -172,7 +172,8 @@ def test_real_imagery_comes_first_and_replaces_the_real_rows_of_accuracy(tmp_pat
     doc = (tmp_path / "docs" / "benchmarks.md").read_text()
     assert doc.index("## Real imagery") < doc.index("## Accuracy")
     assert _row(doc, "1 held-out training tiles (mean)")[5] == "0.700"
-    assert _row(doc.split("## Real imagery")[1], "massachusetts/a")[-5:] == ["0.930", "0.710", "0.200", "40", "3.000"]
+    real = doc.split("## Real imagery")[1]
+    assert _row(real, "massachusetts/a")[-5:] == ["0.930", "0.710", "0.200", "40", "3.000"]
     assert "2.500 Mpx/s" in doc
 
 

@@ -36,7 +36,8 @@ def test_the_weakest_stretch_of_an_edge_sets_its_low_probability(raster):
     low = probability_percentiles(raster, [on_road, across_the_cut], UTM, percentile=10)
     assert low[0] == pytest.approx(0.9, abs=0.01)
     assert low[1] == 0.0
-    assert probability_percentiles(raster, [across_the_cut], UTM, percentile=20)[0] == pytest.approx(0.9, abs=0.01)
+    at_20 = probability_percentiles(raster, [across_the_cut], UTM, percentile=20)[0]
+    assert at_20 == pytest.approx(0.9, abs=0.01)  # the cut is 11 % of it
 
 
 def test_a_line_a_metre_or_two_beside_the_ridge_still_sees_it(raster):
@@ -53,5 +54,5 @@ def test_lines_in_another_crs_are_reprojected_and_lines_off_the_raster_see_nothi
     x, y = Transformer.from_crs(UTM, other, always_xy=True).transform(line[:, 0], line[:, 1])
     low = probability_percentiles(raster, [np.column_stack([x, y])], other, lateral_m=2.0)
     assert low[0] == pytest.approx(0.9, abs=0.01)
-    assert probability_percentiles(raster, [line + [1000.0, 0.0]], UTM)[0] == 0.0
+    assert probability_percentiles(raster, [line + np.array([1000.0, 0.0])], UTM)[0] == 0.0
     assert len(probability_percentiles(raster, [], UTM)) == 0

@@ -95,7 +95,8 @@ def test_the_graph_on_learned_evidence_finds_the_roads_with_their_junction(files
     for *_, d in result.graph.edges():
         assert 0.5 < d["probability"] <= 1 and 0.5 < d["probability_low"] <= 1
         # the weakest stretch's probability, times the MASK support (and a link's factor)
-        assert d["confidence"] == pytest.approx(d["mask_support"] * d["probability_low"], abs=2e-3) or d["link"]
+        expected = d["mask_support"] * d["probability_low"]
+        assert d["confidence"] == pytest.approx(expected, abs=2e-3) or d["link"]
     assert all(s.scores.probability > 0.5 for s in result.ld.segments)
 
 
