@@ -7,7 +7,8 @@ every ``step_m`` metres along each edge, takes the largest value within
 ``lateral_m`` across it (the centre line is found on the LD grid, the ridge of
 the probability may lie a metre or two aside), and returns the given
 percentile of those samples per edge: with the 10th percentile, the level the
-edge's probability stays above for nine tenths of its length. The raster is
+edge's probability stays above for nine tenths of its length; the last metres
+of a dead end may be left out. The raster is
 read in strips of rows, so memory holds one strip, not the whole image.
 """
 
@@ -49,8 +50,9 @@ def _samples(line: np.ndarray, step: float, lateral: float) -> tuple[np.ndarray,
 
 
 def probability_percentiles(path: str | os.PathLike[str], lines: Sequence[np.ndarray], crs: CRS, *,
-                            percentile: float = 10.0, lateral_m: float = 2.0,
-                            step_m: float = 1.0) -> np.ndarray:
+                            percentile: float = 10.0, lateral_m: float = 2.0, step_m: float = 1.0,
+                            tips: Sequence[tuple[bool, bool]] | None = None,
+                            tip_m: float = 0.0) -> np.ndarray:
     """Per line, the `percentile` of the road probability along it (see the module text).
 
     Parameters
@@ -68,6 +70,11 @@ def probability_percentiles(path: str | os.PathLike[str], lines: Sequence[np.nda
         Metres across the line within which the largest value is taken, and
         the spacing of the samples along and across it (a projected `crs`,
         in metres or feet).
+    tips, tip_m : optional
+        Per line, whether its first and its last point is a dead end's tip;
+        the samples within `tip_m` metres of a tip are left out (a road's
+        probability fades over its last metres, and where a dead end stops is
+        known to a few metres), as long as three remain.
 
     Returns
     -------
@@ -104,6 +111,13 @@ def probability_percentiles(path: str | os.PathLike[str], lines: Sequence[np.nda
     best = value.reshape(-1, per_station).max(axis=1)
     stations = counts // per_station
     start = np.r_[0, np.cumsum(stations)[:-1]]
+    cut = round(tip_m / step_m)
     for i, (a, n) in enumerate(zip(start, stations, strict=True)):
-        out[i] = float(np.percentile(best[a:a + n], percentile)) if n else 0.0
+        lo, hi = a, a + n
+        if tips is not None and cut > 0:
+            first, last = tips[i]
+            lo2, hi2 = lo + (cut if first else 0), hi - (cut if last else 0)
+            if hi2 - lo2 >= 3:
+                lo, hi = lo2, hi2
+        out[i] = float(np.percentile(best[lo:hi], percentile)) if hi > lo else 0.0
     return np.clip(out, 0.0, 1.0)

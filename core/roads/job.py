@@ -78,6 +78,11 @@ OPERATING_POINTS = ("conservative", "balanced", "complete")
 assert set(OPERATING_POINT_TABLE) == {*OPERATING_POINTS, "learned"}, "operating_points.toml: other points"
 
 
+#: The dubious flags the road job can give an edge.
+FLAGS = ("weak MASK support", "link not confirmed in the MASK", "short dead end", "unusual width",
+         "low confidence")
+
+
 @dataclass(frozen=True)
 class GradeParams:
     """How an edge's confidence and dubious flags are computed from its evidence.
@@ -102,11 +107,15 @@ class GradeParams:
         Widths outside this range, metres, are flagged as unusual.
     min_confidence : float
         Below this confidence an edge is flagged.
+    flags : tuple of str
+        The flags given (of ``FLAGS``); an edge with any of them is dubious.
     low_percentile : float
         On learned evidence: the percentile (0–100) of the probability along an edge that
         its confidence takes.
     lateral_m : float
         The probability at a point of an edge is the largest within this many metres across it.
+    tip_m : float
+        The last metres of a dead end left out of that percentile.
     """
 
     base: float = 0.15
@@ -119,15 +128,20 @@ class GradeParams:
     min_support: float = 0.5
     width_m: tuple[float, float] = (3.0, 16.0)
     min_confidence: float = 0.5
+    flags: tuple[str, ...] = FLAGS
     low_percentile: float = 10.0
     lateral_m: float = 2.0
+    tip_m: float = 5.0
 
     def __post_init__(self) -> None:
         if not self.snr_full > 0 or self.width_m[0] > self.width_m[1]:
             raise InvalidParameterError("need snr_full > 0 and width_m as (low, high)")
-        if not (0 <= self.low_percentile <= 100 and 0 <= self.lateral_m < 50):
-            raise InvalidParameterError("need 0 <= low_percentile <= 100 and 0 <= lateral_m < 50, got "
-                                        f"{self.low_percentile}, {self.lateral_m}")
+        if not set(self.flags) <= set(FLAGS):
+            raise InvalidParameterError(f"grading flags must be among {', '.join(FLAGS)}, got "
+                                        f"{', '.join(self.flags)}")
+        if not (0 <= self.low_percentile <= 100 and 0 <= self.lateral_m < 50 and 0 <= self.tip_m < 1000):
+            raise InvalidParameterError("need 0 <= low_percentile <= 100, 0 <= lateral_m < 50 and 0 <= tip_m "
+                                        f"< 1000, got {self.low_percentile}, {self.lateral_m}, {self.tip_m}")
 
 
 @dataclass(frozen=True)
@@ -607,6 +621,7 @@ def _grade(e: PixelEdge, segs: tuple[RoadSeg, ...], support: float, res_m: float
     confidence = float(np.clip(confidence, 0.0, 1.0))
     if confidence < g.min_confidence:
         flags.append("low confidence")
+    flags = [f for f in flags if f in g.flags]
     return {"width_m": round(width, 2) if width is not None else None,
             "confidence": round(confidence, 3), "dubious": bool(flags), "flags": flags,
             "mask_support": round(support, 3), "snr": round(snr, 2) if math.isfinite(snr) else None,
@@ -639,8 +654,13 @@ def _to_graph(linked: LinkerResult, ld: LDResult, p: RoadParams, *, source: str,
     lows: list[float | None] = [None] * len(lines)
     if evidence is not None and lines:
         gp = p.grading
+        tips = []
+        for e in linked.edges:  # which ends are dead ends, in the order of the edge's points
+            start_at_u = np.hypot(*(e.rc[0] - linked.nodes[e.u])) <= np.hypot(*(e.rc[0] - linked.nodes[e.v]))
+            a, b = bool(deg[e.u] == 1), bool(deg[e.v] == 1)
+            tips.append((a, b) if start_at_u else (b, a))
         lows = list(probability_percentiles(evidence, lines, grid.crs, percentile=gp.low_percentile,
-                                            lateral_m=gp.lateral_m))
+                                            lateral_m=gp.lateral_m, tips=tips, tip_m=gp.tip_m))
     for i, e in enumerate(linked.edges):
         attrs = _grade(e, ld.segments, float(supports[i]), res, bool(deg[e.u] == 1 or deg[e.v] == 1), p,
                        low=lows[i])

@@ -56,3 +56,12 @@ def test_lines_in_another_crs_are_reprojected_and_lines_off_the_raster_see_nothi
     assert low[0] == pytest.approx(0.9, abs=0.01)
     assert probability_percentiles(raster, [line + np.array([1000.0, 0.0])], UTM)[0] == 0.0
     assert len(probability_percentiles(raster, [], UTM)) == 0
+
+
+def test_a_dead_ends_last_metres_can_be_left_out(raster):
+    # a line along the road that runs 15 m past its end at col 150 into the cut
+    line = _row_line(100, 60.5, 164.5)
+    assert probability_percentiles(raster, [line], UTM)[0] == 0.0
+    low = probability_percentiles(raster, [line, line], UTM, tips=[(False, True), (True, False)], tip_m=16.0)
+    assert low[0] == pytest.approx(0.9, abs=0.01)  # the tip at the cut end left out
+    assert low[1] == 0.0  # the other end is the tip: the cut stays in

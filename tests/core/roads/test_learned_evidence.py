@@ -19,7 +19,13 @@ from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.evaluation import evaluate
 from delineate.core.raster import Grid, write_raster
 from delineate.core.roads.detector import testing
-from delineate.core.roads.job import extract_roads, operating_point, resolve_detector, road_params
+from delineate.core.roads.job import (
+    GradeParams,
+    extract_roads,
+    operating_point,
+    resolve_detector,
+    road_params,
+)
 from delineate.core.roads.paths import RPath
 from delineate.core.roads.probability_filter import ProbabilityParams, centre_lines, probability_filter
 from delineate.core.roads.semantic_filter import Rejection
@@ -30,16 +36,17 @@ ROADS = [np.array([[256, 0], [256, 511]]), np.array([[0, 100], [511, 140]]),
          np.array([[60, 300], [200, 420], [400, 480]])]
 
 
-def _scene(path: Path, resolution: float = 1.0) -> tuple[Path, list[LineString]]:
+def _scene(path: Path, resolution: float = 1.0,
+           roads: list[np.ndarray] = ROADS) -> tuple[Path, list[LineString]]:
     """Dark 3-px roads on a bright noisy field (what the test line model detects), as RGB."""
     img = np.full((512, 512), 200, np.uint8)
-    for rc in ROADS:
+    for rc in roads:
         cv2.polylines(img, [rc[:, ::-1].astype(np.int32)], False, 40, 3)
     img = np.clip(img + np.random.default_rng(0).normal(0, 5, img.shape), 0, 255).astype(np.uint8)
     grid = Grid(UTM, Affine(resolution, 0, 420000, 0, -resolution, 4510000), 512, 512)
     write_raster(path, np.stack([img] * 3), grid, overwrite=True)
     lines = []
-    for rc in ROADS:
+    for rc in roads:
         x, y = grid.xy(rc[:, 0].astype(float), rc[:, 1].astype(float))
         lines.append(LineString(np.column_stack([x, y])))
     return path, lines
@@ -98,6 +105,24 @@ def test_the_graph_on_learned_evidence_finds_the_roads_with_their_junction(files
         expected = d["mask_support"] * d["probability_low"]
         assert d["confidence"] == pytest.approx(expected, abs=2e-3) or d["link"]
     assert all(s.scores.probability > 0.5 for s in result.ld.segments)
+
+
+def test_a_short_spur_is_not_flagged_for_its_length_on_learned_evidence(files, tmp_path):
+    # a main road and a 45 m stub off it: the stub is kept (strong); on learned evidence its length
+    # is no flag (on the validation tiles that flag fell almost only on true roads), with the line
+    # detector's grading it is a short dead end
+    roads = [np.array([[256, 0], [256, 511]]), np.array([[256, 200], [211, 200]])]
+    image, _ = _scene(tmp_path / "stub.tif", roads=roads)
+    params = road_params(image, detector=str(files[2]))
+    assert "short dead end" not in params.grading.flags and "unusual width" not in params.grading.flags
+    for grading, flagged in ((params.grading, False), (GradeParams(), True)):
+        graph = extract_roads(image, params=replace(params, grading=grading)).graph
+        stubs = [d for u, v, _, d in graph.edges()
+                 if min(graph.graph.degree(u), graph.graph.degree(v)) == 1 and d["geometry"].length < 60]
+        assert len(stubs) == 1
+        assert ("short dead end" in stubs[0]["flags"]) is flagged
+    with pytest.raises(InvalidParameterError, match="grading flags"):
+        GradeParams(flags=("looks odd",))
 
 
 def test_the_classic_detector_ignores_any_model(files):
