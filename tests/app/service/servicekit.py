@@ -177,10 +177,13 @@ def edges_layer(graph: dict[str, Any]) -> list[dict[str, Any]]:
 
 
 def files_under(folder: Path) -> set[str]:
-    """Every file below `folder` except the store's own (SQLite, WAL, locks, logs)."""
+    """Every file below `folder` except the store's own (SQLite, WAL, locks, logs). A folder removed
+    while it is walked (a dismissed job's, cleaned up by its worker) is passed over."""
     skip = ("jobs.sqlite", "serve-")
     return {
-        str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file() and not p.name.startswith(skip)
+        str((Path(top) / name).relative_to(folder))
+        for top, _, names in os.walk(folder)  # unlike Path.rglob, os.walk ignores vanished folders
+        for name in names if not name.startswith(skip)
     }
 
 
