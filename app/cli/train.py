@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import tempfile
 from pathlib import Path
 
 import click
@@ -59,6 +60,9 @@ def _check(epochs: int | None, minutes: float | None, tile_resolution_m: float |
 @click.option("--source-resolution", multiple=True, metavar="NAME=METRES",
               help="Ground resolution (m/px) of one source's tiles without georeferencing "
                    "(NAME is a folder name or a pattern: 'cil*=0.45'); repeatable.")
+@click.option("--synthetic", type=click.IntRange(0, 1000), default=0, show_default=True, metavar="N",
+              help="Add N rendered scenes of `delineate synth` with their road masks to the tiles "
+                   "(source 'synthetic'); the shipped model used 20.")
 @click.option("--epochs", type=int, default=None, help="Stop after this many epochs.")
 @click.option("--minutes", type=float, default=None,
               help="Stop after this much training time (default 60 when --epochs is not given).")
@@ -81,14 +85,17 @@ def _check(epochs: int | None, minutes: float | None, tile_resolution_m: float |
 @overwrite_opt
 @quiet_opt
 def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolution_m: float | None,
-          source_resolution: tuple[str, ...], epochs: int | None, minutes: float | None, batch: int,
-          crop: int, base_channels: int, lr: float, val_fraction: float, seed: int, threads: int,
+          source_resolution: tuple[str, ...], synthetic: int, epochs: int | None,
+          minutes: float | None, batch: int, crop: int, base_channels: int, lr: float,
+          val_fraction: float, seed: int, threads: int,
           checkpoint_dir: str | None, resume: bool, model_version: str | None, overwrite: bool,
           quiet: bool) -> None:
     """Train a road detector on the labelled tiles under TILES (folders) and write it to OUTPUT.
 
     Layouts found at any depth: images/ + masks/ with the same file names, DeepGlobe
     *_sat.jpg + *_mask.png, Massachusetts Roads train/ + train_labels/ (under tiff/ or png/).
+    --synthetic N renders N scenes of Delineate's generator into a temporary folder and adds
+    them (the same N, the same tiles).
     A fixed share of each source is held out for validation; the epoch with the best
     validation pixel F1 is kept and the threshold with the best F1 written in the model.
     Every input is checked before training starts; a line per epoch goes to stderr (and a
@@ -113,7 +120,15 @@ def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolut
         bars.close_bar()
         note(message, quiet=quiet)
 
+    scratch = tempfile.TemporaryDirectory(prefix="delineate-train-") if synthetic else None
     try:
+        if scratch is not None:
+            from delineate.core.roads.detector.train.synthetic import write_synthetic_tiles
+
+            write_synthetic_tiles(scratch.name, synthetic,
+                                  progress=lambda done, total: bars("rendering synthetic scenes",
+                                                                     done, total))
+            tiles = (*tiles, scratch.name)
         run = run_training(
             tiles, output, config, resolutions=resolutions, default_resolution_m=tile_resolution_m,
             checkpoint_dir=checkpoint_dir, resume=resume, overwrite=overwrite, version=model_version,
@@ -128,6 +143,8 @@ def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolut
         raise
     finally:
         bars.close()
+        if scratch is not None:
+            scratch.cleanup()
     if not quiet:
         val = run.result.validation.get("all", {})
         th = f"{run.threshold:.2f}"

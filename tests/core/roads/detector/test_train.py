@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -144,6 +145,39 @@ def test_every_layout_trains(tmp_path):
     keys = report["tiles"]["train"] + report["tiles"]["validation"]
     assert {k.rsplit("/", 1)[0] for k in keys} == {"deepglobe", "mass/tiff/train", "cil"}
     assert len(keys) == 6 and result.stdout == "" and result.stderr == ""
+
+
+def test_synthetic_scenes_join_the_tiles_as_their_own_source(tmp_path, monkeypatch):
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the scenes are rendered
+    tiles = images_masks(tmp_path / "tiles", n=3, size=64)
+    out = tmp_path / "m.onnx"
+    result = _train(tiles, "-o", out, "--epochs", 1, *TINY, "--synthetic", 2, "-q")
+    assert result.exit_code == 0, result.stderr
+    report = _report(out)
+    keys = report["tiles"]["train"] + report["tiles"]["validation"]
+    assert sorted(k for k in keys if k.startswith("synthetic/")) == ["synthetic/synth_00",
+                                                                      "synthetic/synth_01"]
+    assert len(keys) == 5 and "synthetic" in report["metadata"]["delineate.training"]
+    assert not list(tmp_path.glob("delineate-train-*"))  # the rendered scenes are removed
+
+
+def test_synthetic_tiles_mark_the_drawn_roads(tmp_path):
+    import rasterio
+
+    from delineate.core.roads.detector.train.synthetic import scene_recipe, write_synthetic_tiles
+
+    write_synthetic_tiles(tmp_path, 2)
+    for i, (resolution, side) in enumerate(((0.5, 1024), (1.0, 512))):
+        assert scene_recipe(i)["resolution"] == resolution
+        with rasterio.open(tmp_path / "synthetic" / "images" / f"synth_{i:02d}.tif") as ds:
+            image = ds.read().mean(axis=0)
+            assert ds.res == (resolution, resolution) and ds.crs is not None
+        with rasterio.open(tmp_path / "synthetic" / "masks" / f"synth_{i:02d}.tif") as ds:
+            mask = ds.read(1)
+        assert image.shape == mask.shape == (side, side) and set(np.unique(mask)) == {0, 255}
+        assert 0.01 < (mask > 0).mean() < 0.15
+        if scene_recipe(i)["kind"] == "grid":  # dark streets: the mask is on the dark pixels
+            assert image[mask > 0].mean() < image[mask == 0].mean() - 20
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path):
