@@ -19,9 +19,10 @@ OUT    ?= out
 .PHONY: demo test system lint typecheck pytest openapi bench benchmarks-doc clean venv qgis-plugin qgis-styles
 
 # bench/results/NAME.json comes from bench/NAME.py; accuracy_heldout is bench/accuracy.py on the
-# ten rural scenes the rules were never tuned on. Each is written to a temporary file and moved
+# ten rural scenes the rules were never tuned on; accuracy_fine is the defaults on scenes drawn at
+# 1 m (auto takes the learned detector there). Each is written to a temporary file and moved
 # into place only when its run succeeded (scripts/bench.sh).
-BENCHES := realdata detector accuracy accuracy_heldout ld raster hra stereo service editing evaluation
+BENCHES := realdata detector accuracy accuracy_heldout accuracy_fine ld raster hra stereo service editing evaluation
 ARGS ?=
 
 $(STAMP): pyproject.toml
@@ -64,6 +65,9 @@ bench: $(STAMP)
 
 bench-accuracy_heldout: $(STAMP)
 	@PYTHON=$(BIN)/python bash scripts/bench.sh accuracy_heldout accuracy --first-seed 11 --kinds rural --no-real $(ARGS)
+
+bench-accuracy_fine: $(STAMP)
+	@PYTHON=$(BIN)/python bash scripts/bench.sh accuracy_fine accuracy --scene-resolution 1 --defaults --first-seed 11 --seeds 5 --kinds rural grid mountain --no-real $(ARGS)
 
 bench-%: $(STAMP)
 	@PYTHON=$(BIN)/python bash scripts/bench.sh $* $* $(ARGS)

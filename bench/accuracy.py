@@ -14,9 +14,13 @@ those tiles is also scored at 8 m (``graph_at_8m``) to compare like with like.
 
     .venv/bin/python bench/accuracy.py [--seeds 10] [--first-seed 1] [--kinds rural grid mountain]
         [--no-real] [--operating-point balanced] [--resolution 4] [--second-resolution 2]
+        [--scene-resolution 2] [--defaults]
 
 The rules were tuned on seeds 1–10, the default; ``--first-seed 11`` runs ten
-scenes they were never tuned on (the README gives both).
+scenes they were never tuned on (the README gives both). ``--scene-resolution 1
+--defaults --no-real`` runs ``delineate roads``'s defaults on scenes drawn at 1 m,
+where ``auto`` takes the learned detector (``make bench-accuracy_fine``: seeds 11–15,
+none of them among the scenes the shipped model was trained on, seeds 100–119).
 
 The real tiles are run at their own settings (``REAL_SETTINGS``) plus the
 one asked for, without a second resolution.
@@ -38,6 +42,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 REPO = Path(__file__).resolve().parents[1]
 CACHE = REPO / "out" / "bench" / "accuracy"
+#: tolerance of a --defaults run, in metres (the real-data benchmark's)
+DEFAULTS_TOLERANCE_M = 8.0
 
 
 def _scores(rep: Any) -> dict[str, Any]:
@@ -47,38 +53,45 @@ def _scores(rep: Any) -> dict[str, Any]:
 
 
 def evaluate_job(image: Path, reference: list[Any], ref_crs: Any, dont: list[Any], *,
-                 resolution: float, operating_point_name: str, assume_crs: Any = None,
+                 resolution: float | None, operating_point_name: str, assume_crs: Any = None,
                  also_at_m: float | None = None, second_resolution: float | None = None) -> dict[str, Any]:
+    """The job on one image, scored at 2 LD pixels; `resolution` None: ``delineate roads``'s
+    defaults (``auto`` detector and its resolution), scored at ``DEFAULTS_TOLERANCE_M``."""
     from delineate.core.evaluation import evaluate
-    from delineate.core.roads.job import extract_roads, operating_point
+    from delineate.core.roads.job import extract_roads, operating_point, road_params
     from delineate.core.vector import reproject
 
     t = time.perf_counter()
-    params = operating_point(operating_point_name, resolution_m=resolution,
-                             second_resolution_m=second_resolution)
+    if resolution is None:
+        params = road_params(image, point=operating_point_name, assume_crs=assume_crs)
+    else:
+        params = operating_point(operating_point_name, resolution_m=resolution,
+                                 second_resolution_m=second_resolution)
     result = extract_roads(image, params=params, assume_crs=assume_crs, workers=2)
     seconds = time.perf_counter() - t
     crs = result.graph.crs
     ref = reproject(reference, ref_crs, crs)
     dont_m = reproject(dont, ref_crs, crs) if dont else None
-    tol = 2 * resolution
+    tol = DEFAULTS_TOLERANCE_M if resolution is None else 2 * resolution
     seg = evaluate([s.geometry for s in result.ld.segments], ref, tolerance_m=tol, dont_evaluate=dont_m)
     graph = evaluate(result.graph.lines(), ref, tolerance_m=tol, dont_evaluate=dont_m)
     out = {"segments": _scores(seg), "graph": _scores(graph), "seconds": round(seconds, 2),
-           "edges": result.graph.n_edges}
+           "edges": result.graph.n_edges, "detector": params.detector,
+           "ld_resolution_m": params.ld.resolution_m}
     if also_at_m is not None and also_at_m != tol:  # the baseline's tolerance, to compare like with like
         out[f"graph_at_{also_at_m:g}m"] = _scores(
             evaluate(result.graph.lines(), ref, tolerance_m=also_at_m, dont_evaluate=dont_m))
     return out
 
 
-def synthetic(kind: str, seed: int) -> tuple[Path, list[Any], Any, list[Any]]:
+def synthetic(kind: str, seed: int, resolution: float = 2.0) -> tuple[Path, list[Any], Any, list[Any]]:
+    """A scene of 1024² px at `resolution` m (cached): image, reference, its CRS, don't-evaluate."""
     from delineate.core.synth import generate_scene
     from delineate.core.vector import read_lines, read_polygons
 
-    out = CACHE / f"{kind}_{seed}"
+    out = CACHE / (f"{kind}_{seed}" if resolution == 2.0 else f"{kind}_{seed}_{resolution:g}m")
     if not (out / "scene.json").exists():
-        generate_scene(out, seed=seed, kind=kind, size=1024, resolution=2.0, overwrite=True)
+        generate_scene(out, seed=seed, kind=kind, size=1024, resolution=resolution, overwrite=True)
     ref = read_lines(out / "reference.geojson")
     dont = read_polygons(out / "dont_evaluate.geojson")
     return out / "image.tif", ref.geometries, ref.crs, list(dont.geometries)
@@ -197,19 +210,29 @@ def main() -> None:
     parser.add_argument("--resolution", type=float, default=4.0)
     parser.add_argument("--second-resolution", type=float, default=None,
                         help="also delineate at this resolution and superimpose (as `delineate roads`)")
+    parser.add_argument("--scene-resolution", type=float, default=2.0,
+                        help="metres per pixel of the generated scenes")
+    parser.add_argument("--defaults", action="store_true",
+                        help="run `delineate roads`'s defaults (auto detector, its resolution) "
+                             "instead of --resolution, scored at 8 m")
     parser.add_argument("--no-real", action="store_true")
     args = parser.parse_args()
     if args.seeds < 1 or args.first_seed < 0:
         parser.error("--seeds must be at least 1 and --first-seed at least 0")
-    report: dict[str, Any] = {"resolution_m": args.resolution, "tolerance_m": 2 * args.resolution,
+    if args.defaults and (args.second_resolution is not None or not args.no_real):
+        parser.error("--defaults goes with --no-real and without --second-resolution")
+    resolution = None if args.defaults else args.resolution
+    report: dict[str, Any] = {"resolution_m": resolution,
+                              "tolerance_m": DEFAULTS_TOLERANCE_M if args.defaults else 2 * args.resolution,
+                              "scene_resolution_m": args.scene_resolution,
                               "operating_point": args.operating_point,
                               "second_resolution_m": args.second_resolution,
                               "seeds": [args.first_seed, args.first_seed + args.seeds - 1], "synthetic": {}}
     for kind in args.kinds:
         rows = []
         for seed in range(args.first_seed, args.first_seed + args.seeds):
-            image, ref, crs, dont = synthetic(kind, seed)
-            row = evaluate_job(image, ref, crs, dont, resolution=args.resolution,
+            image, ref, crs, dont = synthetic(kind, seed, args.scene_resolution)
+            row = evaluate_job(image, ref, crs, dont, resolution=resolution,
                                operating_point_name=args.operating_point,
                                second_resolution=args.second_resolution)
             row["seed"] = seed

@@ -92,6 +92,27 @@ def test_the_readme_table_is_written_between_the_markers_from_the_json(tmp_path:
     assert "<0.001" in lines[lines.index("| " + " | ".join(vegas) + " |") + 1]  # the baseline's 0.0004
 
 
+def test_the_defaults_on_fine_scenes_get_their_own_rows(tmp_path: Path) -> None:
+    fine = _accuracy(11, kinds=("rural", "grid"), real=False)
+    fine.update(resolution_m=None, scene_resolution_m=1.0, seeds=[11, 15])
+    for block in fine["synthetic"].values():
+        for scene in block["scenes"]:
+            scene.update(detector="learned", ld_resolution_m=1.0)
+    done = _run(tmp_path, {"accuracy": _accuracy(1, kinds=("rural",), real=False), "accuracy_fine": fine})
+    assert done.returncode == 0, done.stderr
+    readme = (tmp_path / "README.md").read_text()
+    assert _row(readme, "5 synthetic rural scenes at 1 m (seeds 11–15)")[1:4] == [
+        "defaults (learned detector, 1 m)", "8 m", "0.901"]
+    assert _row(readme, "5 synthetic grid scenes at 1 m")[3] == "0.801"
+    doc = (tmp_path / "docs" / "benchmarks.md").read_text()
+    assert "### accuracy_fine: defaults (learned detector, 1 m), scenes drawn at 1 m, tolerance 8 m" in doc
+    assert "## accuracy_fine\n" not in doc  # not also as an unknown benchmark
+    # without its results the README says how to make them
+    (tmp_path / "again").mkdir()
+    done = _run(tmp_path / "again", {"accuracy": _accuracy(1, kinds=("rural",), real=False)})
+    assert "not run: `make bench-accuracy_fine`" in (tmp_path / "again" / "README.md").read_text()
+
+
 def test_the_benchmarks_document_has_every_section_and_says_what_was_not_run(tmp_path: Path) -> None:
     results = {"accuracy": _accuracy(1, kinds=("rural",), real=True), "ld": LD,
                "newbench": {"answer": 42, "nested": {"ok": True}}}
