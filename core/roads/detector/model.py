@@ -16,6 +16,15 @@ follows):
 A model that breaks the contract is refused when it is loaded, with one line
 naming the file (:class:`~delineate.core.errors.InvalidInputError`). No
 training framework is needed at run time.
+
+:meth:`RoadModel.predict` can average the model over ``views`` of the image,
+up to all eight of its flips and quarter turns, each mapped back before the
+mean: a network trained on flipped and rotated crops answers slightly
+differently to each, and the mean is the better evidence (the road graph on
+the validation split of the training tiles: F1 0.808 → 0.818 at eight views,
+APLS 0.434 → 0.433; ``CHANGES.md``, 2026-12-25) at about four times the
+time. One view, the image as it is, is the default, which keeps the
+detector's throughput.
 """
 
 from __future__ import annotations
@@ -36,7 +45,9 @@ from delineate.core.errors import InvalidInputError, InvalidParameterError
 __all__ = [
     "DEFAULT_MODEL",
     "DEFAULT_THREADS",
+    "DEFAULT_VIEWS",
     "KIND",
+    "VIEWS",
     "ModelInfo",
     "RoadModel",
     "default_model_path",
@@ -51,6 +62,13 @@ KIND = "road-probability"
 
 #: Intra-op threads of a session when none are asked for (the machines are 2-core).
 DEFAULT_THREADS = 2
+
+#: The numbers of views :meth:`RoadModel.predict` can average: the first 1, 2, 4 or 8 of
+#: identity, left-right flip, up-down flip, half turn, transpose, and the transpose flipped likewise.
+VIEWS = (1, 2, 4, 8)
+
+#: Views averaged when none are asked for: the image as it is.
+DEFAULT_VIEWS = 1
 
 _INPUT, _OUTPUT = "image", "road"
 _PREFIX = "delineate."
@@ -232,7 +250,7 @@ class RoadModel:
             raise InvalidInputError(f"{self.path}: the input {_INPUT!r} has a fixed size {shape[2:]}; "
                                     "a road model takes any height and width (symbolic H and W)")
         n = 2 * self.multiple
-        self.predict(np.full((3, n, n), 0.5, np.float32))
+        self.predict(np.full((3, n, n), 0.5, np.float32), views=1)
 
     @property
     def resolution_m(self) -> float:
@@ -253,7 +271,7 @@ class RoadModel:
         return (f"RoadModel({str(self.path)!r}, resolution_m={self.resolution_m:g}, "
                 f"multiple={self.multiple}, threads={self.threads})")
 
-    def predict(self, image: np.ndarray) -> np.ndarray:
+    def predict(self, image: np.ndarray, views: int = DEFAULT_VIEWS) -> np.ndarray:
         """Road probability of one image at the model's working resolution.
 
         Parameters
@@ -262,6 +280,10 @@ class RoadModel:
             RGB (or one panchromatic band, fed as three equal channels),
             brightness in [0, 1]; any float or integer dtype is cast to
             float32 (values are not rescaled).
+        views : int
+            One of :data:`VIEWS`: the model runs on that many flips and
+            quarter turns of the image and the mean of their probabilities,
+            each turned back, is the result (1: the image as it is).
 
         Returns
         -------
@@ -276,7 +298,11 @@ class RoadModel:
             Not one or three bands, an empty image, a model that fails on the
             image, or one whose output does not have the input's height and
             width.
+        InvalidParameterError
+            `views` not one of :data:`VIEWS`.
         """
+        if views not in VIEWS:
+            raise InvalidParameterError(f"views must be one of {', '.join(map(str, VIEWS))}, got {views!r}")
         arr = np.asarray(image, dtype=np.float32)
         if arr.ndim == 2:
             arr = arr[np.newaxis]
@@ -289,18 +315,40 @@ class RoadModel:
         ph, pw = -h % m, -w % m
         if ph or pw:
             arr = np.pad(arr, ((0, 0), (0, ph), (0, pw)), mode="reflect" if min(h, w) > 1 else "edge")
+        total = np.zeros((h + ph, w + pw), np.float32)
+        for k in range(views):
+            view = _view(arr, k)
+            out = np.nan_to_num(self._run(view), nan=0.0)
+            total += _view(out, k, inverse=True)
+        prob = np.ascontiguousarray(total[:h, :w]) / np.float32(views)
+        return np.clip(prob, 0.0, 1.0, out=prob)
+
+    def _run(self, arr: np.ndarray) -> np.ndarray:
+        """The model's (H, W) output on one (3, H, W) image of multiples of :attr:`multiple`."""
         batch = np.ascontiguousarray(arr[np.newaxis])
+        hh, ww = arr.shape[1:]
         try:
             out = self.session.run([_OUTPUT], {_INPUT: batch}, self._run_options)[0]
         except Exception as err:  # onnxruntime's errors derive from Exception only
-            raise InvalidInputError(f"{self.path}: the model fails on a {h + ph}×{w + pw} image "
+            raise InvalidInputError(f"{self.path}: the model fails on a {hh}×{ww} image "
                                     f"({_first_line(err)})") from err
-        if out.shape != (1, 1, h + ph, w + pw):
+        if out.shape != (1, 1, hh, ww):
             raise InvalidInputError(f"{self.path}: the model returned shape {list(out.shape)} for an input "
-                                    f"of {list(batch.shape)}; expected [1, 1, {h + ph}, {w + pw}]")
-        prob = np.asarray(out[0, 0, :h, :w], dtype=np.float32)
-        np.nan_to_num(prob, copy=False, nan=0.0)
-        return np.clip(prob, 0.0, 1.0, out=prob)
+                                    f"of {list(batch.shape)}; expected [1, 1, {hh}, {ww}]")
+        return np.asarray(out[0, 0], dtype=np.float32)
+
+
+def _view(arr: np.ndarray, k: int, *, inverse: bool = False) -> np.ndarray:
+    """View `k` (0–7) of an array over its last two axes, or (`inverse`) that view undone.
+
+    Views 0–3 flip nothing, the columns, the rows, both; 4–7 transpose first.
+    """
+    flips = (..., slice(None, None, -1 if k & 2 else 1), slice(None, None, -1 if k & 1 else 1))
+    if inverse:
+        out = arr.swapaxes(-1, -2) if k >= 4 else arr
+        return out[flips] if k < 4 else out[(..., flips[2], flips[1])]
+    out = arr[flips] if k < 4 else arr.swapaxes(-1, -2)[flips]
+    return out
 
 
 @functools.lru_cache(maxsize=4)

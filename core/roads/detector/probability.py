@@ -26,7 +26,13 @@ from delineate.core.errors import InvalidParameterError
 from delineate.core.fileio import check_output, owned_temp_dir
 from delineate.core.raster import Grid, Raster, RasterWriter, read_raster
 from delineate.core.roads.detector.brightness import Brightness
-from delineate.core.roads.detector.model import ModelInfo, RoadModel, default_model_path, load_model
+from delineate.core.roads.detector.model import (
+    DEFAULT_VIEWS,
+    ModelInfo,
+    RoadModel,
+    default_model_path,
+    load_model,
+)
 from delineate.core.roads.detector.tiled import (
     DEFAULT_BLEND_PX,
     DEFAULT_HALO_PX,
@@ -96,7 +102,7 @@ def _model(model: RoadModel | str | os.PathLike[str] | None, threads: int) -> Ro
 
 def _plan(image: str | os.PathLike[str], model: RoadModel | str | os.PathLike[str] | None,
           grid: Grid | None, *, tile_px: int, halo_px: int, blend_px: int, assume_crs: Any, workers: int,
-          executor: Any, threads: int | None) -> Plan:
+          executor: Any, threads: int | None, views: int) -> Plan:
     if workers < 1:
         raise InvalidParameterError(f"workers must be at least 1, got {workers}")
     if threads is not None and threads < 1:
@@ -105,7 +111,7 @@ def _plan(image: str | os.PathLike[str], model: RoadModel | str | os.PathLike[st
     loaded = _model(model, n_threads)
     work = working_grid(grid, loaded.resolution_m) if grid is not None else None
     return plan_tiles(image, loaded, grid=work, tile_px=tile_px, halo_px=halo_px, blend_px=blend_px,
-                      assume_crs=assume_crs, threads=n_threads)
+                      assume_crs=assume_crs, threads=n_threads, views=views)
 
 
 @contextmanager
@@ -138,6 +144,7 @@ def road_probability(
     executor: Executor | None = None,
     threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    views: int = DEFAULT_VIEWS,
 ) -> Raster:
     """Road probability of a whole image, in memory.
 
@@ -168,6 +175,11 @@ def road_probability(
         the workers (1 on an executor).
     progress : callable, optional
         ``progress(done, total)`` after each tile.
+    views : int
+        Flips and quarter turns of each tile the model is averaged over, one
+        of 1, 2, 4, 8 (default 1; 8 is the better evidence, about four
+        times slower,
+        :meth:`~delineate.core.roads.detector.model.RoadModel.predict`).
 
     Returns
     -------
@@ -183,7 +195,8 @@ def road_probability(
         image with no valid pixel.
     """
     plan = _plan(image, model, grid, tile_px=tile_px, halo_px=halo_px, blend_px=blend_px,
-                 assume_crs=assume_crs, workers=workers, executor=executor, threads=threads)
+                 assume_crs=assume_crs, workers=workers, executor=executor, threads=threads,
+                 views=views)
     run: dict[str, Any] = {"workers": workers, "executor": executor, "progress": progress}
     if grid is not None and grid != plan.grid:
         with owned_temp_dir("delineate-prob-") as folder, \
@@ -220,6 +233,7 @@ def write_road_probability(
     executor: Executor | None = None,
     threads: int | None = None,
     progress: Callable[[int, int], None] | None = None,
+    views: int = DEFAULT_VIEWS,
 ) -> ProbabilityReport:
     """Road probability of a whole image into a GeoTIFF, strip by strip, atomically.
 
@@ -237,7 +251,7 @@ def write_road_probability(
         probability in [0, 1]. Invalid pixels are 0 either way.
     overwrite : bool
         Replace an existing file (else OutputExistsError before any work).
-    image, model, grid, tile_px, halo_px, blend_px, assume_crs, workers, executor, threads, progress
+    image, model, grid, tile_px, halo_px, blend_px, assume_crs, workers, executor, threads, progress, views
         As :func:`road_probability`.
 
     Returns
@@ -249,7 +263,8 @@ def write_road_probability(
     t_wall = time.perf_counter()
     out = check_output(output, overwrite=overwrite)
     plan = _plan(image, model, grid, tile_px=tile_px, halo_px=halo_px, blend_px=blend_px,
-                 assume_crs=assume_crs, workers=workers, executor=executor, threads=threads)
+                 assume_crs=assume_crs, workers=workers, executor=executor, threads=threads,
+                 views=views)
     target = grid or plan.grid
     stats: dict[str, float] = {}
     run: dict[str, Any] = {"workers": workers, "executor": executor, "progress": progress, "stats": stats}

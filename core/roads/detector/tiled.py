@@ -45,7 +45,7 @@ from delineate.core.errors import InvalidParameterError
 from delineate.core.parallel import default_workers, process_pool
 from delineate.core.raster import Grid, inspect_raster, linear_unit_m, read_raster, target_grid
 from delineate.core.roads.detector.brightness import Brightness, measure_brightness, rgb_bands
-from delineate.core.roads.detector.model import RoadModel, load_model
+from delineate.core.roads.detector.model import DEFAULT_VIEWS, VIEWS, RoadModel, load_model
 
 __all__ = [
     "DEFAULT_BLEND_PX",
@@ -101,6 +101,7 @@ class _Task:
     model: str
     threads: int
     assume_crs: str | None
+    views: int
 
 
 @dataclass(frozen=True)
@@ -199,7 +200,7 @@ def _predict_tile(task: _Task, model: RoadModel | None = None, index: int = 0) -
     t = time.perf_counter()
     if model is None:
         model = load_model(task.model, threads=task.threads)
-    prob = model.predict(img)
+    prob = model.predict(img, views=task.views)
     predict_s = time.perf_counter() - t
     (a0, a1, top, bottom), (b0, b1, left, right) = task.rows, task.cols
     keep = (slice(a0 - wr0, a1 - wr0), slice(b0 - wc0, b1 - wc0))
@@ -240,7 +241,8 @@ def _round_up(n: int, m: int) -> int:
 
 def plan_tiles(image: str | os.PathLike[str], model: RoadModel, *, grid: Grid | None = None,
                tile_px: int = DEFAULT_TILE_PX, halo_px: int = DEFAULT_HALO_PX,
-               blend_px: int = DEFAULT_BLEND_PX, assume_crs: Any = None, threads: int = 1) -> Plan:
+               blend_px: int = DEFAULT_BLEND_PX, assume_crs: Any = None, threads: int = 1,
+               views: int = DEFAULT_VIEWS) -> Plan:
     """Cut an image's working grid into tile tasks and measure its brightness once.
 
     Parameters
@@ -262,15 +264,20 @@ def plan_tiles(image: str | os.PathLike[str], model: RoadModel, *, grid: Grid | 
         CRS for an image that declares none.
     threads : int
         ONNX Runtime threads of each worker's session.
+    views : int
+        Flips and quarter turns the model is averaged over
+        (:meth:`~delineate.core.roads.detector.model.RoadModel.predict`).
 
     Raises
     ------
     InvalidParameterError
-        Tiling sizes out of range.
+        Tiling sizes or `views` out of range.
     InvalidInputError, RasterIOError, CRSError, EmptyInputError
         The image is unusable.
     """
     _check_tiling(tile_px, halo_px, blend_px)
+    if views not in VIEWS:
+        raise InvalidParameterError(f"views must be one of {', '.join(map(str, VIEWS))}, got {views!r}")
     crs_text = None if assume_crs is None else str(assume_crs)
     info = inspect_raster(image, assume_crs=crs_text)
     bands = rgb_bands(info)
@@ -288,7 +295,7 @@ def plan_tiles(image: str | os.PathLike[str], model: RoadModel, *, grid: Grid | 
         for c0, c1, b0, b1, left, right in _spans(grid.width, tile, blend_px):
             tasks.append(_Task(os.fspath(image), grid, (r0, c0, r1 - r0, c1 - c0), (a0, a1, top, bottom),
                                (b0, b1, left, right), halo, blend_px, bands, brightness, str(model.path),
-                               threads, crs_text))
+                               threads, crs_text, views))
         rows_of_tiles.append((first, len(tasks)))
     return Plan(grid, model, brightness, tuple(tasks), tuple(rows_of_tiles), {"brightness": t_brightness})
 

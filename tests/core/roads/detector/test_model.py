@@ -129,3 +129,28 @@ def test_the_shipped_model_loads_and_finds_a_road_drawn_in_a_tile():
     prob = model.predict(img)
     assert prob.shape == (256, 256)
     assert np.median(prob[126:130, 32:224]) > np.median(prob[32:96, 32:224]) + 0.2
+
+
+def test_views_average_the_flips_and_quarter_turns_turned_back(tmp_path):
+    model = load_model(testing.unet_model(tmp_path / "unet.onnx", base=4, depth=2), threads=1)
+    img = np.random.default_rng(3).random((3, 36, 52), dtype=np.float32)  # padded to 36 × 52
+    one = model.predict(img, views=1)
+    # by hand: each view of the image through the model, turned back
+    seen = [one,
+            model.predict(img[:, :, ::-1], views=1)[:, ::-1],
+            model.predict(img[:, ::-1, :], views=1)[::-1, :],
+            model.predict(img[:, ::-1, ::-1], views=1)[::-1, ::-1],
+            model.predict(img.transpose(0, 2, 1), views=1).T,
+            model.predict(img.transpose(0, 2, 1)[:, :, ::-1], views=1)[:, ::-1].T,
+            model.predict(img.transpose(0, 2, 1)[:, ::-1, :], views=1)[::-1, :].T,
+            model.predict(img.transpose(0, 2, 1)[:, ::-1, ::-1], views=1)[::-1, ::-1].T]
+    for n in (2, 4, 8):
+        np.testing.assert_allclose(model.predict(img, views=n), np.mean(seen[:n], axis=0), atol=1e-6)
+    assert np.abs(model.predict(img, views=8) - one).max() > 1e-4  # an untrained net is not symmetric
+    np.testing.assert_array_equal(model.predict(img), one)  # the default: the image as it is
+
+
+@pytest.mark.parametrize("views", [0, 3, 16])
+def test_other_numbers_of_views_are_refused(line_onnx, views):
+    with pytest.raises(InvalidParameterError, match="views must be one of 1, 2, 4, 8"):
+        load_model(line_onnx, threads=1).predict(np.zeros((3, 16, 16), np.float32), views=views)

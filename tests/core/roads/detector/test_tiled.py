@@ -64,6 +64,16 @@ def test_tiled_equals_one_pass_when_the_context_covers_the_models_reach(models, 
     assert prob.data[0, 265, 20:200].min() > 0.6  # the road across
 
 
+def test_tiled_equals_one_pass_over_all_eight_views(models, ortho):
+    path, img = ortho
+    model = models["line"]
+    one_pass = model.predict(img / np.float32(255), views=8)
+    prob = road_probability(path, model=model, tile_px=128, halo_px=32, blend_px=8, views=8)
+    np.testing.assert_allclose(prob.data[0], one_pass, atol=1e-5)
+    with pytest.raises(InvalidParameterError, match="views must be one of"):
+        road_probability(path, model=model, views=5)
+
+
 def _seam_jump(prob: np.ndarray, seams: list[int]) -> float:
     """Mean |difference| between the columns either side of each seam, over the median elsewhere."""
     steps = np.abs(np.diff(prob, axis=1)).mean(axis=0)
@@ -75,9 +85,9 @@ def _seam_jump(prob: np.ndarray, seams: list[int]) -> float:
 def test_blended_seams_do_not_show_even_when_the_reach_exceeds_the_context(models, ortho):
     path, img = ortho
     model = models["unet"]  # three poolings: a reach of tens of pixels, more than 8 px of context
-    one_pass = model.predict(img / np.float32(255))
-    cut = road_probability(path, model=model, tile_px=128, halo_px=8, blend_px=0).data[0]
-    blended = road_probability(path, model=model, tile_px=128, halo_px=16, blend_px=16).data[0]
+    one_pass = model.predict(img / np.float32(255), views=1)  # one view: averaging would hide the seams
+    cut = road_probability(path, model=model, tile_px=128, halo_px=8, blend_px=0, views=1).data[0]
+    blended = road_probability(path, model=model, tile_px=128, halo_px=16, blend_px=16, views=1).data[0]
     seams = [128, 256, 384, 512, 640]
     assert _seam_jump(cut, seams) > 1.5  # without blending the seams show
     assert _seam_jump(blended, seams) < 1.3
@@ -85,7 +95,7 @@ def test_blended_seams_do_not_show_even_when_the_reach_exceeds_the_context(model
     for s in seams:
         away[s - 24:s + 24] = False
     np.testing.assert_allclose(blended[:, away], one_pass[:, away], atol=0.05)
-    full_context = road_probability(path, model=model, tile_px=128, halo_px=96, blend_px=16).data[0]
+    full_context = road_probability(path, model=model, tile_px=128, halo_px=96, blend_px=16, views=1).data[0]
     assert np.abs(full_context - one_pass).max() < np.abs(blended - one_pass).max()
 
 
