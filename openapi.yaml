@@ -4505,6 +4505,17 @@ components:
           title: Resolution
           description: LD ground resolution, metres per pixel (1–8 with the learned detector, 2–8 with
             the classic one); default 1 with the learned detector, 4 with the classic one.
+        views:
+          type: integer
+          enum:
+          - 1
+          - 2
+          - 4
+          - 8
+          title: Views
+          description: 'Learned detector: flips and quarter turns of each tile its probability is averaged
+            over; 8 is the better evidence, about four times slower than 1.'
+          default: 1
         operating_point:
           type: string
           enum:
@@ -4607,6 +4618,16 @@ components:
           title: Detector
           description: auto, learned, classic, or a model file (data root or upload).
           default: auto
+        views:
+          type: integer
+          enum:
+          - 1
+          - 2
+          - 4
+          - 8
+          title: Views
+          description: 'Learned detector: flips and quarter turns averaged.'
+          default: 1
       additionalProperties: false
       type: object
       required:

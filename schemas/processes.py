@@ -183,6 +183,10 @@ class RoadExtractionInputs(_Inputs):
         None, description="LD ground resolution, metres per pixel (1–8 with the learned detector, 2–8 with "
         "the classic one); default 1 with the learned detector, 4 with the classic one."
     )
+    views: Literal[1, 2, 4, 8] = Field(
+        1, description="Learned detector: flips and quarter turns of each tile its probability is averaged "
+        "over; 8 is the better evidence, about four times slower than 1."
+    )
     operating_point: OperatingPoint = Field("balanced", description="Trade completeness for correctness.")
     augmented: bool = Field(True, description="The augmented linker (focused search along dead ends).")
     second_resolution: LineDetectorResolution | None = Field(

@@ -37,6 +37,7 @@ class RoadsRequest(BaseModel):
     operating_point: OperatingPoint = "balanced"
     detector: str = Field("auto", min_length=1, max_length=4096,
                           description="auto, learned, classic, or a model file (data root or upload).")
+    views: Literal[1, 2, 4, 8] = Field(1, description="Learned detector: flips and quarter turns averaged.")
 
     def to_inputs(self) -> RoadExtractionInputs:
         """The equivalent road-extraction inputs (raises ``ValidationError`` as they do)."""
@@ -54,6 +55,7 @@ class RoadsRequest(BaseModel):
             second_resolution=self.second_resolution,
             operating_point=self.operating_point,
             detector=self.detector if self.detector in DETECTORS else Href(href=self.detector),
+            views=self.views,
         )
 
 

@@ -33,17 +33,22 @@ _out = click.Path(dir_okay=False)
               help="Worker processes for the tiles (the CPUs are shared among them).")
 @click.option("--tile-px", type=click.IntRange(128, 8192), default=1024, show_default=True,
               help="Tile size at the model's resolution, pixels.")
+@click.option("--views", type=click.Choice(["1", "2", "4", "8"]), default="1", show_default=True,
+              help="Flips and quarter turns of each tile the model is averaged over: 8 is the better "
+                   "evidence, about four times slower than 1.")
 @overwrite_opt
 @quiet_opt
 def detect(image: str, output: str, model_path: str | None, dtype: str, resolution: float | None,
-           pixel_crs: str | None, workers: int, tile_px: int, overwrite: bool, quiet: bool) -> None:
+           pixel_crs: str | None, workers: int, tile_px: int, views: str, overwrite: bool,
+           quiet: bool) -> None:
     """Write the road probability of IMAGE (GeoTIFF/COG, 1 or 3–4 bands, any depth) to a GeoTIFF.
 
     Usage: ``delineate detect IMAGE -o prob.tif [--model PATH.onnx]``
 
     The image is read at the model's working resolution (resampled on read),
     cut into tiles with context and blended seams, and each tile's road
-    probability computed by the model with ONNX Runtime. The output has one
+    probability computed by the model with ONNX Runtime, averaged over its
+    flips and quarter turns (``--views``). The output has one
     band on a north-up metric grid (the image's own CRS when projected, else
     its UTM zone), with an internal mask of the image's valid pixels; it
     appears only when complete.
@@ -66,7 +71,8 @@ def detect(image: str, output: str, model_path: str | None, dtype: str, resoluti
     try:
         report = write_road_probability(image, output, model=model, grid=grid, dtype=dtype,
                                         overwrite=overwrite, tile_px=tile_px, assume_crs=pixel_crs,
-                                        workers=workers, progress=lambda d, t: bars(Stage.DETECTION, d, t))
+                                        workers=workers, views=int(views),
+                                        progress=lambda d, t: bars(Stage.DETECTION, d, t))
     finally:
         bars.close()
     summary = {"output": output, "model": report.model.to_dict(), "counts": report.counts,

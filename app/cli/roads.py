@@ -37,6 +37,9 @@ _out = click.Path(dir_okay=False)
 @click.option("--detector", default="auto", show_default=True, metavar="auto|learned|classic|PATH.onnx",
               help="Road evidence: the learned model (for images of 1.5 m or finer under auto), the "
                    "classic line detector, or a road model file.")
+@click.option("--views", type=click.Choice(["1", "2", "4", "8"]), default="1", show_default=True,
+              help="Learned detector: flips and quarter turns of each tile its probability is averaged "
+                   "over: 8 is the better evidence, about four times slower than 1.")
 @click.option("--operating-point", "operating_point_name", type=click.Choice(OPERATING_POINTS),
               default="balanced",
               show_default=True, help="Trade completeness for correctness (conservative) or back.")
@@ -101,7 +104,7 @@ def _crs_arg(value: str | None) -> str | None:
 
 
 def _run(images: tuple[str, ...], output: str, stage: str, resolution: float | None, *, detector: str,
-         operating_point_name: str,
+         views: str, operating_point_name: str,
          basic: bool, second_resolution: float | None, pixel_crs: str | None, gpkg: str | None,
          report: str | None, overlay: str | None, reference: str | None, debug_dir: str | None,
          workers: int | None, tile_px: int, overwrite: bool, quiet: bool, dem: str | None, dsm: str | None,
@@ -129,7 +132,7 @@ def _run(images: tuple[str, ...], output: str, stage: str, resolution: float | N
                                  param_hint="--detector")
     params = road_params(images[0], detector=detector, point=operating_point_name, resolution_m=resolution,
                          augmented=not basic, second_resolution_m=second_resolution, assume_crs=pixel_crs)
-    params = replace(params, ld=replace(params.ld, tile_px=tile_px))
+    params = replace(params, ld=replace(params.ld, tile_px=tile_px), detector_views=int(views))
     job = RoadJob(tuple(images), params=params, output=Output(stage), assume_crs=pixel_crs, dem=dem, dsm=dsm,
                   las=las, dem_units=dem_units, reference=reference, keep_debug=debug_dir is not None)
     job.check()

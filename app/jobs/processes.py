@@ -34,7 +34,8 @@ def run_road_extraction(inputs: dict[str, Any], ctx: JobContext) -> dict[str, st
         augmented=inputs.get("augmented", True),
         second_resolution_m=inputs.get("second_resolution"),
     )
-    params = replace(params, ld=replace(params.ld, tile_px=ctx.tile_px))
+    params = replace(params, ld=replace(params.ld, tile_px=ctx.tile_px),
+                     detector_views=inputs.get("views", 1))
     job = RoadJob(
         (image, *inputs.get("images", [])),
         params=params,

@@ -169,6 +169,10 @@ class RoadParams:
         The evidence: ``"classic"`` (the line detector, report §4.1.3),
         ``"learned"`` (the shipped road model) or the path of an ONNX road
         model (:mod:`delineate.core.roads.detector`).
+    detector_views : int
+        On a learned detector: the flips and quarter turns of each tile its
+        probability is averaged over, 1, 2, 4 or 8
+        (:meth:`~delineate.core.roads.detector.model.RoadModel.predict`).
     """
 
     ld: LDParams = field(default_factory=LDParams)
@@ -179,8 +183,12 @@ class RoadParams:
     strong: StrongSegParams = field(default_factory=StrongSegParams)
     grading: GradeParams = field(default_factory=GradeParams)
     detector: str = "classic"
+    detector_views: int = 1
 
     def __post_init__(self) -> None:
+        if self.detector_views not in (1, 2, 4, 8):
+            raise InvalidParameterError(f"detector_views must be one of 1, 2, 4, 8, "
+                                        f"got {self.detector_views!r}")
         if self.detector != "classic" and self.second_resolution_m is not None:
             raise InvalidParameterError("a second resolution applies to the classic detector only")
         if not set(self.gap_filling) <= GAP_FILLING:
@@ -481,7 +489,7 @@ def _link_and_grade(image: str | Path, p: RoadParams, ld: LDResult, evidence: Pa
     timings = {"ld_s": t1 - t0, "linking_s": t2 - t1, "graph_s": time.perf_counter() - t2,
                "total_s": time.perf_counter() - t0}
     if p.detector != "classic":
-        graph.metadata["detector"] = detector_info(p.detector)
+        graph.metadata["detector"] = detector_info(p.detector, views=p.detector_views)
     graph.metadata["timings_s"] = {**{k: round(v, 4) for k, v in ld.timings.items()},
                                    **{k: round(v, 4) for k, v in timings.items()}}
     return RoadsResult(graph, ld, linked, timings)
@@ -513,7 +521,8 @@ def _road_segments(image: str | Path, params: RoadParams, stack: ExitStack, *, a
 
     learned: dict[str, Any] = {}
     if params.detector != "classic":
-        learned = _probability(image, params.detector, stack, assume_crs=assume_crs, workers=workers,
+        learned = _probability(image, params.detector, stack, views=params.detector_views,
+                               assume_crs=assume_crs, workers=workers,
                                executor=executor, progress=tile_progress(Stage.DETECTION))
     ld = delineate_segments(image, params=params.ld, assume_crs=assume_crs, workers=workers,
                             executor=executor, keep_debug=keep_debug,
@@ -521,8 +530,8 @@ def _road_segments(image: str | Path, params: RoadParams, stack: ExitStack, *, a
     return ld, learned.get("evidence")
 
 
-def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_crs: Any, workers: int,
-                 executor: Any, progress: Callable[[int, int], None]) -> dict[str, Any]:
+def _probability(image: str | Path, detector: str, stack: ExitStack, *, views: int, assume_crs: Any,
+                 workers: int, executor: Any, progress: Callable[[int, int], None]) -> dict[str, Any]:
     """The image's road probability in a temporary GeoTIFF: `delineate_segments`' evidence arguments."""
     from delineate.core.roads.detector import load_model, write_road_probability
 
@@ -530,18 +539,18 @@ def _probability(image: str | Path, detector: str, stack: ExitStack, *, assume_c
     folder = Path(stack.enter_context(owned_temp_dir("delineate-prob-")))
     out = folder / "probability.tif"
     write_road_probability(image, out, model=model, dtype="uint8", assume_crs=assume_crs, workers=workers,
-                           executor=executor, progress=progress)
+                           executor=executor, progress=progress, views=views)
     return {"evidence": out, "threshold": model.threshold}
 
 
-def detector_info(detector: str) -> dict[str, Any]:
-    """What the graph's metadata says of its evidence: the model's file name, version and threshold."""
+def detector_info(detector: str, *, views: int = 1) -> dict[str, Any]:
+    """What the graph's metadata says of its evidence: the model's file name, version, threshold and views."""
     if detector == "classic":
         return {"kind": "classic"}
     from delineate.core.roads.detector import load_model
 
     info = load_model(None if detector == "learned" else detector).info
-    return {"kind": "learned", **info.to_dict(), "path": Path(info.path).name}
+    return {"kind": "learned", **info.to_dict(), "path": Path(info.path).name, "views": views}
 
 
 # ---------------------------------------------------------------------------- grading the edges

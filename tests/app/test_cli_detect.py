@@ -98,6 +98,26 @@ def test_bad_images_and_outputs_are_one_line_and_exit_2(files, tmp_path):
     assert not (tmp_path / "p.tif").exists()
 
 
+def test_views_choose_how_many_flips_and_turns_are_averaged(files, tmp_path):
+    from delineate.core.roads.detector import road_probability
+
+    model = testing.unet_model(tmp_path / "unet.onnx", base=4, depth=2, seed=5)  # not symmetric
+    probs = {}
+    for views in ("1", "8"):
+        out = tmp_path / f"p{views}.tif"
+        args = ["--views", views] if views != "1" else []  # 1 is the default
+        r = run(str(files / "ortho.tif"), "-o", str(out), "--model", str(model), "--dtype", "float32", "-q",
+                *args)
+        assert r.returncode == 0, r.stderr
+        probs[views] = read_raster(out).data[0]
+        expected = road_probability(files / "ortho.tif", model=model, views=int(views)).data[0]
+        np.testing.assert_allclose(probs[views], expected, atol=1e-6)
+    assert np.abs(probs["8"] - probs["1"]).max() > 1e-4
+    _one_line_exit_2(run(str(files / "ortho.tif"), "-o", str(tmp_path / "p3.tif"), "--model", str(model),
+                         "--views", "3"), "--views")
+    assert not (tmp_path / "p3.tif").exists()
+
+
 def _default_sigint() -> None:
     """In the child: Ctrl-C as a terminal gives it, whatever this process ignores."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)

@@ -158,6 +158,25 @@ def test_an_image_at_the_minimum_runs_and_one_pixel_less_is_refused(tmp_path, de
                          detector), "too thin")
 
 
+def test_views_average_the_learned_detector_over_flips_and_turns(tmp_path):
+    grid = Grid(UTM, Affine(1, 0, 500_000, 0, -1, 4_500_000), 240, 96)
+    rng = np.random.default_rng(2)
+    img = rng.integers(80, 100, (3, 96, 240), dtype=np.uint8)
+    img[:, 45:51] = 200  # a 6 m road along the strip
+    write_raster(tmp_path / "strip.tif", img, grid, colorinterp=["red", "green", "blue"])
+    for views in ("1", "8"):
+        out = tmp_path / f"v{views}.geojson"
+        r = run(str(tmp_path / "strip.tif"), "-o", str(out), "--detector", "learned", "--views", views, "-q")
+        assert r.returncode == 0, r.stderr
+        g = RoadGraph.read_geojson(out)
+        assert g.metadata["detector"]["views"] == int(views) and g.total_length() > 150
+    default = tmp_path / "default.geojson"
+    assert run(str(tmp_path / "strip.tif"), "-o", str(default), "-q").returncode == 0
+    assert RoadGraph.read_geojson(default).metadata["detector"]["views"] == 1
+    _one_line_exit_2(run(str(tmp_path / "strip.tif"), "-o", str(tmp_path / "v3.geojson"), "--views", "3"),
+                     "--views")
+
+
 def test_blank_image_gives_empty_collection_and_a_warning(tmp_path):
     path = write_raster(tmp_path / "blank.tif", np.full((128, 128), 77, np.uint8), _grid())
     out = tmp_path / "o.geojson"

@@ -133,6 +133,12 @@ CASES = [
         403,
     ),
     (
+        "views not 1, 2, 4 or 8",
+        lambda b, s: {**_image(str(s / "image.tif")), "detector": {"href": str(b / "lines.onnx")},
+                      "views": 3},
+        422,
+    ),
+    (
         "second resolution with a model",
         lambda b, s: {
             **_image(str(s / "image.tif")),
@@ -210,8 +216,9 @@ def test_detector_choices_run(server, bad, small):
     """A model file under a data root is the job's evidence; ``classic`` is the line detector."""
     with server.client(ALPHA) as c:
         ids = {}
-        for kind, d in (("classic", "classic"), ("file", {"href": str(bad / "lines.onnx")})):
-            ids[kind] = submit(c, {**_image(str(small / "image.tif")), "detector": d}).json()["jobID"]
+        for kind, d, views in (("classic", "classic", 1), ("file", {"href": str(bad / "lines.onnx")}, 8)):
+            ids[kind] = submit(c, {**_image(str(small / "image.tif")), "detector": d,
+                                   "views": views}).json()["jobID"]
         for kind, job_id in ids.items():
             assert wait_job(c, job_id)["status"] == "successful", kind
             roads = c.get(f"/jobs/{job_id}/results/roads").json()
@@ -220,5 +227,5 @@ def test_detector_choices_run(server, bad, small):
                 assert "detector" not in meta
             else:
                 assert meta["detector"]["kind"] == "learned"
-                assert meta["detector"]["resolution_m"] == 2.0
+                assert meta["detector"]["resolution_m"] == 2.0 and meta["detector"]["views"] == 8
             assert roads["features"]
