@@ -3,7 +3,9 @@
 Run as a script it scores, on the three public Massachusetts tiles, the
 Vegas chip and the validation split of ../shared/data/training (tiles the
 shipped model was not trained on), each at 8 m: the graph of the defaults
-(``auto`` detector), of the classic detector (4 m, balanced), the naive
+(``auto`` detector), of the defaults with the learned detector averaged over
+eight flips and quarter turns (``--views 8``), of the classic detector (4 m,
+balanced), the naive
 model (the same probability thresholded at the model's threshold and
 skeletonized, no LD/SF/SNL) and the scikit-image ridge baseline:
 completeness, correctness, F1, APLS; on the graphs also whether confidence
@@ -242,14 +244,15 @@ def naive_lines(tile: RealTile, model: Any) -> tuple[list[Any], Any]:
     return mask_centrelines(road, prob.grid), prob.grid.crs
 
 
-def graph_row(tile: RealTile, detector: str) -> dict[str, Any]:
-    """The road graph with `detector` and its defaults, scored."""
+def graph_row(tile: RealTile, detector: str, views: int = 1) -> dict[str, Any]:
+    """The road graph with `detector` and its defaults (the learned one over `views`), scored."""
     import time
+    from dataclasses import replace
 
     from delineate.core.roads.job import extract_roads, road_params
 
     t = time.perf_counter()
-    params = road_params(tile.image, detector=detector)
+    params = replace(road_params(tile.image, detector=detector), detector_views=views)
     result = extract_roads(tile.image, params=params, workers=2)
     row = {"detector": params.detector if params.detector == "classic" else "learned",
            "resolution_m": params.ld.resolution_m, "seconds": round(time.perf_counter() - t, 2),
@@ -258,8 +261,8 @@ def graph_row(tile: RealTile, detector: str) -> dict[str, Any]:
     return row
 
 
-def throughput(image: Path, model: Any, runs: int) -> dict[str, Any]:
-    """Detector throughput on `image`: working-resolution Mpx/s, median of `runs` runs on 2 workers."""
+def throughput(image: Path, model: Any, runs: int, views: int = 1) -> dict[str, Any]:
+    """Detector throughput on `image` over `views`: working-resolution Mpx/s, median of `runs`, 2 workers."""
     import statistics
     import tempfile
 
@@ -268,10 +271,10 @@ def throughput(image: Path, model: Any, runs: int) -> dict[str, Any]:
     rates, walls = [], []
     for _ in range(runs):
         with tempfile.TemporaryDirectory() as folder:
-            rep = write_road_probability(image, Path(folder) / "p.tif", model=model, workers=2)
+            rep = write_road_probability(image, Path(folder) / "p.tif", model=model, workers=2, views=views)
         walls.append(rep.timings["wall"])
         rates.append(rep.counts["pixels"] / rep.timings["wall"] / 1e6)
-    return {"image": image.name, "working_pixels": rep.counts["pixels"], "runs": runs,
+    return {"image": image.name, "views": views, "working_pixels": rep.counts["pixels"], "runs": runs,
             "median_wall_s": round(statistics.median(walls), 3),
             "median_mpx_per_s": round(statistics.median(rates), 3)}
 
@@ -310,21 +313,27 @@ def main() -> None:
     for tile in [*public, *held_out]:
         lines, crs = naive_lines(tile, model)
         row = {"source": tile.source, "default": graph_row(tile, "auto"),
-               "classic": graph_row(tile, "classic"), "naive": score(lines, crs, tile)}
+               "views8": graph_row(tile, "auto", views=8), "classic": graph_row(tile, "classic"),
+               "naive": score(lines, crs, tile)}
         if tile in public:
             base = skimage_baseline(tile)
             base["f1"] = _f1(base["completeness"], base["correctness"])
             keys = ("completeness", "correctness", "f1", "quality", "apls", "junction_recall")
             row["skimage_baseline"] = {k: base.get(k) for k in keys}
-        row["beats_naive"] = all((row["default"][m] or 0) > (row["naive"][m] or 0) for m in ("f1", "apls"))
+        for key, name in (("default", "beats_naive"), ("views8", "views8_beats_naive")):
+            row[name] = all((row[key][m] or 0) > (row["naive"][m] or 0) for m in ("f1", "apls"))
         report["tiles"][tile.name] = row
         print(f"{tile.name}: default {row['default']['f1']} / {row['default']['apls']}, "
               f"naive {row['naive']['f1']} / {row['naive']['apls']}", file=sys.stderr)
     if held_out:
         rows = [report["tiles"][t.name] for t in held_out]
-        report["training_validation_mean"] = {k: _pooled(rows, k) for k in ("default", "classic", "naive")}
+        report["training_validation_mean"] = {k: _pooled(rows, k) for k in ("default", "views8", "classic",
+                                                                             "naive")}
         report["training_validation_beats_naive"] = sum(r["beats_naive"] for r in rows) / len(rows)
+        views8 = sum(r["views8_beats_naive"] for r in rows)
+        report["training_validation_views8_beats_naive"] = views8 / len(rows)
     report["throughput"] = throughput(public[0].image, model, args.runs)
+    report["throughput_views8"] = throughput(public[0].image, model, args.runs, views=8)
     report["seconds"] = round(time.perf_counter() - t0, 1)
     text = json.dumps(report, indent=2) + "\n"
     if args.out is not None:

@@ -186,7 +186,8 @@ def accuracy_rows(acc: Results | None, heldout: Results | None) -> list[list[Any
 
 REALDATA_SETS = (("massachusetts/", "public Massachusetts tiles (1 m suburban)"),
                  ("spacenet_vegas", "SpaceNet Las Vegas chip (0.3 m urban)"))
-REALDATA_ROWS = (("default", "defaults"), ("naive", "naive model (threshold + skeleton)"),
+REALDATA_ROWS = (("default", "defaults"), ("views8", "defaults, `--views 8`"),
+                 ("naive", "naive model (threshold + skeleton)"),
                  ("classic", "classic detector, 4 m balanced"),
                  ("skimage_baseline", "scikit-image skeleton baseline"))
 
@@ -216,7 +217,7 @@ def realdata_rows(real: Results | None, *, with_training: bool = False) -> list[
     mean = real.get("training_validation_mean")
     if mean and with_training:
         n = sum(1 for name in tiles if name.startswith("training-val/"))
-        for key, setting in REALDATA_ROWS[:3]:
+        for key, setting in REALDATA_ROWS[:4]:
             if key in mean:
                 rows.append([f"{n} held-out training tiles (mean)" if key == "default" else "",
                              "defaults" if key == "default" else setting, "8 m", *scores(mean[key])])
@@ -328,11 +329,15 @@ def section_realdata(d: Results) -> list[str]:
                    "seconds"], rows), ""]
     if "training_validation_beats_naive" in d:
         out += [f"Held-out training tiles where the graph beats the naive model in both F1 and APLS: "
-                f"{fmt(d['training_validation_beats_naive'])} of them.", ""]
+                f"{fmt(d['training_validation_beats_naive'])} of them"
+                + (f" (`--views 8`: {fmt(d['training_validation_views8_beats_naive'])}, against the naive "
+                   "model of one view)" if "training_validation_views8_beats_naive" in d else "") + ".", ""]
     if "throughput" in d:
         tp = d["throughput"]
         out += [f"Detector throughput on `{tp['image']}`: {fmt(tp['median_mpx_per_s'])} Mpx/s of "
-                f"working-resolution pixels ({medians(tp['runs'])}, two workers).", ""]
+                f"working-resolution pixels ({medians(tp['runs'])}, two workers)"
+                + (f"; over eight views {fmt(d['throughput_views8']['median_mpx_per_s'])} Mpx/s"
+                   if "throughput_views8" in d else "") + ".", ""]
     return out
 
 
