@@ -51,6 +51,8 @@ WGS84 = QgsCoordinateReferenceSystem("EPSG:4326")
 OPERATING_POINTS = ("conservative", "balanced", "complete")
 #: the road detectors; the first, auto, is not sent (the server chooses)
 DETECTORS = ("auto", "learned", "classic")
+#: flips and quarter turns the learned detector is averaged over; the first, 1, is not sent (the default)
+VIEWS = (1, 2, 4, 8)
 SETTINGS_SERVER = "delineate/server"
 LOG_TAG = "Delineate"
 
@@ -305,7 +307,7 @@ class ExtractRoads(DelineateAlgorithm):
     """The road job: an orthophoto (and DEM/DSM) in, the road graph's edges and vertices out."""
 
     INPUT, DEM, DSM = "INPUT", "DEM", "DSM"
-    RESOLUTION, OPERATING_POINT, DETECTOR = "RESOLUTION", "OPERATING_POINT", "DETECTOR"
+    RESOLUTION, OPERATING_POINT, DETECTOR, VIEWS = "RESOLUTION", "OPERATING_POINT", "DETECTOR", "VIEWS"
     EDGES, VERTICES = "EDGES", "VERTICES"
     _name, _title = "extractroads", "Extract roads"
     _help = (
@@ -313,7 +315,9 @@ class ExtractRoads(DelineateAlgorithm):
         "the job's roads output: confidence, dubious, flags, width, ...; lists as comma-separated text) and "
         "vertices (the vertices output, with their degree). "
         "A DEM (and DSM) adds the 3-D refinement. The detector auto leaves its choice to the server; learned "
-        "or classic asks for that one. Progress follows the job's; cancelling dismisses it.</p>"
+        "or classic asks for that one. Views above 1 average the learned detector over that many flips and "
+        "quarter turns of each tile (8: better evidence, about four times the detector's time). Progress "
+        "follows the job's; cancelling dismisses it.</p>"
     )
 
     def initAlgorithm(self, config: Any = None) -> None:
@@ -344,6 +348,14 @@ class ExtractRoads(DelineateAlgorithm):
                 self.DETECTOR,
                 tr("Detector (auto: the server's default)"),
                 options=list(DETECTORS),
+                defaultValue=0,
+            )
+        )
+        self.addParameter(
+            QgsProcessingParameterEnum(
+                self.VIEWS,
+                tr("Learned detector views (flips and quarter turns averaged)"),
+                options=[str(v) for v in VIEWS],
                 defaultValue=0,
             )
         )
@@ -390,6 +402,11 @@ class ExtractRoads(DelineateAlgorithm):
                     f"{', '.join(map(str, allowed))}"
                 )
             inputs["detector"] = detector
+        views = VIEWS[self.parameterAsEnum(parameters, self.VIEWS, context)]
+        if views != VIEWS[0]:  # one view sends nothing: the server's default
+            if "views" not in backend.describe("road-extraction").get("inputs", {}):
+                raise DelineateError(f"the road extraction of {backend.where()} has no views input: choose 1")
+            inputs["views"] = views
         got = backend.run(
             "road-extraction",
             inputs,

@@ -201,6 +201,22 @@ def test_extract_roads_sends_a_chosen_detector(qgis, server, scene, tmp_path):
     assert_layer_is(tmp_path / "edges.gpkg", served(server, job["jobID"], "roads")["features"])
 
 
+def test_extract_roads_sends_views(qgis, server, scene, tmp_path):
+    run = qgis.run("delineate:extractroads", INPUT=scene / "image.tif", DETECTOR=1, VIEWS=3,  # 8 views
+                   SERVER=server.base, AUTHCFG=qgis.good, EDGES=tmp_path / "edges.gpkg",
+                   VERTICES=tmp_path / "vertices.gpkg")
+    done = finished(run)
+    sent = [m for m in done["log"]["info"] if m.startswith("road-extraction on ")]
+    assert sent == [f"road-extraction on {server.base}: detector=learned, operating_point=balanced, views=8; "
+                    "files image"]
+    job = latest_job(server, "road-extraction")
+    stored = server.store().get(job["jobID"])
+    assert stored is not None and job["status"] == "successful" and stored.inputs["views"] == 8
+    roads = served(server, job["jobID"], "roads")
+    assert roads["delineate"]["detector"]["views"] == 8
+    assert_layer_is(tmp_path / "edges.gpkg", roads["features"])
+
+
 def test_evaluate_roads_pieces_and_figures(qgis, server, scene, tmp_path):
     reference = json.loads((scene / "reference.geojson").read_text())
     lines = [f for f in reference["features"] if f["geometry"]["type"] == "LineString"]
