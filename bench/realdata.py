@@ -262,19 +262,27 @@ def graph_row(tile: RealTile, detector: str, views: int = 1) -> dict[str, Any]:
 
 
 def throughput(image: Path, model: Any, runs: int, views: int = 1) -> dict[str, Any]:
-    """Detector throughput on `image` over `views`: working-resolution Mpx/s, median of `runs`, 2 workers."""
+    """Detector throughput on `image` over `views`, as the road job runs it with 2 workers.
+
+    Working-resolution Mpx/s, median of `runs`; the job runs small grids in
+    one process on both CPUs (:func:`~delineate.core.roads.detector.pool_workers`).
+    """
     import statistics
     import tempfile
 
-    from delineate.core.roads.detector import write_road_probability
+    from delineate.core.raster import inspect_raster, target_grid
+    from delineate.core.roads.detector import pool_workers, write_road_probability
 
+    workers = pool_workers(target_grid(inspect_raster(image), model.resolution_m), 2, None)
     rates, walls = [], []
     for _ in range(runs):
         with tempfile.TemporaryDirectory() as folder:
-            rep = write_road_probability(image, Path(folder) / "p.tif", model=model, workers=2, views=views)
+            rep = write_road_probability(image, Path(folder) / "p.tif", model=model, workers=workers,
+                                         views=views)
         walls.append(rep.timings["wall"])
         rates.append(rep.counts["pixels"] / rep.timings["wall"] / 1e6)
-    return {"image": image.name, "views": views, "working_pixels": rep.counts["pixels"], "runs": runs,
+    return {"image": image.name, "views": views, "workers": workers,
+            "working_pixels": rep.counts["pixels"], "runs": runs,
             "median_wall_s": round(statistics.median(walls), 3),
             "median_mpx_per_s": round(statistics.median(rates), 3)}
 

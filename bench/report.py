@@ -335,7 +335,9 @@ def section_realdata(d: Results) -> list[str]:
     if "throughput" in d:
         tp = d["throughput"]
         out += [f"Detector throughput on `{tp['image']}`: {fmt(tp['median_mpx_per_s'])} Mpx/s of "
-                f"working-resolution pixels ({medians(tp['runs'])}, two workers)"
+                f"working-resolution pixels ({medians(tp['runs'])}, "
+                + ("one process on both CPUs, as the road job runs a grid this small"
+                   if tp.get("workers") == 1 else "two workers") + ")"
                 + (f"; over eight views {fmt(d['throughput_views8']['median_mpx_per_s'])} Mpx/s"
                    if "throughput_views8" in d else "") + ".", ""]
     return out

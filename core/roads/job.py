@@ -42,7 +42,7 @@ from delineate.core.errors import InvalidInputError, InvalidParameterError
 from delineate.core.fileio import owned_temp_dir
 from delineate.core.graph import RoadGraph
 from delineate.core.params import with_overrides
-from delineate.core.raster import ground_resolution, inspect_raster
+from delineate.core.raster import ground_resolution, inspect_raster, target_grid
 from delineate.core.roads.edge_probability import probability_percentiles
 from delineate.core.roads.linker import LinkerParams, link_segments
 from delineate.core.roads.network import LinkerResult, PixelEdge
@@ -533,13 +533,15 @@ def _road_segments(image: str | Path, params: RoadParams, stack: ExitStack, *, a
 def _probability(image: str | Path, detector: str, stack: ExitStack, *, views: int, assume_crs: Any,
                  workers: int, executor: Any, progress: Callable[[int, int], None]) -> dict[str, Any]:
     """The image's road probability in a temporary GeoTIFF: `delineate_segments`' evidence arguments."""
-    from delineate.core.roads.detector import load_model, write_road_probability
+    from delineate.core.roads.detector import load_model, pool_workers, write_road_probability
 
     model = load_model(None if detector == "learned" else detector)
+    grid = target_grid(inspect_raster(image, assume_crs=assume_crs), model.resolution_m)
     folder = Path(stack.enter_context(owned_temp_dir("delineate-prob-")))
     out = folder / "probability.tif"
-    write_road_probability(image, out, model=model, dtype="uint8", assume_crs=assume_crs, workers=workers,
-                           executor=executor, progress=progress, views=views)
+    write_road_probability(image, out, model=model, dtype="uint8", assume_crs=assume_crs,
+                           workers=pool_workers(grid, workers, executor), executor=executor,
+                           progress=progress, views=views)
     return {"evidence": out, "threshold": model.threshold}
 
 

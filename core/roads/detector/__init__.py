@@ -23,6 +23,7 @@ from delineate.core.roads.detector.tiled import (
     DEFAULT_BLEND_PX,
     DEFAULT_HALO_PX,
     DEFAULT_TILE_PX,
+    pool_workers,
     working_grid,
 )
 
@@ -37,6 +38,7 @@ __all__ = [
     "RoadModel",
     "default_model_path",
     "load_model",
+    "pool_workers",
     "road_probability",
     "working_grid",
     "write_road_probability",

@@ -51,9 +51,11 @@ __all__ = [
     "DEFAULT_BLEND_PX",
     "DEFAULT_HALO_PX",
     "DEFAULT_TILE_PX",
+    "POOL_MIN_PIXELS",
     "Plan",
     "Strip",
     "plan_tiles",
+    "pool_workers",
     "probability_strips",
     "session_threads",
     "working_grid",
@@ -65,6 +67,10 @@ DEFAULT_TILE_PX = 1024
 DEFAULT_HALO_PX = 64
 #: Half-width of the band over which neighbouring tiles are blended, pixels of the working grid.
 DEFAULT_BLEND_PX = 16
+#: Working-grid pixels from which a local pool of workers is worth starting. Below it one
+#: session on all CPUs is faster (on 2 cores, median of 2 runs: 1.9 against 1.2 Mpx/s at
+#: 2.25 Mpx, 2.0 against 1.6 at 9 Mpx, about even at 20 Mpx; the pool 2.2 against 1.6 at 36 Mpx).
+POOL_MIN_PIXELS = 16_000_000
 
 
 def working_grid(grid: Grid, resolution_m: float) -> Grid:
@@ -414,6 +420,16 @@ def probability_strips(plan: Plan, *, workers: int = 1, executor: Executor | Non
         yield from assembler.add(tile)
         if progress is not None:
             progress(done, total)
+
+
+def pool_workers(grid: Grid, workers: int, executor: Any) -> int:
+    """Local workers worth starting for `grid`: `workers`, or 1 (this process) below :data:`POOL_MIN_PIXELS`.
+
+    An executor's tiles go to it whatever the size (`workers` is returned).
+    """
+    if executor is not None or grid.width * grid.height >= POOL_MIN_PIXELS:
+        return workers
+    return 1
 
 
 def session_threads(workers: int, executor: Any) -> int:

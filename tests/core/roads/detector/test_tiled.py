@@ -11,6 +11,7 @@ from delineate.core.errors import InvalidParameterError, OutputExistsError
 from delineate.core.raster import Grid, read_raster, write_raster
 from delineate.core.roads.detector import (
     load_model,
+    pool_workers,
     road_probability,
     testing,
     working_grid,
@@ -110,6 +111,17 @@ def test_a_local_pool_gives_the_same_probability(models, ortho):
     here = road_probability(ortho[0], model=models["line"], tile_px=128)
     pool = road_probability(ortho[0], model=models["line"].path, tile_px=128, workers=2)
     np.testing.assert_array_equal(pool.data, here.data)
+
+
+def test_a_pool_is_started_only_for_a_grid_large_enough_to_repay_it():
+    from delineate.core.roads.detector.tiled import POOL_MIN_PIXELS
+
+    side = int(POOL_MIN_PIXELS**0.5)
+    assert pool_workers(_grid(1500, 1500), 2, None) == 1
+    assert pool_workers(_grid(side - 1, side - 1), 4, None) == 1
+    assert pool_workers(_grid(side + 1, side + 1), 2, None) == 2
+    assert pool_workers(_grid(side + 1, side + 1), 1, None) == 1
+    assert pool_workers(_grid(100, 100), 2, object()) == 2  # an executor takes the tiles whatever the size
 
 
 def test_a_panchromatic_image_is_fed_as_grey_rgb(models, tmp_path, ortho):
