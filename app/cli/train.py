@@ -62,7 +62,7 @@ def _check(epochs: int | None, minutes: float | None, tile_resolution_m: float |
                    "(NAME is a folder name or a pattern: 'cil*=0.45'); repeatable.")
 @click.option("--synthetic", type=click.IntRange(0, 1000), default=0, show_default=True, metavar="N",
               help="Add N rendered scenes of `delineate synth` with their road masks to the tiles "
-                   "(source 'synthetic'); the shipped model used 20.")
+                   "(source 'synthetic'); the shipped model used none.")
 @click.option("--epochs", type=int, default=None, help="Stop after this many epochs.")
 @click.option("--minutes", type=float, default=None,
               help="Stop after this much training time (default 60 when --epochs is not given).")
