@@ -72,6 +72,9 @@ def _check(epochs: int | None, minutes: float | None, tile_resolution_m: float |
 @click.option("--base-channels", type=int, default=16, show_default=True,
               help="Channels of the U-Net's top level.")
 @click.option("--lr", type=float, default=1e-3, show_default=True, help="Peak learning rate.")
+@click.option("--topology-weight", type=click.FloatRange(0.0, 1.0, max_open=True), default=0.0,
+              show_default=True,
+              help="Weight of the soft clDice term (road connectivity) in the loss; 0 leaves it out.")
 @click.option("--val-fraction", type=float, default=0.12, show_default=True,
               help="Share of each source's tiles held out for validation.")
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of weights and crops.")
@@ -87,7 +90,7 @@ def _check(epochs: int | None, minutes: float | None, tile_resolution_m: float |
 def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolution_m: float | None,
           source_resolution: tuple[str, ...], synthetic: int, epochs: int | None,
           minutes: float | None, batch: int, crop: int, base_channels: int, lr: float,
-          val_fraction: float, seed: int, threads: int,
+          topology_weight: float, val_fraction: float, seed: int, threads: int,
           checkpoint_dir: str | None, resume: bool, model_version: str | None, overwrite: bool,
           quiet: bool) -> None:
     """Train a road detector on the labelled tiles under TILES (folders) and write it to OUTPUT.
@@ -112,7 +115,8 @@ def train(tiles: tuple[str, ...], output: str, resolution_m: float, tile_resolut
     config = TrainConfig(resolution_m=resolution_m, epochs=epochs,
                          minutes=minutes if minutes is not None or epochs is not None else 60.0,
                          batch=batch, crop=crop, val_fraction=val_fraction, seed=seed,
-                         base_channels=base_channels, lr=lr, threads=threads)
+                         base_channels=base_channels, lr=lr, threads=threads,
+                         topology_weight=topology_weight)
     config.check()
     bars = StageProgress(quiet)
 

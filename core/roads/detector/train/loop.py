@@ -66,6 +66,9 @@ class TrainConfig:
         PyTorch threads.
     tolerance_m : float
         Centre-line match tolerance of the validation, in metres.
+    topology_weight : float
+        Weight in [0, 1) of the soft clDice term (:func:`_cldice`) in the loss, the rest
+        going to BCE + Dice; 0 (the shipped recipe) leaves it out.
     """
 
     resolution_m: float = 1.0
@@ -79,9 +82,11 @@ class TrainConfig:
     lr: float = 1e-3
     threads: int = 2
     tolerance_m: float = 8.0
+    topology_weight: float = 0.0
 
     #: fields a checkpoint must agree on to be resumed
-    SHAPING = ("resolution_m", "batch", "crop", "val_fraction", "seed", "base_channels", "lr")
+    SHAPING = ("resolution_m", "batch", "crop", "val_fraction", "seed", "base_channels", "lr",
+               "topology_weight")
 
     def check(self) -> None:
         """Refuse settings out of range."""
@@ -101,6 +106,8 @@ class TrainConfig:
             raise InvalidParameterError(f"validation fraction {self.val_fraction} is not in [0, 1)")
         if not (math.isfinite(self.tolerance_m) and self.tolerance_m > 0):
             raise InvalidParameterError(f"tolerance {self.tolerance_m} m is not a positive number")
+        if not 0.0 <= self.topology_weight < 1.0:
+            raise InvalidParameterError(f"topology weight {self.topology_weight} is not in [0, 1)")
 
     def shaping(self) -> dict[str, Any]:
         """The settings that a resumed run must share."""
@@ -236,15 +243,59 @@ def _normalisation(tiles: Sequence[Tile]) -> tuple[list[float], list[float]]:
 # --------------------------------------------------------------------------- loss, prediction
 
 
-def _loss(logits: torch.Tensor, road: torch.Tensor, valid: torch.Tensor) -> torch.Tensor:
-    """BCE over the valid pixels + soft Dice over the batch's valid pixels."""
+#: Erosions of the soft skeleton: half the width, in pixels, of the widest road it thins.
+SKELETON_ITERATIONS = 8
+
+
+def _soft_skeleton(x: torch.Tensor, iterations: int = SKELETON_ITERATIONS) -> torch.Tensor:
+    """Differentiable skeleton of an ``N×1×H×W`` map in [0, 1] (Shit et al., clDice, CVPR 2021).
+
+    Soft erosion and dilation are min- and max-pooling over 3×3 pixels; what an opening
+    removes at each erosion is the skeleton's part there. The paper's iteration, with each
+    erosion shared by the opening and the next step (two poolings an iteration).
+    """
+    def erode(a: torch.Tensor) -> torch.Tensor:
+        return -F.max_pool2d(-a, 3, 1, 1)
+
+    eroded = erode(x)
+    skel = F.relu(x - F.max_pool2d(eroded, 3, 1, 1))
+    for _ in range(iterations):
+        x, eroded = eroded, erode(eroded)
+        delta = F.relu(x - F.max_pool2d(eroded, 3, 1, 1))
+        skel = skel + F.relu(delta - skel * delta)
+    return skel
+
+
+def _cldice(p: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """1 − soft clDice of probability `p` and road `y` (both masked to the valid pixels).
+
+    Topology precision: the share of the predicted skeleton inside the true roads;
+    sensitivity: the share of the true skeleton inside the prediction. A break in a road
+    costs sensitivity wherever it falls, however few pixels it is.
+    """
+    sp = _soft_skeleton(p)
+    with torch.no_grad():
+        sy = _soft_skeleton(y)
+    precision = ((sp * y).sum() + 1.0) / (sp.sum() + 1.0)
+    sensitivity = ((sy * p).sum() + 1.0) / (sy.sum() + 1.0)
+    return 1.0 - 2.0 * precision * sensitivity / (precision + sensitivity)
+
+
+def _loss(logits: torch.Tensor, road: torch.Tensor, valid: torch.Tensor,
+          topology_weight: float = 0.0) -> torch.Tensor:
+    """BCE over the valid pixels + soft Dice over the batch's valid pixels.
+
+    With a `topology_weight` w > 0: (1 − w) × (BCE + Dice) + w × (1 − soft clDice).
+    """
     bce = F.binary_cross_entropy_with_logits(logits, road, reduction="none")
     nvalid = valid.sum().clamp(min=1.0)
     bce = (bce * valid).sum() / nvalid
     p = torch.sigmoid(logits) * valid
     y = road * valid
     dice = 1.0 - (2.0 * (p * y).sum() + 1.0) / (p.sum() + y.sum() + 1.0)
-    return bce + dice
+    if topology_weight <= 0.0:
+        return bce + dice
+    return (1.0 - topology_weight) * (bce + dice) + topology_weight * _cldice(p, y)
 
 
 def predict(model: RoadUNet, image: np.ndarray) -> np.ndarray:
@@ -441,7 +492,7 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
             for g in opt.param_groups:
                 g["lr"] = config.lr * _lr_factor(frac)
             x, y, v = sampler.batch(config.batch, rng)
-            loss = _loss(model.logits(x), y, v)
+            loss = _loss(model.logits(x), y, v, config.topology_weight)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()

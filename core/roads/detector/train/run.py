@@ -113,7 +113,8 @@ def run_training(paths: Iterable[str | os.PathLike[str]], output: str | os.PathL
     training = (f"RoadUNet {config.base_channels} base channels, {result.parameters} parameters; "
                 f"{len(train_pairs)} tiles from {', '.join(sources)} at {config.resolution_m:g} m; "
                 f"{result.epochs} epochs, {result.steps} steps of {config.batch}×{config.crop}² crops, "
-                f"{result.train_seconds / 60:.1f} min, seed {config.seed}; kept epoch {result.best_epoch}")
+                f"{result.train_seconds / 60:.1f} min, seed {config.seed}; kept epoch {result.best_epoch}"
+                + (f"; clDice weight {config.topology_weight:g}" if config.topology_weight else ""))
     meta = contract_metadata(resolution_m=config.resolution_m, threshold=result.threshold,
                              version=version or default_version(), training=training)
     size = export_onnx(result.model, out, meta, overwrite=overwrite)
