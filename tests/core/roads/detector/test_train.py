@@ -103,7 +103,7 @@ def test_resume_continues_the_checkpoint_as_an_uninterrupted_run(tmp_path, monke
     _user_error(_train(tiles, "-o", tmp_path / "b.onnx", "--epochs", 2, *TINY, "--checkpoint-dir", ckpt),
                 "--resume")
     # nor resumed with other shaping settings
-    for other in (["--seed", 3], ["--crop", 48], ["--resolution", 2]):
+    for other in (["--seed", 3], ["--crop", 48], ["--resolution", 2], ["--topology-weight", 0.3]):
         _user_error(_train(tiles, "-o", tmp_path / "b.onnx", "--epochs", 2, *TINY, *other,
                            "--checkpoint-dir", ckpt, "--resume"), "other settings")
     resumed = _train(tiles, "-o", tmp_path / "b.onnx", "--epochs", 2, *TINY, "--checkpoint-dir", ckpt,
@@ -122,6 +122,38 @@ def test_resume_continues_the_checkpoint_as_an_uninterrupted_run(tmp_path, monke
 
     assert figures(b) == figures(c) and b["threshold"] == c["threshold"]
     assert (tmp_path / "b.onnx").read_bytes() == (tmp_path / "c.onnx").read_bytes()
+
+
+def test_the_topology_term_costs_a_break_in_a_road_and_trains(tmp_path):
+    from delineate.core.roads.detector.train.loop import _cldice, _loss, _soft_skeleton
+
+    road = torch.zeros(1, 1, 64, 64)
+    road[0, 0, 28:37, :] = 1.0  # a road 9 px wide
+    centre = _soft_skeleton(road)[0, 0]
+    assert torch.nonzero(centre[:, 32] > 0.5).flatten().tolist() == [32] and float(centre.sum()) == 64.0
+    broken = road.clone()
+    broken[0, 0, :, 30:34] = 0.0  # four columns missing: a break
+    wider = road.clone()
+    wider[0, 0, 26:28, 30:34] = 1.0  # as many pixels added beside it
+    assert float(_cldice(road, road)) == 0.0
+    assert float(_cldice(broken, road)) > 0.02 > float(_cldice(wider, road))
+    logits = torch.randn(2, 1, 32, 32, requires_grad=True)
+    y = (torch.rand(2, 1, 32, 32) > 0.8).float()
+    valid = torch.ones_like(y)
+    loss = _loss(logits, y, valid, 0.3)
+    loss.backward()
+    assert torch.isfinite(loss) and float(loss.detach()) != float(_loss(logits, y, valid).detach())
+    assert logits.grad is not None and torch.isfinite(logits.grad).all()
+
+    tiles = images_masks(tmp_path / "tiles", n=4, size=64)
+    out = tmp_path / "model.onnx"
+    result = _train(tiles, "-o", out, "--epochs", 1, *TINY, "--topology-weight", 0.3)
+    assert result.exit_code == 0, result.stderr
+    assert _report(out)["config"]["topology_weight"] == 0.3
+    meta = {p.key: p.value for p in onnx.load(out).metadata_props}
+    assert "clDice weight 0.3" in meta["delineate.training"]
+    _user_error(_train(tiles, "-o", tmp_path / "m.onnx", "--epochs", 1, *TINY, "--topology-weight", 1),
+                "--topology-weight")
 
 
 def test_a_time_budget_stops_training(tmp_path):
