@@ -4514,7 +4514,7 @@ components:
           - 8
           title: Views
           description: 'Learned detector: flips and quarter turns of each tile its probability is averaged
-            over; 8 is the better evidence, about four times slower than 1.'
+            over; 8 is the better evidence, about seven times slower than 1.'
           default: 1
         operating_point:
           type: string

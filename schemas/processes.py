@@ -185,7 +185,7 @@ class RoadExtractionInputs(_Inputs):
     )
     views: Literal[1, 2, 4, 8] = Field(
         1, description="Learned detector: flips and quarter turns of each tile its probability is averaged "
-        "over; 8 is the better evidence, about four times slower than 1."
+        "over; 8 is the better evidence, about seven times slower than 1."
     )
     operating_point: OperatingPoint = Field("balanced", description="Trade completeness for correctness.")
     augmented: bool = Field(True, description="The augmented linker (focused search along dead ends).")

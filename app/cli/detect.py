@@ -35,7 +35,7 @@ _out = click.Path(dir_okay=False)
               help="Tile size at the model's resolution, pixels.")
 @click.option("--views", type=click.Choice(["1", "2", "4", "8"]), default="1", show_default=True,
               help="Flips and quarter turns of each tile the model is averaged over: 8 is the better "
-                   "evidence, about four times slower than 1.")
+                   "evidence, about seven times slower than 1.")
 @overwrite_opt
 @quiet_opt
 def detect(image: str, output: str, model_path: str | None, dtype: str, resolution: float | None,

@@ -39,7 +39,7 @@ _out = click.Path(dir_okay=False)
                    "classic line detector, or a road model file.")
 @click.option("--views", type=click.Choice(["1", "2", "4", "8"]), default="1", show_default=True,
               help="Learned detector: flips and quarter turns of each tile its probability is averaged "
-                   "over: 8 is the better evidence, about four times slower than 1.")
+                   "over: 8 is the better evidence, about seven times slower than 1.")
 @click.option("--operating-point", "operating_point_name", type=click.Choice(OPERATING_POINTS),
               default="balanced",
               show_default=True, help="Trade completeness for correctness (conservative) or back.")

@@ -316,7 +316,7 @@ class ExtractRoads(DelineateAlgorithm):
         "vertices (the vertices output, with their degree). "
         "A DEM (and DSM) adds the 3-D refinement. The detector auto leaves its choice to the server; learned "
         "or classic asks for that one. Views above 1 average the learned detector over that many flips and "
-        "quarter turns of each tile (8: better evidence, about four times the detector's time). Progress "
+        "quarter turns of each tile (8: better evidence, about seven times the detector's time). Progress "
         "follows the job's; cancelling dismisses it.</p>"
     )
 

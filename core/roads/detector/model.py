@@ -22,7 +22,7 @@ up to all eight of its flips and quarter turns, each mapped back before the
 mean: a network trained on flipped and rotated crops answers slightly
 differently to each, and the mean is the better evidence (the road graph on
 the validation split of the training tiles: F1 0.808 → 0.818 at eight views,
-APLS 0.434 → 0.433; ``CHANGES.md``, 2026-12-25) at about four times the
+APLS 0.434 → 0.433; ``CHANGES.md``, 2026-12-25) at about seven times the
 time. One view, the image as it is, is the default, which keeps the
 detector's throughput.
 """

@@ -177,7 +177,7 @@ def road_probability(
         ``progress(done, total)`` after each tile.
     views : int
         Flips and quarter turns of each tile the model is averaged over, one
-        of 1, 2, 4, 8 (default 1; 8 is the better evidence, about four
+        of 1, 2, 4, 8 (default 1; 8 is the better evidence, about seven
         times slower,
         :meth:`~delineate.core.roads.detector.model.RoadModel.predict`).
 
