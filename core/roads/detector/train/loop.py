@@ -306,7 +306,8 @@ def predict(model: RoadUNet, image: np.ndarray) -> np.ndarray:
     if ph or pw:
         x = np.pad(x, ((0, ph), (0, pw), (0, 0)), mode="reflect" if min(h, w) > max(ph, pw) else "edge")
     with torch.inference_mode():
-        out = model(torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))[None])
+        batch = torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))[None]
+        out = model(batch.contiguous(memory_format=torch.channels_last))
     return out[0, 0, :h, :w].numpy()
 
 
@@ -449,7 +450,8 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
 
     torch.manual_seed(config.seed)
     mean, std = _normalisation(train_tiles)
-    model = RoadUNet(config.base_channels, mean, std)
+    # channels-last: the CPU convolutions run about twice as fast on it, with the same arithmetic
+    model = RoadUNet(config.base_channels, mean, std).to(memory_format=torch.channels_last)
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     sampler = CropSampler(train_tiles, config.crop)
     batches = max(1, math.ceil(sampler.valid_px / config.crop ** 2 / config.batch))
@@ -492,6 +494,7 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
             for g in opt.param_groups:
                 g["lr"] = config.lr * _lr_factor(frac)
             x, y, v = sampler.batch(config.batch, rng)
+            x = x.contiguous(memory_format=torch.channels_last)
             loss = _loss(model.logits(x), y, v, config.topology_weight)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -536,7 +539,7 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
 
     if best_state is not None:
         model.load_state_dict(best_state)
-    model.eval()
+    model = model.to(memory_format=torch.contiguous_format).eval()
     if vts:
         rec = next((r for r in history if r["epoch"] == best_epoch), None)
         threshold = float(rec["validation"]["all"]["best_threshold"]) if rec else 0.5
