@@ -45,7 +45,7 @@ class RunResult:
 
 
 def default_version() -> str:
-    """``roads-<resolution>-<yyyy.mm>`` style version of a model trained now (UTC)."""
+    """The version string of a model trained now: ``roads-YYYY.MM.DD`` (UTC)."""
     return "roads-" + time.strftime("%Y.%m.%d", time.gmtime())
 
 
