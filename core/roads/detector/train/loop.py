@@ -451,7 +451,8 @@ def train(train_tiles: Sequence[Tile], val_tiles: Sequence[Tile], config: TrainC
     torch.manual_seed(config.seed)
     mean, std = _normalisation(train_tiles)
     # channels-last: the CPU convolutions run about twice as fast on it, with the same arithmetic
-    model = RoadUNet(config.base_channels, mean, std).to(memory_format=torch.channels_last)
+    model = RoadUNet(config.base_channels, mean, std)
+    model = model.to(memory_format=torch.channels_last)  # type: ignore[call-overload]  # untyped in torch
     opt = torch.optim.Adam(model.parameters(), lr=config.lr)
     sampler = CropSampler(train_tiles, config.crop)
     batches = max(1, math.ceil(sampler.valid_px / config.crop ** 2 / config.batch))
